@@ -1,0 +1,34 @@
+"""``overact-pin info``: describe a robot (the built-in planar arm, a URDF, or an example robot)."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``info`` sub-command."""
+    p = sub.add_parser("info", help="print a robot's summary (joints, reach, Jacobian at q0)",
+                       description="Print a robot's summary.")
+    p.add_argument("--urdf", help="URDF file (default: the built-in planar arm)")
+    p.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
+    p.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
+    p.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the robot summary."""
+    from ..robot_spec import RobotSpec
+
+    spec = RobotSpec.from_cli(args.urdf, args.example_robot, args.ee_frame, args.output)
+    robot = spec.build()
+    print(robot.summary())
+    q0 = spec.initial_configuration(robot)
+    y, J, _ = robot.kinematics(q0)
+    np.set_printoptions(precision=4, suppress=True)
+    print(f"  q0 = {q0}")
+    print(f"  y(q0) = {y} m")
+    print(f"  det(J Jᵀ)(q0) = {np.linalg.det(J @ J.T):.6g}")
+    return 0

@@ -1,0 +1,139 @@
+"""Which robot to run on, as plain data (config files, the CLI, the pipeline).
+
+A :class:`RobotSpec` names the built-in planar arm, a URDF file, or an example-robot-data robot,
+with its end-effector frame, output and initial configuration, and builds the :class:`Robot`.
+
+Example
+-------
+>>> from overact_pin.robot_spec import RobotSpec
+>>> spec = RobotSpec()                      # the paper's planar arm
+>>> spec.build().n
+3
+>>> RobotSpec(example_robot_data="panda", ee_frame="panda_hand_tcp").build().n
+7
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ._validation import FloatArray, as_vector
+from .exceptions import ConfigError
+from .robot import Robot, shipped_urdf
+
+#: The paper's initial configuration (paper §3.1, spec §0): an equilateral triangle, y0 = (0, 0).
+PAPER_Q0 = (5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3)
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotSpec:
+    """A robot description: exactly one of built-in / ``urdf`` / ``example_robot_data``.
+
+    Parameters
+    ----------
+    builtin
+        ``"planar_3r"`` (the paper's arm) when neither ``urdf`` nor ``example_robot_data`` is set.
+    urdf
+        Path of a URDF file.
+    example_robot_data
+        A robot name of ``example-robot-data-loaders`` (e.g. ``"panda"``).
+    ee_frame
+        End-effector frame; required for ``urdf`` and ``example_robot_data``.
+    output
+        ``"xy"``, ``"position"`` or a list of rows; default ``"xy"`` for the planar arm,
+        ``"position"`` otherwise.
+    q0
+        Initial configuration [rad]; default the paper's q0 for the planar arm, else a
+        configuration chosen by :meth:`initial_configuration`.
+    """
+
+    builtin: str = "planar_3r"
+    urdf: str | None = None
+    example_robot_data: str | None = None
+    ee_frame: str | None = None
+    output: str | tuple[int, ...] | None = None
+    q0: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.urdf is not None and self.example_robot_data is not None:
+            raise ConfigError("robot: give either 'urdf' or 'example_robot_data', not both",
+                              key="robot")
+        if (self.urdf or self.example_robot_data) and not self.ee_frame:
+            raise ConfigError("robot: 'ee_frame' is required with 'urdf' or "
+                              "'example_robot_data'", key="ee_frame")
+        if self.builtin != "planar_3r" and not (self.urdf or self.example_robot_data):
+            raise ConfigError(f"robot: unknown built-in robot {self.builtin!r}; expected "
+                              "'planar_3r'", key="builtin", value=self.builtin)
+        if isinstance(self.output, list):
+            object.__setattr__(self, "output", tuple(self.output))
+        if self.q0 is not None:
+            object.__setattr__(self, "q0", tuple(float(x) for x in self.q0))
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any]) -> RobotSpec:
+        """Build from a config-file table, rejecting unknown keys."""
+        valid = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(data) - set(valid))
+        if unknown:
+            raise ConfigError(f"robot: unknown key(s) {unknown}; valid keys: {', '.join(valid)}",
+                              key=unknown[0], valid=valid)
+        return cls(**dict(data))
+
+    @classmethod
+    def from_cli(cls, urdf: str | None, example: str | None, ee_frame: str | None,
+                 output: str | None) -> RobotSpec:
+        """Build from command-line options (``--output 0,1`` gives rows)."""
+        out: str | tuple[int, ...] | None = output
+        if output and output not in ("xy", "position"):
+            try:
+                out = tuple(int(r) for r in output.split(","))
+            except ValueError as e:
+                raise ConfigError(f"--output {output!r}: expected 'xy', 'position' or rows like "
+                                  "0,1", key="output", value=output) from e
+        return cls(urdf=urdf, example_robot_data=example, ee_frame=ee_frame, output=out)
+
+    @property
+    def label(self) -> str:
+        """Short name for reports."""
+        return self.urdf or self.example_robot_data or self.builtin
+
+    def build(self) -> Robot:
+        """Construct the :class:`Robot`."""
+        if self.urdf is not None:
+            return Robot.from_urdf(self.urdf, str(self.ee_frame), output=self.output or "position")
+        if self.example_robot_data is not None:
+            return Robot.from_example_robot_data(self.example_robot_data, str(self.ee_frame),
+                                                 output=self.output or "position")
+        if self.output is None or self.output == "xy":
+            return Robot.planar_3r()
+        robot = Robot.from_urdf(shipped_urdf(self.builtin), "ee", output=self.output)
+        robot.name = self.builtin
+        return robot
+
+    def initial_configuration(self, robot: Robot) -> FloatArray:
+        """The manoeuvres' start: ``q0`` if given, the paper's for the planar arm, else a
+        well-conditioned configuration (see :func:`default_q0`)."""
+        if self.q0 is not None:
+            return as_vector(self.q0, "q0", robot.n)
+        if self.urdf is None and self.example_robot_data is None:
+            return np.array(PAPER_Q0)
+        return default_q0(robot)
+
+
+def default_q0(robot: Robot, *, samples: int = 2000, rng: int = 0) -> FloatArray:
+    """A start configuration for a robot without a paper q0: among ``samples`` configurations
+    drawn uniformly within the joint limits (±π where unbounded), the one whose output is
+    closest to half the reach from the base with the largest manipulability, so that the
+    manoeuvres in every direction have room before saturation. Deterministic for ``rng``."""
+    gen = np.random.default_rng(rng)
+    lim = np.clip(robot.q_limits, -np.pi, np.pi)
+    Q = gen.uniform(lim[:, 0], lim[:, 1], size=(samples, robot.n))
+    Y, J, _ = robot.kinematics_batch(Q)
+    dist = np.linalg.norm(Y - robot.base_output, axis=1) / robot.reach
+    manip = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
+    score = manip / (manip.max() + 1e-300) - 4.0 * np.abs(dist - 0.5)
+    return Q[int(np.argmax(score))]
