@@ -55,5 +55,93 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) ->
 # --- Stage 3: open loop and tuning (paper Fig 5, 6) -------------------------------------------
 
 # --- Stage 4: identification and H-infinity (paper Fig 8, 9, 11) ------------------------------
+def _identification_direction_axis(directions: Any) -> tuple[Any, str]:
+    """Return x values and label of per-direction plots: θ [deg] (m = 2), else the index."""
+    import numpy as np
+
+    d = np.asarray(directions)
+    if d.shape[1] == 2:
+        return np.degrees(np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * np.pi)), "direction θ [deg]"
+    return np.arange(d.shape[0]), "direction index"
+
+
+def plot_identification_params(ident: Any, fig: Figure | None = None) -> Figure:
+    """Paper Fig 8: identified t1 and t2 (and |c|) per direction, with nominal and bounds.
+
+    ``ident`` is an :class:`~overact_pin.identification.Identification`.
+    """
+    import numpy as np
+
+    if fig is None:
+        fig, axes = new_figure(1, 3, figsize=(12, 3.6))
+    else:
+        axes = fig.subplots(1, 3)
+    x, xlabel = _identification_direction_axis(ident.directions)
+    rows = (
+        ("t1", ident.t1, ident.t1_nominal, ident.t1_bounds, "t1 [1/s]"),
+        ("t2", ident.t2, ident.t2_nominal, ident.t2_bounds, "t2 [1/s]"),
+    )
+    for ax, (name, vals, nom, (lo, hi), ylabel) in zip(axes[:2], rows, strict=True):
+        ax.plot(x, vals, "o-", ms=3, label=f"{name} per direction")
+        ax.axhline(nom, color="k", ls="--", lw=1, label=f"nominal (mean) {nom:.3g}")
+        ax.axhspan(lo, hi, color="C0", alpha=0.12, label=f"bounds [{lo:.3g}, {hi:.3g}]")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=8)
+        ax.grid(True, alpha=0.3)
+    ax = axes[2]
+    ax.plot(x, np.abs(ident.c), "o-", ms=3, color="C1", label="|c| per direction")
+    w = ident.worst_direction
+    ax.plot([x[w]], [abs(ident.c[w])], "r*", ms=12,
+            label=f"worst deviation: c_max = {ident.c_max:.3g}")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("|c| [-]")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.suptitle(f"Identification per direction (V = {ident.speed:g} m/s"
+                 + (f", {ident.allocator}" if ident.allocator else "") + ")")
+    return fig
+
+
+def plot_identification_worst(ident: Any, fig: Figure | None = None) -> Figure:
+    """Paper Fig 9: the worst-deviation manoeuvre, measured along/cross-track ẏ vs the model.
+
+    Measured Δy_k/Ts are drawn as stairs over their intervals [t_k, t_{k+1}]; the model curves
+    are the continuous responses simulated with python-control (that direction's fit, and the
+    nominal model with c_max handed to the H∞ design). ``ident`` is an
+    :class:`~overact_pin.identification.Identification`.
+    """
+    import numpy as np
+
+    if fig is None:
+        fig, axes = new_figure(2, 1, figsize=(7, 5.5), sharex=True)
+    else:
+        axes = fig.subplots(2, 1, sharex=True)
+    w = ident.worst_direction
+    t_meas = ident.worst_t
+    t_end = float(t_meas[-1] + ident.ts)
+    t_model = np.linspace(0.0, t_end, max(200, 10 * t_meas.size + 1))
+    fit = ident.worst_response(t_model)
+    nom = ident.worst_response(t_model, nominal=True)
+    edges = np.append(t_meas, t_end)
+    meas = (ident.worst_along, ident.worst_cross)
+    names = ("along-track ẏ [m/s]", "cross-track ẏ [m/s]")
+    for j, ax in enumerate(axes):
+        ax.stairs(meas[j], edges, color="k", lw=1.2, label="measured Δy/Ts")
+        ax.plot(t_model, fit[j], color="C0",
+                label=f"fit t1={ident.t1[w]:.3g}, t2={ident.t2[w]:.3g}, c={ident.c[w]:.3g}")
+        ax.plot(t_model, nom[j], color="C3", ls="--",
+                label=f"nominal t1={ident.t1_nominal:.3g}, t2={ident.t2_nominal:.3g}, "
+                      f"c=±{ident.c_max:.3g}")
+        ax.axvline(ident.window_end[w], color="0.5", ls=":", lw=1, label="end of fit window")
+        ax.set_ylabel(names[j])
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[1].set_xlabel("t [s]")
+    d = np.round(ident.directions[w], 3).tolist()
+    fig.suptitle(f"Worst-deviation manoeuvre {w} (direction {d}, "
+                 f"{ident.deviation_deg[w]:.3g} deg)")
+    return fig
+
 
 # --- Stage 5: closed loop (paper Fig 12) ------------------------------------------------------
