@@ -364,3 +364,100 @@ def test_plots():
         ident.plot("bode")
     fit = ident.worst_response(np.linspace(0, 3, 301))
     assert fit[0][-1] == pytest.approx(ident.t1[2] / ident.t2[2], rel=1e-6)
+
+
+# ----------------------------------------------------------------------------- planar arm
+@pytest.fixture(scope="module")
+def planar_open_loop():
+    from overact_pin import Robot
+    from overact_pin.allocators import make_allocator
+    from overact_pin.maneuvers import ManeuverSuite
+    from overact_pin.open_loop import evaluate_open_loop
+
+    robot = Robot.planar_3r()
+    return evaluate_open_loop(robot, make_allocator("ekf", robot), ManeuverSuite())
+
+
+def test_planar_arm_ekf_default(planar_open_loop):
+    res = planar_open_loop
+    ident = identify(res)
+    assert ident.n_directions == 36 and ident.allocator == "ekf"
+    assert np.all(np.isfinite(ident.residual)) and np.all(np.isfinite(ident.residual_rel))
+    assert np.all(ident.residual_rel < 0.2)
+    assert 0.5 <= ident.static_gain <= 1.2
+    assert ident.t1_bounds[0] <= ident.t1_nominal <= ident.t1_bounds[1]
+    assert ident.t2_bounds[0] <= ident.t2_nominal <= ident.t2_bounds[1]
+    assert ident.worst_direction == int(np.argmax(res.deviation_deg))
+    assert 0.0 <= ident.c_max <= ident.c_max_all < 1.0
+    assert np.all(ident.n_fit >= MIN_FIT_SAMPLES) and np.all(ident.n_fit <= res.n_steps)
+    # the rates identify() derives from y are the result's own ydot, one sample later
+    w = ident.worst_direction
+    n = res.n_steps[w]
+    np.testing.assert_allclose(ident.worst_along, res.ydot[w, 1:n + 1] @ res.directions[w],
+                               rtol=1e-12, atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- CLI
+def test_cli_identify_run_dir_and_file(planar_open_loop, tmp_path, capsys):
+    from overact_pin.cli import main
+
+    run = tmp_path / "run"
+    planar_open_loop.save(run / "open_loop")
+    assert main(["identify", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "t1 nominal" in out and "c_max" in out
+    for name in ("identification.json", "identification.npz", "identification_params.png",
+                 "identification_worst.png"):
+        assert (run / name).stat().st_size > 0, name
+    ident = Identification.load(run / "identification")
+    assert ident.window == DEFAULT_WINDOW
+    other = tmp_path / "other"
+    assert main(["identify", str(run / "open_loop.json"), "--out", str(other),
+                 "--window", "0:0.5"]) == 0
+    assert Identification.load(other / "identification").window == (0.0, 0.5)
+    assert (other / "identification_worst.png").exists()
+
+
+def test_cli_identify_errors(tmp_path, capsys):
+    from overact_pin.cli import main
+
+    assert main(["identify", str(tmp_path / "nope")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("overact-pin identify: error:") and "not found" in err
+    assert "\n" not in err
+    assert main(["identify", str(tmp_path)]) == 2  # an empty folder
+    assert "holds no saved OpenLoopResult" in capsys.readouterr().err
+    ident_dir = tmp_path / "ident"
+    identify(synthetic_result(PARAMS[:2])).save(ident_dir / "identification")
+    assert main(["identify", str(ident_dir / "identification.json")]) == 2
+    assert "holds a 'Identification', expected an OpenLoopResult" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["identify", str(tmp_path), "--window", "1.5"])
+    assert exc.value.code == 2
+    assert "not a fraction in (0, 1] or a time span" in capsys.readouterr().err
+
+
+def test_cli_identify_tuning_folder(tmp_path, capsys):
+    from overact_pin import Robot
+    from overact_pin.cli import main
+    from overact_pin.maneuvers import ManeuverSuite
+    from overact_pin.open_loop import OpenLoopResult
+    from overact_pin.tuning import SearchSpace, tune_allocator
+
+    robot = Robot.planar_3r()
+    tuning = tune_allocator(robot, ManeuverSuite(n_directions=6),
+                            SearchSpace.default(robot, form="tied"), generations=1,
+                            population=4, rng=0)
+    tuning.save(tmp_path / "tuning")
+    assert main(["identify", str(tmp_path)]) == 0
+    assert "re-evaluated the open loop" in capsys.readouterr().out
+    ident = Identification.load(tmp_path / "identification")
+    assert ident.n_directions == 6 and ident.allocator == "ekf"
+    ol = OpenLoopResult.load(tmp_path / "open_loop")  # the chosen point's open loop
+    chosen = tuning.chosen.to_dict()
+    assert (ol.params["qd"], ol.params["rd"]) == (chosen["qd"], chosen["rd"])
+    assert ident.deviation_deg.max() == pytest.approx(tuning.chosen_criteria[0], rel=1e-12)
+    # a tuning run on another robot needs the robot options
+    assert main(["identify", str(tmp_path / "tuning.json"), "--out", str(tmp_path / "o"),
+                 "--example-robot", "panda", "--ee-frame", "panda_hand_tcp"]) == 2
+    assert "was run on robot 'planar_3r'" in capsys.readouterr().err

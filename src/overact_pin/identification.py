@@ -407,6 +407,15 @@ class Identification:
         return float(np.max(np.abs(self.c)))
 
     @property
+    def worst_cross_peak(self) -> float:
+        """Peak |cross-track rate| / V over the whole worst manoeuvre [-] (diagnostic).
+
+        Unlike :attr:`c_max` it includes what happens beyond the fit window (e.g. a singular
+        crossing mid-course); for the model's own step response it is below (t1/t2)·|c|/2.
+        """
+        return float(np.max(np.abs(self.worst_cross))) / self.speed
+
+    @property
     def worst_c(self) -> float:
         """Signed c of the worst-deviation manoeuvre [-]."""
         return float(self.c[self.worst_direction])
@@ -461,7 +470,8 @@ class Identification:
             f"static gain t1/t2 {self.static_gain:.4g}\n"
             f"c_max {self.c_max:.4g} (worst-deviation direction {self.worst_direction}, "
             f"{self.deviation_deg[self.worst_direction]:.3g} deg); max |c| over directions "
-            f"{self.c_max_all:.4g}\n"
+            f"{self.c_max_all:.4g}; worst manoeuvre's peak cross-track rate / V "
+            f"{self.worst_cross_peak:.4g}\n"
             f"fit residual RMS max {np.max(self.residual):.3g} m/s, relative max "
             f"{np.max(self.residual_rel):.3g} (window {self.window})"
         )

@@ -1,0 +1,186 @@
+"""``overact-pin identify``: identify the block "allocator + robot" from an open-loop result.
+
+Reads a saved :class:`~overact_pin.open_loop.OpenLoopResult` (``NAME.json`` + ``NAME.npz`` from
+its ``save()``; give either file or the common base path), or a run folder holding one (any
+``*.json`` of kind ``OpenLoopResult``, ``open_loop.json`` first), or a tuning folder from
+``overact-pin tune`` (``tuning.json``, a :class:`~overact_pin.tuning.TuningResult`): its chosen
+design point is re-evaluated on the open loop with the run's manoeuvre suite (the robot is the
+one given by ``--urdf``/``--example-robot``/``--ee-frame``/``--output``, else the ``[robot]`` of
+a ``tuning.toml`` in the folder, else the built-in planar arm if that is the run's robot), and
+that open loop is saved as ``open_loop.json`` (+ ``.npz``) in the output folder.
+Prints t1/t2 nominal and bounds and c_max, and writes ``identification.json`` (+ ``.npz``),
+``identification_params.png`` (paper Fig 8) and ``identification_worst.png`` (paper Fig 9).
+
+Example
+-------
+``overact-pin identify runs/tune --window 0.9 --out runs/identify``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import CheckpointError, InvalidInput
+
+#: File names written by the command.
+OUTPUT_JSON = "identification"
+FIG_PARAMS = "identification_params.png"
+FIG_WORST = "identification_worst.png"
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``identify`` sub-command."""
+    p = sub.add_parser(
+        "identify",
+        help="identify t1, t2, c of the allocator + robot from an open-loop or tuning result",
+        description="Fit the coupled first-order model of spec §5 (paper §4) per direction and "
+                    "write identification.json and the paper's Fig 8 and Fig 9.",
+    )
+    p.add_argument("source", metavar="RUN_DIR_or_FILE",
+                   help="a saved OpenLoopResult (.json/.npz or base path), a folder holding one, "
+                        "or a tuning folder (tuning.json)")
+    p.add_argument("--out", default=None,
+                   help="output folder (default: the run folder, or the file's folder)")
+    p.add_argument("--window", default=None, type=parse_window,
+                   help="fit window: a fraction of the peak along-track speed in (0, 1] "
+                        "(default 0.9) or a time span T0:T1 [s]")
+    g = p.add_argument_group("robot of a tuning folder (default: its tuning.toml, or the "
+                             "planar arm)")
+    g.add_argument("--urdf", help="URDF file")
+    g.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
+    g.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
+    g.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
+    p.set_defaults(func=run)
+
+
+def parse_window(text: str) -> float | tuple[float, float]:
+    """Parse ``--window``: ``"0.9"`` (fraction) or ``"0:0.5"`` (time span [s])."""
+    from ..identification import validate_window
+
+    try:
+        if ":" in text:
+            lo, hi = text.split(":", 1)
+            value: Any = (float(lo), float(hi))
+        else:
+            value = float(text)
+        return validate_window(value)
+    except (ValueError, InvalidInput) as e:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a fraction in (0, 1] or a time span T0:T1 with 0 <= T0 < T1"
+        ) from e
+
+
+def run(args: argparse.Namespace) -> int:
+    """Identify, print the summary, write the JSON and the two figures."""
+    from .._io import ensure_dir
+    from ..identification import DEFAULT_WINDOW, identify
+    from ..plots import save_figure
+
+    source = Path(args.source)
+    out = Path(args.out) if args.out else (source if source.is_dir() else source.parent)
+    robot_options = (args.urdf, args.example_robot, args.ee_frame, args.output)
+    result, evaluated = load_open_loop_source(source, robot_options)
+    ident = identify(result, window=DEFAULT_WINDOW if args.window is None else args.window)
+    ensure_dir(out)
+    if evaluated:
+        print(f"re-evaluated the open loop of the tuning's chosen point: "
+              f"{result.save(out / 'open_loop')}")
+    json_path = ident.save(out / OUTPUT_JSON)
+    save_figure(ident.plot("params"), out / FIG_PARAMS)
+    save_figure(ident.plot("worst"), out / FIG_WORST)
+    print(f"identification of {ident.n_directions} directions"
+          + (f" ({ident.allocator})" if ident.allocator else ""))
+    print(ident.summary())
+    print(f"wrote {json_path}, {out / FIG_PARAMS}, {out / FIG_WORST}")
+    return 0
+
+
+def load_open_loop_source(
+    source: Path, robot_options: tuple[str | None, ...] = (None, None, None, None)
+) -> tuple[Any, bool]:
+    """Return ``(open-loop result, re-evaluated?)`` from a file, a run folder or a tuning folder.
+
+    ``robot_options`` = ``(urdf, example_robot, ee_frame, output)`` of the CLI, used only to
+    rebuild a tuning run's robot.
+
+    Raises
+    ------
+    CheckpointError
+        Nothing usable at ``source`` (missing path, no open-loop or tuning result inside).
+    """
+    if source.is_dir():
+        return _from_dir(source, robot_options)
+    base = source.with_suffix("") if source.suffix in (".json", ".npz") else source
+    jpath = base.with_suffix(".json")
+    if not jpath.exists():
+        raise CheckpointError(f"{str(source)!r} not found (expected a saved OpenLoopResult, "
+                              "a run folder or a tuning folder)", path=source)
+    kind = _kind(jpath)
+    if kind == "OpenLoopResult":
+        return _load_open_loop(base), False
+    if kind == "TuningResult":
+        return _from_tuning(base, robot_options), True
+    raise CheckpointError(f"{str(jpath)!r} holds a {kind!r}, expected an OpenLoopResult or a "
+                          "TuningResult", path=jpath)
+
+
+def _kind(jpath: Path) -> str | None:
+    try:
+        meta = json.loads(jpath.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise CheckpointError(f"{str(jpath)!r} is not readable JSON: {e}", path=jpath) from e
+    return meta.get("kind") if isinstance(meta, dict) else None
+
+
+def _load_open_loop(base: Path) -> Any:
+    from ..open_loop import OpenLoopResult
+
+    return OpenLoopResult.load(base)
+
+
+def _from_dir(folder: Path, robot_options: tuple[str | None, ...]) -> tuple[Any, bool]:
+    candidates = sorted(folder.glob("*.json"), key=lambda p: (p.name != "open_loop.json", p.name))
+    for jpath in candidates:
+        if _kind(jpath) == "OpenLoopResult":
+            return _load_open_loop(jpath.with_suffix("")), False
+    if (folder / "tuning.json").exists():
+        return _from_tuning(folder / "tuning", robot_options), True
+    raise CheckpointError(f"folder {str(folder)!r} holds no saved OpenLoopResult (*.json of kind "
+                          "OpenLoopResult) and no tuning.json", path=folder)
+
+
+def _from_tuning(base: Path, robot_options: tuple[str | None, ...]) -> Any:
+    """Re-evaluate the open loop of a tuning run's chosen design point on its suite."""
+    from ..open_loop import evaluate_open_loop
+    from ..tuning import TuningResult
+
+    tuning = TuningResult.load(base)
+    robot = _tuning_robot(base.parent, tuning.robot, robot_options)
+    return evaluate_open_loop(robot, tuning.chosen, tuning.suite)
+
+
+def _tuning_robot(folder: Path, name: str, robot_options: tuple[str | None, ...]) -> Any:
+    from ..config import load_tuning_config
+    from ..robot_spec import RobotSpec
+
+    if any(o is not None for o in robot_options):
+        spec = RobotSpec.from_cli(*robot_options)
+        origin = "the command-line options"
+    elif (folder / "tuning.toml").exists():
+        spec = load_tuning_config(folder / "tuning.toml").robot
+        origin = str(folder / "tuning.toml")
+    elif name == RobotSpec().label:
+        spec, origin = RobotSpec(), "the built-in planar arm"
+    else:
+        raise CheckpointError(
+            f"the tuning in {str(folder)!r} was run on robot {name!r}: give it with --urdf or "
+            "--example-robot and --ee-frame (no tuning.toml in the folder)", path=folder,
+        )
+    robot = spec.build()
+    if robot.name != name:
+        raise InvalidInput(f"the tuning was run on robot {name!r}, but {origin} give robot "
+                           f"{robot.name!r}", name="robot", value=robot.name)
+    return robot
