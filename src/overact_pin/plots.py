@@ -144,4 +144,52 @@ def plot_identification_worst(ident: Any, fig: Figure | None = None) -> Figure:
     return fig
 
 
+def plot_hinf_design(design: Any, fig: Figure | None = None, *, omega: Any = None,
+                     models: Any = None) -> Figure:
+    """Paper Fig 11: |S/S_des| and |T_c| of a family of realisations against their bounds.
+
+    ``design`` is a :class:`~overact_pin.hinf.PIDesign`; ``omega`` [rad/s] and ``models``
+    ((m, 2) rows of (t1, t2)) default to the design's own grid. The top panel shows the
+    sensitivity requirement (the achieved level gamma and, if set, gamma_max), the bottom one the
+    cross-coupling requirement 1/c_max; the worst model of each is drawn in colour.
+    """
+    import numpy as np
+
+    if fig is None:
+        fig, axes = new_figure(2, 1, figsize=(7, 6), sharex=True)
+    else:
+        axes = fig.subplots(2, 1, sharex=True)
+    w, mods, perf, coupling = design.frequency_response(omega, models)
+    worst = (design.worst_perf_model, design.worst_coupling_model)
+    panels = (
+        (perf, "|S/S_des| [-]", design.gamma_perf, f"achieved γ = {design.gamma_perf:.4g}"),
+        (coupling, "|T_c| [-]", design.coupling_bound, f"1/c_max = {design.coupling_bound:.4g}"),
+    )
+    for ax, (mag, ylabel, level, level_label), wm in zip(axes, panels, worst, strict=True):
+        for row in mag:
+            ax.loglog(w, row, color="0.6", lw=0.7)
+        ax.lines[0].set_label(f"{len(mods)} realisations (t1, t2) in the box")
+        i = int(np.argmin(np.hypot(mods[:, 0] - wm[0], mods[:, 1] - wm[1])))
+        ax.loglog(w, mag[i], color="C0", lw=1.8,
+                  label=f"worst model t1 = {mods[i, 0]:.3g}, t2 = {mods[i, 1]:.3g}")
+        if np.isfinite(level):
+            ax.axhline(level, color="C3", ls="--", lw=1.2, label=level_label)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, which="both", alpha=0.3)
+    if design.gamma_max is not None:
+        axes[0].axhline(design.gamma_max, color="k", ls=":", lw=1.2,
+                        label=f"required γ_max = {design.gamma_max:.4g}")
+    for ax in axes:
+        ax.legend(fontsize=8, loc="lower left")
+    axes[0].set_title("Sensitivity requirement ‖S/S_des‖∞ (minimised)")
+    axes[1].set_title(f"Cross-coupling requirement ‖T_c‖∞ < 1/c_max "
+                      f"(margin {design.coupling_margin:.3g})")
+    axes[1].set_xlabel("ω [rad/s]")
+    gains = ", ".join(f"{n} = {v:.4g}" for n, v in
+                      zip(design.controller_structure.gain_names, design.gains, strict=True))
+    fig.suptitle(f"Robust {design.structure.upper()}: {gains}"
+                 + ("" if design.feasible else "  (NOT feasible)"))
+    return fig
+
+
 # --- Stage 5: closed loop (paper Fig 12) ------------------------------------------------------
