@@ -217,8 +217,7 @@ def averaged_step_response(
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise InvalidInput(f"n = {n!r}, expected an integer >= 0", name="n", value=n)
     tk = ts * np.arange(int(n), dtype=np.float64)
-    along, cross, _ = _averaged(t1 / t2, t2, c, speed, ts, tk, jac=False)
-    return along, cross
+    return _averaged(t1 / t2, t2, c, speed, ts, tk)
 
 
 def model_step_response(
@@ -556,7 +555,8 @@ def identify(open_loop_result: Any, window: float | tuple[float, float] = DEFAUL
         [m] (NaN beyond each manoeuvre's end), ``n_steps`` (N,), ``deviation_deg`` (N,) and
         ``suite`` with ``speed`` V [m/s] and ``ts`` [s] (an
         :class:`~overact_pin.open_loop.OpenLoopResult`). Optional: ``allocator`` (name) and
-        ``params``. The rates are Δy_k/(t_{k+1} − t_k), the interval averages of ẏ.
+        ``params``. The rates are derived from ``y``: Δy_k/(t_{k+1} − t_k), the interval
+        averages of ẏ over [t_k, t_{k+1}] (``OpenLoopResult.ydot[:, k + 1]``).
     window
         Fit window (module docstring): a fraction ρ in (0, 1] of the running peak along-track
         speed (default 0.9), or a span (t_start, t_end) [s].
@@ -633,7 +633,7 @@ def identify(open_loop_result: Any, window: float | tuple[float, float] = DEFAUL
         g, t2, c, rms, rel = _fit_one(along[sel], cross[sel] if cross is not None else None,
                                       ortho[sel] if ortho is not None else None,
                                       tk[sel], speed, ts)
-        if m > 2 and c < 0:  # the principal axis' sign is free: orient it so that c >= 0
+        if m > 2 and c < 0 and cross is not None:  # the principal axis' sign is free: c >= 0
             c, cross = -c, -cross
         fits.append((g * t2, t2, c, rms, rel, n_fit, float(tk[sel][-1] + ts)))
         if i == worst:
@@ -712,7 +712,7 @@ def _read_result(res: Any) -> dict[str, Any]:
         raise InvalidInput(f"t is not sampled every suite.ts = {ts} s (steps "
                            f"{np.diff(t)[:3].tolist()}...)", name="t", value=t)
     alloc = getattr(res, "allocator", "")
-    params = getattr(res, "params", None)
+    params: Any = getattr(res, "params", None)
     if params is None:
         params = getattr(res, "allocator_params", None)
     if hasattr(params, "to_dict"):
@@ -763,23 +763,30 @@ def _window_mask(window: float | tuple[float, float], along: FloatArray, tk: Flo
     return mask
 
 
-def _phi(lam: FloatArray, ts: float) -> FloatArray:
+def _phi(lam: float, ts: float) -> float:
+    """φ(λ) = (1 − e^{−λ Ts})/(λ Ts), the interval average of e^{−λ t} relative to its start."""
     x = lam * ts
-    return -np.expm1(-x) / x
+    return -math.expm1(-x) / x
 
 
-def _averaged(g: float, t2: float, c: float, speed: float, ts: float, tk: FloatArray,
-              *, jac: bool) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-    """Closed-form interval averages (along, cross) and, if ``jac``, d/d(g, t2, c) (2, K, 3)."""
+def _averaged(g: float, t2: float, c: float, speed: float, ts: float, tk: FloatArray
+              ) -> tuple[FloatArray, FloatArray]:
+    """Closed-form interval averages (along, cross) (K,) for G = g at the times ``tk``."""
+    lp, lm = t2 * (1.0 + c), t2 * (1.0 - c)
+    Ep = _phi(lp, ts) * np.exp(-lp * tk)
+    Em = _phi(lm, ts) * np.exp(-lm * tk)
+    gv = g * speed
+    return gv * (1.0 - 0.5 * (Ep + Em)), 0.5 * gv * (Em - Ep)
+
+
+def _averaged_jac(g: float, t2: float, c: float, speed: float, ts: float, tk: FloatArray
+                  ) -> FloatArray:
+    """Jacobian (2, K, 3) of :func:`_averaged` with respect to (G, t2, c)."""
     lp, lm = t2 * (1.0 + c), t2 * (1.0 - c)
     php, phm = _phi(lp, ts), _phi(lm, ts)
     ep, em = np.exp(-lp * tk), np.exp(-lm * tk)
     Ep, Em = php * ep, phm * em
     gv = g * speed
-    along = gv * (1.0 - 0.5 * (Ep + Em))
-    cross = 0.5 * gv * (Em - Ep)
-    if not jac:
-        return along, cross, None
     # dE/dλ = e^{−λ t}(φ'(λ) − t φ(λ)), φ'(λ) = (e^{−λ Ts} − φ(λ))/λ
     dEp = ep * ((np.exp(-lp * ts) - php) / lp - tk * php)
     dEm = em * ((np.exp(-lm * ts) - phm) / lm - tk * phm)
@@ -790,7 +797,7 @@ def _averaged(g: float, t2: float, c: float, speed: float, ts: float, tk: FloatA
     J[1, :, 0] = 0.5 * speed * (Em - Ep)
     J[1, :, 1] = 0.5 * gv * (dEm * (1.0 - c) - dEp * (1.0 + c))
     J[1, :, 2] = -0.5 * gv * t2 * (dEm + dEp)
-    return along, cross, J
+    return J
 
 
 def _initial_guess(along: FloatArray, tk: FloatArray, speed: float, ts: float
@@ -817,31 +824,28 @@ def _fit_one(along: FloatArray, cross: FloatArray | None, ortho: FloatArray | No
     t20 = min(max(t20, lo / ts * 1.0001), hi / ts * 0.9999)
     fit_c = cross is not None
 
-    if fit_c:
+    if cross is not None:
+        xc: FloatArray = cross
         # linearisation about c = 0 for the start: cross ≈ c · ∂cross/∂c|_{c=0}
-        _, _, J0 = _averaged(g0, t20, 0.0, speed, ts, tk, jac=True)
-        dc = J0[1, :, 2]
+        dc = _averaged_jac(g0, t20, 0.0, speed, ts, tk)[1, :, 2]
         den = float(dc @ dc)
-        c0 = float(np.clip(cross @ dc / den, -0.9, 0.9)) if den > 0 else 0.0
+        c0 = float(np.clip(xc @ dc / den, -0.9, 0.9)) if den > 0 else 0.0
 
         def fun(p: FloatArray) -> FloatArray:
-            a, x, _ = _averaged(p[0], p[1], p[2], speed, ts, tk, jac=False)
-            return np.concatenate([a - along, x - cross])
+            a, x = _averaged(p[0], p[1], p[2], speed, ts, tk)
+            return np.concatenate([a - along, x - xc])
 
         def jac(p: FloatArray) -> FloatArray:
-            _, _, J = _averaged(p[0], p[1], p[2], speed, ts, tk, jac=True)
-            return J.reshape(2 * tk.size, 3)
+            return _averaged_jac(p[0], p[1], p[2], speed, ts, tk).reshape(2 * tk.size, 3)
 
         x0 = np.array([g0, t20, c0])
         bounds = ([1e-9, lo / ts, -_C_BOUND], [np.inf, hi / ts, _C_BOUND])
     else:
         def fun(p: FloatArray) -> FloatArray:
-            a, _, _ = _averaged(p[0], p[1], 0.0, speed, ts, tk, jac=False)
-            return a - along
+            return _averaged(p[0], p[1], 0.0, speed, ts, tk)[0] - along
 
         def jac(p: FloatArray) -> FloatArray:
-            _, _, J = _averaged(p[0], p[1], 0.0, speed, ts, tk, jac=True)
-            return J[0, :, :2]
+            return _averaged_jac(p[0], p[1], 0.0, speed, ts, tk)[0, :, :2]
 
         x0 = np.array([g0, t20])
         bounds = ([1e-9, lo / ts], [np.inf, hi / ts])

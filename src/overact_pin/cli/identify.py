@@ -31,7 +31,7 @@ FIG_PARAMS = "identification_params.png"
 FIG_WORST = "identification_worst.png"
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``identify`` sub-command."""
     p = sub.add_parser(
         "identify",
