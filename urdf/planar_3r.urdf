@@ -40,7 +40,7 @@
       <!-- uniform rod 0.4 m, 1 kg: centre of mass at 0.2 m, I_zz = m l^2 / 12 -->
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
       <mass value="1.0"/>
-      <inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.0133333333333" iyz="0" izz="0.0133333333333"/>
+      <inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.013333333333333334" iyz="0" izz="0.013333333333333334"/>
     </inertial>
     <visual>
       <!-- box 0.4 m long along x, centred on the link -->
@@ -66,7 +66,7 @@
     <inertial>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
       <mass value="1.0"/>
-      <inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.0133333333333" iyz="0" izz="0.0133333333333"/>
+      <inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.013333333333333334" iyz="0" izz="0.013333333333333334"/>
     </inertial>
     <visual>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
@@ -91,7 +91,7 @@
     <inertial>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
       <mass value="1.0"/>
-      <inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.0133333333333" iyz="0" izz="0.0133333333333"/>
+      <inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.013333333333333334" iyz="0" izz="0.013333333333333334"/>
     </inertial>
     <visual>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>

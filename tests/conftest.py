@@ -1,0 +1,55 @@
+"""Shared fixtures of the overact_pin test suite.
+
+- ``planar``: the paper's planar arm, ``Robot.planar_3r()`` (session-scoped, do not mutate).
+- ``panda``: the 7-DoF Panda from example-robot-data, end effector ``panda_hand_tcp``,
+  position output (m = 3), fingers locked (session-scoped, do not mutate).
+- ``robots``: parametrised over ``planar`` and ``panda`` (test ids ``planar``, ``panda``).
+- ``q0``: the paper's initial configuration (5π/6, 2π/3, 2π/3) of the planar arm (spec §0), a
+  fresh array per test.
+- every test runs with matplotlib's headless Agg backend and its figures are closed afterwards.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: before anything imports pyplot
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from overact_pin import Robot  # noqa: E402
+
+ROBOT_NAMES = ("planar", "panda")
+
+
+@pytest.fixture(scope="session")
+def planar() -> Robot:
+    """The paper's planar 3R arm (output "xy", m = 2)."""
+    return Robot.planar_3r()
+
+
+@pytest.fixture(scope="session")
+def panda() -> Robot:
+    """Franka Panda, 7 joints, output = position of panda_hand_tcp (m = 3)."""
+    return Robot.from_example_robot_data("panda", "panda_hand_tcp", output="position")
+
+
+@pytest.fixture(params=ROBOT_NAMES)
+def robots(request: pytest.FixtureRequest) -> Robot:
+    """Each shipped robot in turn: the planar arm, then the Panda."""
+    return request.getfixturevalue(request.param)
+
+
+@pytest.fixture
+def q0() -> np.ndarray:
+    """The paper's initial configuration of the planar arm (spec §0) [rad]."""
+    return np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3])
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Close every matplotlib figure a test leaves open."""
+    yield
+    plt.close("all")
