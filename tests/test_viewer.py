@@ -55,29 +55,17 @@ def planar_points(q: np.ndarray) -> np.ndarray:
 
 
 @dataclasses.dataclass(frozen=True)
-class KinematicLike:
-    """Stand-in for KinematicResult (t, q (K+1, n), y, qdot_d) until kinematic.py lands."""
+class Run:
+    """A result of a kind the viewer does not know, with joint trajectories."""
 
     t: np.ndarray
     q: np.ndarray
-    y: np.ndarray
-    qdot_d: np.ndarray
 
 
-def kinematic_result(robot: Robot, K: int = 40, rate=(0.8, -1.2, 0.9)) -> Any:
-    try:
-        from overact_pin.kinematic import simulate_kinematic
-    except ModuleNotFoundError:
-        pass
-    else:  # the real one, as soon as it exists
-        from overact_pin.allocators import make_allocator
+def kinematic_result(robot: Robot, K: int = 40) -> Any:
+    from overact_pin.kinematic import simulate_kinematic
 
-        return simulate_kinematic(robot, make_allocator("pinv", robot), Q0,
-                                  lambda t: np.array([0.3, 0.2]), K * TS)
-    t = np.arange(K + 1) * TS
-    q = Q0 + np.outer(t, rate)
-    y = robot.kinematics_batch(q)[0]
-    return KinematicLike(t=t, q=q, y=y, qdot_d=np.tile(rate, (K, 1)))
+    return simulate_kinematic(robot, "pinv", Q0, np.array([0.8, 0.5]), K * TS)
 
 
 def open_loop_result(robot: Robot, n_directions: int = 4) -> Any:
@@ -433,6 +421,15 @@ def test_viewer_methods(robot, server):
                 bad()
 
 
+def test_show_rejects_conflicting_server_options(robot, server):
+    res = kinematic_result(robot)
+    with Viewer.connect(server.zmq_url) as handle:
+        with pytest.raises(InvalidInput, match="either viewer or zmq_url/port"):
+            show(robot, res, viewer=handle, zmq_url=server.zmq_url)
+    with pytest.raises(InvalidInput, match="either zmq_url or port"):
+        show(robot, res, zmq_url=server.zmq_url, port=7000)
+
+
 def test_viewer_before_load_is_a_clear_error(server):
     with Viewer.connect(server.zmq_url) as handle:
         with pytest.raises(InvalidInput, match="nothing is shown yet"):
@@ -522,18 +519,22 @@ def test_find_and_load_saved_results(robot, tmp_path):
     ol.save(tmp_path / "open_loop")
     closed_loop_result(robot).save(tmp_path / "closed_loop")
     kin = kinematic_result(robot)
-    save_dataclass(kin, tmp_path / "extra_run")  # any saved result with t and q
+    kin.save(tmp_path / "kinematic")
+    run = Run(t=kin.t, q=kin.q)
+    save_dataclass(run, tmp_path / "extra_run")  # any saved result with t and q
     save_dataclass(Metrics(a=np.zeros(3)), tmp_path / "metrics")
     found = find_results(tmp_path)
-    assert list(found) == ["open_loop", "closed_loop", "extra_run"]
+    assert list(found) == ["open_loop", "closed_loop", "kinematic", "extra_run"]
     name, loaded = load_run(tmp_path)
     assert name == "open_loop" and type(loaded).__name__ == "OpenLoopResult"
     np.testing.assert_array_equal(loaded.q, ol.q)
     assert type(load_run(tmp_path, "closed_loop")[1]).__name__ == "ClosedLoopResult"
+    assert type(load_run(tmp_path, "kinematic")[1]).__name__ == "KinematicResult"
     generic = load_result(found["extra_run"].with_suffix(".json"))
+    assert isinstance(generic, SimpleNamespace)  # no class to load it with: its fields
     np.testing.assert_array_equal(generic.q, kin.q)
     Playback.from_result(robot, generic)  # viewable as is
-    with pytest.raises(UnknownName, match="viewable results: open_loop, closed_loop, extra_run"):
+    with pytest.raises(UnknownName, match="viewable results: open_loop, closed_loop, kinematic"):
         load_run(tmp_path, "nope")
 
 
@@ -587,16 +588,22 @@ def test_cli_view_saved_run(robot, tmp_path, capsys):
     assert re.fullmatch(r"viewer \(closed_loop\): http://127\.0\.0\.1:\d+/static/\n", out.out)
 
 
+PANDA = ["--example-robot", "panda", "--ee-frame", "panda_hand_tcp"]
+
+
 @pytest.mark.parametrize("argv, match", [
     ([], "no viewable result in"),
-    (["--result", "closed_loop"], "no result 'closed_loop'.*viewable results: open_loop"),
+    (["--result", "tuning"], "no result 'tuning'.*viewable results: open_loop, closed_loop"),
     (["--direction", "7"], r"open_loop: direction = 7, expected an integer in \[0, 2\]"),
-    (["--example-robot", "panda", "--ee-frame", "panda_hand_tcp"],
-     r"q has shape \(3, 501, 3\), expected .*n = 7"),
+    (PANDA, "open_loop was computed on robot 'planar_3r', but the command-line options give "
+            "robot 'panda'"),
+    (["--result", "closed_loop", *PANDA],  # a result that does not name its robot
+     r"closed_loop: result q has shape \(21, 3\), expected \(21, 7\) .*n = 7"),
 ])
 def test_cli_view_errors(robot, tmp_path, capsys, argv, match):
     if argv:
         open_loop_result(robot, 3).save(tmp_path / "open_loop")
+        closed_loop_result(robot).save(tmp_path / "closed_loop")
     code = main(["view", str(tmp_path), "--no-open", "--no-wait", *argv])
     err = capsys.readouterr().err
     assert code == 2
@@ -608,7 +615,22 @@ def test_cli_view_refuses_the_planar_arm_for_another_robot(robot, tmp_path, caps
     res = open_loop_result(robot, 3)
     dataclasses.replace(res, robot="panda").save(tmp_path / "open_loop")
     assert main(["view", str(tmp_path), "--no-open", "--no-wait"]) == 2
-    assert "computed on robot 'panda'; give it with --urdf" in capsys.readouterr().err
+    assert "computed on robot 'panda': give it with --urdf" in capsys.readouterr().err
+
+
+def test_cli_view_takes_the_robot_from_the_runs_tuning_toml(robot, tmp_path, capsys):
+    from overact_pin.config import TuningConfig, dump_toml
+    from overact_pin.robot_spec import RobotSpec
+
+    open_loop_result(robot, 3).save(tmp_path / "open_loop")
+    (tmp_path / "tuning.toml").write_text(dump_toml(TuningConfig()))  # the planar arm
+    assert main(["view", str(tmp_path), "--no-open", "--no-wait"]) == 0
+    assert capsys.readouterr().out.startswith("viewer (open_loop): http://127.0.0.1:")
+    panda = RobotSpec(example_robot_data="panda", ee_frame="panda_hand_tcp")
+    (tmp_path / "tuning.toml").write_text(dump_toml(TuningConfig(robot=panda)))
+    assert main(["view", str(tmp_path), "--no-open", "--no-wait"]) == 2
+    err = capsys.readouterr().err
+    assert f"but {tmp_path / 'tuning.toml'} give robot 'panda'" in err
 
 
 def test_cli_view_serves_until_interrupted(robot, tmp_path, capsys, monkeypatch):

@@ -185,9 +185,10 @@ def test_page_renders_the_arm_and_the_animation_moves_it(page, server, robot):
 
 
 def test_display_moves_the_arm(page, server, robot):
-    t = np.arange(21) * 0.01
+    from overact_pin.kinematic import simulate_kinematic
+
     q0 = np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3])
-    result = type("Run", (), {"t": t, "q": q0 + np.outer(t, [0.5, -0.5, 0.5])})()
+    result = simulate_kinematic(robot, "pinv", q0, np.array([0.5, 0.0]), 0.2)
     with show(robot, result, zmq_url=server.zmq_url) as handle:
         top_view(handle)
         load(page, handle.url)
@@ -201,9 +202,10 @@ def test_display_moves_the_arm(page, server, robot):
 
 def test_skeleton_of_a_robot_without_geometry_renders(page, server):
     bare = Robot.from_urdf(shipped_urdf("planar_3r"), "ee", "xy", load_geometry=False)
-    t = np.arange(11) * 0.01
-    q = np.tile([0.2, 0.5, -0.4], (11, 1))
-    result = type("Run", (), {"t": t, "q": q})()
+    from overact_pin.kinematic import simulate_kinematic
+
+    result = simulate_kinematic(bare, "pinv", [0.2, 0.5, -0.4], np.array([0.0, 0.3]), 0.1)
+    q = result.q
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         handle = show(bare, result, zmq_url=server.zmq_url)

@@ -477,6 +477,10 @@ class Viewer:
         Pinocchio's ``MeshcatVisualizer`` of the robot shown (``None`` before :meth:`load`).
     playback
         The :class:`Playback` shown (``None`` before :meth:`load`).
+    server
+        The :class:`MeshcatServer` this handle owns, or ``None``.
+    robot
+        The robot shown (``None`` before :meth:`load`).
     skeleton
         Whether the simplified drawing is shown (missing geometry).
 
@@ -530,7 +534,7 @@ class Viewer:
         Parameters
         ----------
         robot
-            The robot (its ``model``, ``visual_model`` and ``collision_model`` are drawn).
+            The robot: its ``visual_model`` is drawn (``collision_model`` is loaded hidden).
         result
             A result with joint trajectories (see :meth:`Playback.from_result`).
         direction
@@ -937,7 +941,8 @@ def show(
     Raises
     ------
     InvalidInput
-        The result has no joint trajectories for this robot, or ``direction`` is invalid.
+        The result has no joint trajectories for this robot, ``direction`` is invalid, or
+        ``viewer``, ``zmq_url`` and ``port`` are combined.
     OutputError
         The Meshcat server cannot be started or does not answer.
 
@@ -959,6 +964,11 @@ def show(
     True
     >>> handle.close()
     """
+    if viewer is not None and (zmq_url is not None or port is not None):
+        raise InvalidInput("give either viewer or zmq_url/port, not both", name="viewer")
+    if zmq_url is not None and port is not None:
+        raise InvalidInput("port is for a server started here: give either zmq_url or port",
+                           name="port", value=port)
     Playback.from_result(robot, result, direction)  # validate before starting anything
     if isinstance(viewer, Viewer):
         handle = viewer

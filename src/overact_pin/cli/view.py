@@ -2,9 +2,11 @@
 
 Loads a result with joint trajectories from the run folder (``open_loop.json``,
 ``closed_loop.json``, ... written by ``tune``/``reproduce``; see
-:func:`overact_pin.viewer.find_results`), starts a Meshcat server on 127.0.0.1, prints the URL,
-opens it (unless ``--no-open``) and serves until Ctrl-C (``--no-wait``: exit at once, for
-scripts and tests).
+:func:`overact_pin.viewer.find_results`) on the run's robot (``--urdf``/``--example-robot``/
+``--ee-frame``/``--output``, else the ``[robot]`` of the folder's ``tuning.toml``, else the
+built-in planar arm if that is the robot the result names), starts a Meshcat server on
+127.0.0.1, prints the URL, opens it (unless ``--no-open``) and serves until Ctrl-C
+(``--no-wait``: exit at once, for scripts and tests).
 
 Example
 -------
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 #: Seconds between two checks that the server is still alive while serving.
@@ -39,23 +42,22 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="web port of the viewer (default: the first free one from 7000)")
     p.add_argument("--no-wait", action="store_true",
                    help="exit once the scene is loaded instead of serving until Ctrl-C")
-    p.add_argument("--urdf", help="URDF file of the robot (default: the built-in planar arm)")
-    p.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
-    p.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
-    p.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
+    g = p.add_argument_group("robot (default: the [robot] of DIR/tuning.toml, or the planar arm)")
+    g.add_argument("--urdf", help="URDF file")
+    g.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
+    g.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
+    g.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Load the run, start the viewer, print its URL and serve until Ctrl-C."""
     from ..exceptions import InvalidInput
-    from ..robot_spec import RobotSpec
     from ..viewer import load_run, show
 
     name, result = load_run(args.run_dir, args.result)
-    spec = RobotSpec.from_cli(args.urdf, args.example_robot, args.ee_frame, args.output)
-    _check_robot_name(spec, result, name)
-    robot = spec.build()
+    robot = _robot(Path(args.run_dir), result, name,
+                   (args.urdf, args.example_robot, args.ee_frame, args.output))
     try:
         handle = show(robot, result, direction=args.direction, open=not args.no_open,
                       port=args.port)
@@ -79,13 +81,32 @@ def run(args: argparse.Namespace) -> int:
         handle.close()
 
 
-def _check_robot_name(spec: Any, result: Any, name: str) -> None:
-    """Refuse the default planar arm for a run saved on another (named) robot."""
+def _robot(folder: Path, result: Any, name: str, options: tuple[str | None, ...]) -> Any:
+    """Build the run's robot, checked against the robot name the result records (if any).
+
+    From the command-line options, else the ``[robot]`` of the folder's ``tuning.toml``
+    (written by ``tune``), else the built-in planar arm.
+    """
+    from ..config import load_tuning_config
     from ..exceptions import InvalidInput
+    from ..robot_spec import RobotSpec
 
     saved = getattr(result, "robot", None)
-    default = spec.urdf is None and spec.example_robot_data is None
-    if default and isinstance(saved, str) and saved and saved != spec.builtin:
+    saved = saved if isinstance(saved, str) and saved else None
+    if any(o is not None for o in options):
+        spec, origin = RobotSpec.from_cli(*options), "the command-line options"
+    elif (folder / "tuning.toml").is_file():
+        spec, origin = load_tuning_config(folder / "tuning.toml").robot, str(
+            folder / "tuning.toml")
+    elif saved is None or saved == RobotSpec().label:
+        spec, origin = RobotSpec(), "the built-in planar arm"
+    else:
         raise InvalidInput(
-            f"{name} was computed on robot {saved!r}; give it with --urdf FILE or "
-            f"--example-robot NAME, and --ee-frame", name="robot", value=saved)
+            f"{name} was computed on robot {saved!r}: give it with --urdf FILE or "
+            "--example-robot NAME, and --ee-frame (no tuning.toml in the folder)",
+            name="robot", value=saved)
+    robot = spec.build()
+    if saved is not None and robot.name != saved:
+        raise InvalidInput(f"{name} was computed on robot {saved!r}, but {origin} give robot "
+                           f"{robot.name!r}", name="robot", value=robot.name)
+    return robot
