@@ -1,0 +1,218 @@
+"""The manoeuvre suite of the allocator tuning: step commands from q0 towards the saturation.
+
+Paper §3.1 and spec §3: from the initial configuration ``q0`` the end effector is commanded a
+constant output rate ``ẏ_d = V·d_i`` along N unit directions ``d_i`` and the kinematic model
+``q_{k+1} = q_k + Ts q̇_d`` is run until the position saturation
+``|y − robot.base_output| ≥ saturation_fraction × reach`` or until ``t_max``.
+
+Directions: in the plane (m = 2) ``θ_i = 2πi/N``, ``d_i = (cos θ_i, sin θ_i)``; in space
+(m = 3) a deterministic Fibonacci sphere; on a line (m = 1) alternately +1 and −1.
+
+Example
+-------
+>>> from overact_pin import Robot
+>>> from overact_pin.maneuvers import ManeuverSuite
+>>> suite = ManeuverSuite(n_directions=4)
+>>> suite.directions(2).round(12).tolist()
+[[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [-0.0, -1.0]]
+>>> suite.n_steps_max, suite.saturation_radius(Robot.planar_3r())
+(500, 1.194)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._validation import FloatArray, as_array, positive, positive_int
+from .exceptions import InvalidInput
+from .robot import Robot
+from .robot_spec import PAPER_Q0, default_q0
+
+#: The golden angle [rad] of the Fibonacci sphere.
+_GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
+
+
+def sample_directions(m: int, n_directions: int) -> FloatArray:
+    """Deterministic unit directions ``(N, m)`` of the output space (spec §3).
+
+    Parameters
+    ----------
+    m
+        Output dimension: 1 (alternately +1, −1), 2 (``θ_i = 2πi/N``) or 3 (Fibonacci sphere:
+        ``z_i = 1 − (2i + 1)/N``, azimuth ``i × golden angle``).
+    n_directions
+        Number of directions N ≥ 1.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N, m)`` unit vectors.
+
+    Example
+    -------
+    >>> d = sample_directions(3, 50)
+    >>> d.shape, bool(np.allclose(np.linalg.norm(d, axis=1), 1.0))
+    ((50, 3), True)
+    """
+    m = positive_int(m, "m")
+    n = positive_int(n_directions, "n_directions")
+    i = np.arange(n, dtype=np.float64)
+    if m == 1:
+        return np.where(np.arange(n) % 2 == 0, 1.0, -1.0)[:, None]
+    if m == 2:
+        theta = 2.0 * np.pi * i / n
+        return np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    if m == 3:
+        z = 1.0 - (2.0 * i + 1.0) / n
+        r = np.sqrt(np.maximum(1.0 - z * z, 0.0))
+        phi = _GOLDEN_ANGLE * i
+        return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+    raise InvalidInput(f"m = {m}, expected an output dimension 1, 2 or 3", name="m", value=m)
+
+
+@dataclasses.dataclass(frozen=True)
+class ManeuverSuite:
+    """The open-loop manoeuvres of the allocator tuning (paper §3.1, spec §3).
+
+    Parameters
+    ----------
+    q0
+        Initial configuration (n,) [rad]; default the paper's (5π/6, 2π/3, 2π/3) for the planar
+        arm. For another robot use :meth:`for_robot`.
+    n_directions
+        Number of commanded directions N (spec §3: default 36).
+    speed
+        Commanded output speed V = Δy/Ts [m/s] (spec §3: default 1 m/s).
+    ts
+        Sampling period of the allocator and of the kinematic model [s] (paper §3.1: 0.01 s).
+    saturation_fraction
+        A manoeuvre ends when ``|y − base_output| ≥ saturation_fraction × reach`` (spec §3:
+        0.995).
+    t_max
+        Longest manoeuvre [s] (spec §3: 5 s).
+    penalty_time
+        Time to saturation [s] given to a manoeuvre that never saturates (stuck at a
+        singularity, or failed) (spec §3: 10 s); must be ≥ ``t_max``.
+    reach
+        Distance [m] from the base to the workspace boundary; ``None`` = ``robot.reach`` (the
+        chain's total length, spec §3).
+
+    Example
+    -------
+    >>> ManeuverSuite(n_directions=8, t_max=2.0).n_steps_max
+    200
+    """
+
+    q0: tuple[float, ...] = tuple(PAPER_Q0)  # paper §3.1
+    n_directions: int = 36  # spec §3 [resolved]: N is not given by the paper
+    speed: float = 1.0  # spec §3: V = 1 m/s
+    ts: float = 0.01  # paper §3.1: Ts = 0.01 s
+    saturation_fraction: float = 0.995  # spec §3
+    t_max: float = 5.0  # spec §3
+    penalty_time: float = 10.0  # spec §3
+    reach: float | None = None  # spec §3: None = the robot's total chain length
+
+    def __post_init__(self) -> None:
+        q0 = as_array(self.q0, "q0", (None,))
+        if q0.size == 0:
+            raise InvalidInput("q0 is empty, expected one angle per joint", name="q0", value=q0)
+        object.__setattr__(self, "q0", tuple(float(x) for x in q0))
+        object.__setattr__(self, "n_directions", positive_int(self.n_directions, "n_directions"))
+        object.__setattr__(self, "speed", positive(self.speed, "speed"))
+        object.__setattr__(self, "ts", positive(self.ts, "ts"))
+        frac = positive(self.saturation_fraction, "saturation_fraction")
+        if frac > 1.0:
+            raise InvalidInput(
+                f"saturation_fraction = {frac!r}, expected a value in (0, 1]",
+                name="saturation_fraction", value=frac,
+            )
+        object.__setattr__(self, "saturation_fraction", frac)
+        t_max = positive(self.t_max, "t_max")
+        if t_max < self.ts:
+            raise InvalidInput(f"t_max = {t_max!r} s is shorter than one sample ts = {self.ts} s",
+                               name="t_max", value=t_max)
+        object.__setattr__(self, "t_max", t_max)
+        pen = positive(self.penalty_time, "penalty_time")
+        if pen < t_max:
+            raise InvalidInput(
+                f"penalty_time = {pen!r} s, expected >= t_max = {t_max} s (a manoeuvre that never "
+                "saturates must not score better than one that does)",
+                name="penalty_time", value=pen,
+            )
+        object.__setattr__(self, "penalty_time", pen)
+        if self.reach is not None:
+            object.__setattr__(self, "reach", positive(self.reach, "reach"))
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def for_robot(cls, robot: Robot, q0: ArrayLike | None = None, **kwargs: Any) -> ManeuverSuite:
+        """Build a suite for ``robot``, with a sensible default ``q0`` when none is given.
+
+        The default is the paper's q0 for a robot with n = 3 joints and m = 2 outputs (the
+        planar arm), otherwise :func:`overact_pin.robot_spec.default_q0` (a well-conditioned
+        configuration about half the reach from the base, the same as
+        :meth:`RobotSpec.initial_configuration <overact_pin.robot_spec.RobotSpec>`).
+
+        Parameters
+        ----------
+        robot
+            The robot the suite is run on.
+        q0
+            Initial configuration (n,) [rad]; checked against ``robot.n``.
+        **kwargs
+            The other fields of :class:`ManeuverSuite`.
+
+        Example
+        -------
+        >>> from overact_pin import Robot
+        >>> ManeuverSuite.for_robot(Robot.planar_3r()).q0 == tuple(PAPER_Q0)
+        True
+        """
+        if q0 is None:
+            q0 = PAPER_Q0 if robot.n == len(PAPER_Q0) and robot.m == 2 else default_q0(robot)
+        suite = cls(q0=tuple(np.asarray(q0, dtype=np.float64).reshape(-1).tolist()), **kwargs)
+        suite.check_robot(robot)
+        return suite
+
+    # ------------------------------------------------------------------ derived values
+    @property
+    def n_steps_max(self) -> int:
+        """Number of samples K of the longest manoeuvre: ``t_max / ts`` rounded up."""
+        return max(1, int(math.ceil(self.t_max / self.ts - 1e-9)))
+
+    def directions(self, m: int) -> FloatArray:
+        """Return the commanded unit directions (N, m) for an output of dimension ``m``."""
+        return sample_directions(m, self.n_directions)
+
+    def check_robot(self, robot: Robot) -> FloatArray:
+        """Check the suite fits ``robot``; return ``q0`` (n,) as an array.
+
+        Raises
+        ------
+        InvalidInput
+            ``q0`` does not have one entry per joint of the robot.
+        """
+        if len(self.q0) != robot.n:
+            raise InvalidInput(
+                f"suite q0 has {len(self.q0)} entries, robot {robot.name!r} has n = {robot.n} "
+                "joints: give q0 of that length or use ManeuverSuite.for_robot(robot)",
+                name="q0", value=self.q0,
+            )
+        return np.asarray(self.q0, dtype=np.float64)
+
+    def saturation_radius(self, robot: Robot) -> float:
+        """Saturation distance [m] from ``robot.base_output``: fraction × reach."""
+        reach = robot.reach if self.reach is None else self.reach
+        return float(self.saturation_fraction * reach)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-data form for JSON and settings hashes."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+__all__ = ["PAPER_Q0", "ManeuverSuite", "sample_directions"]

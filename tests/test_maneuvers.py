@@ -1,0 +1,103 @@
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from overact_pin import Robot
+from overact_pin.exceptions import InvalidInput
+from overact_pin.maneuvers import ManeuverSuite, sample_directions
+from overact_pin.robot_spec import PAPER_Q0, default_q0
+
+
+@pytest.fixture(scope="module")
+def planar():
+    return Robot.planar_3r()
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return Robot.from_example_robot_data("panda", "panda_hand_tcp")
+
+
+def test_defaults_are_the_paper_and_spec_values(planar):
+    s = ManeuverSuite()
+    assert s.q0 == pytest.approx((5 * math.pi / 6, 2 * math.pi / 3, 2 * math.pi / 3), abs=0)
+    assert (s.n_directions, s.speed, s.ts) == (36, 1.0, 0.01)
+    assert (s.saturation_fraction, s.t_max, s.penalty_time, s.reach) == (0.995, 5.0, 10.0, None)
+    assert s.n_steps_max == 500
+    assert s.saturation_radius(planar) == pytest.approx(0.995 * 1.2, rel=1e-15)
+    np.testing.assert_allclose(planar.output(np.array(s.q0)), [0.0, 0.0], atol=1e-15)
+
+
+def test_planar_directions_are_2_pi_i_over_n():
+    d = sample_directions(2, 36)
+    theta = 2 * np.pi * np.arange(36) / 36
+    np.testing.assert_array_equal(d, np.stack([np.cos(theta), np.sin(theta)], axis=1))
+    np.testing.assert_allclose(d[9], [0.0, 1.0], atol=1e-15)  # θ = 90°
+
+
+def test_fibonacci_sphere_is_deterministic_unit_and_spread():
+    d = sample_directions(3, 200)
+    np.testing.assert_array_equal(d, sample_directions(3, 200))
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, rtol=0, atol=1e-14)
+    # equal-area bands in z, and the centroid of a uniform spread is near the origin
+    np.testing.assert_allclose(d[:, 2], 1 - (2 * np.arange(200) + 1) / 200, atol=1e-15)
+    assert np.linalg.norm(d.mean(axis=0)) < 0.02
+    # no two points closer than half the mean spacing sqrt(4π/N)
+    dist = np.linalg.norm(d[:, None] - d[None], axis=2) + 10 * np.eye(200)
+    assert dist.min() > 0.5 * math.sqrt(4 * math.pi / 200)
+
+
+def test_line_directions_alternate():
+    np.testing.assert_array_equal(sample_directions(1, 3), [[1.0], [-1.0], [1.0]])
+
+
+def test_for_robot_defaults(planar, panda):
+    assert ManeuverSuite.for_robot(planar).q0 == tuple(PAPER_Q0)
+    s = ManeuverSuite.for_robot(panda, n_directions=6, t_max=2.0)
+    np.testing.assert_array_equal(s.q0, default_q0(panda))
+    assert (s.n_directions, s.t_max) == (6, 2.0)
+    assert s.directions(panda.m).shape == (6, 3)
+
+
+def test_reach_override(planar):
+    assert ManeuverSuite(reach=1.0).saturation_radius(planar) == pytest.approx(0.995)
+
+
+def test_suite_is_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        ManeuverSuite().speed = 2.0  # type: ignore[misc]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"n_directions": 0}, r"n_directions = 0, expected an integer >= 1"),
+        ({"n_directions": 2.5}, r"n_directions = 2.5"),
+        ({"speed": -1.0}, r"speed = -1.0, expected a finite value > 0"),
+        ({"ts": 0.0}, r"ts = 0.0"),
+        ({"saturation_fraction": 1.5}, r"saturation_fraction = 1.5, expected a value in \(0, 1\]"),
+        ({"t_max": 0.001}, r"t_max = 0.001 s is shorter than one sample"),
+        ({"penalty_time": 4.0}, r"penalty_time = 4.0 s, expected >= t_max = 5.0 s"),
+        ({"reach": -1.0}, r"reach = -1.0"),
+        ({"q0": (0.0, float("nan"), 0.0)}, r"q0 contains non-finite values"),
+        ({"q0": ()}, r"q0 is empty"),
+        ({"q0": ((0.0, 1.0),)}, r"q0 has shape \(1, 2\), expected \(any,\)"),
+    ],
+)
+def test_invalid_suites(kwargs, match):
+    with pytest.raises(InvalidInput, match=match):
+        ManeuverSuite(**kwargs)
+
+
+def test_q0_length_is_checked_against_the_robot(planar, panda):
+    with pytest.raises(InvalidInput, match=r"suite q0 has 3 entries, robot 'panda' has n = 7"):
+        ManeuverSuite().check_robot(panda)
+    with pytest.raises(InvalidInput, match=r"suite q0 has 2 entries, robot 'planar_3r' has n = 3"):
+        ManeuverSuite.for_robot(planar, q0=[0.0, 1.0])
+
+
+def test_invalid_direction_dimension():
+    with pytest.raises(InvalidInput, match=r"m = 4, expected an output dimension 1, 2 or 3"):
+        sample_directions(4, 10)
