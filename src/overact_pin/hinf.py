@@ -108,8 +108,8 @@ _REFINE_POINTS = 17
 _REFINE_PEAKS = 3
 # Rounds of "add violating models, back off, re-solve" before giving up.
 _MAX_ROUNDS = 5
-# Relative tolerance of slycot's ab13dd.
-_NORM_TOL = 1e-10
+# Relative tolerances of slycot's ab13dd, tried in turn (see _hinf_norm).
+_NORM_TOLS = (1e-10, 1e-8, 1e-6, 1e-4)
 
 
 # --- controller structures -------------------------------------------------------------------
@@ -516,34 +516,58 @@ def closed_loop_transfers(
     return control.tf(perf_num, chi), control.tf(tc_num, chi)
 
 
-def _hinf_norm(sys: control.TransferFunction, what: str) -> float:
-    """H-infinity norm of a stable system with slycot (ab13dd), wrapping solver failures."""
+def _hinf_norm(sys: control.TransferFunction, what: str, lower: float) -> float:
+    """H-infinity norm of a stable system with slycot (ab13dd), wrapping solver failures.
+
+    ``lower`` is a sampled value of |H(j w)|, a true lower bound of the norm. ab13dd can return
+    a wrong value without an error: for S/S_des = (s^4 + 205.2 s^3 + 1053 s^2 + 2649 s + 1800) /
+    (s^4 + 201 s^3 + 1.491e4 s^2 + 1.108e5 s + 1.845e5) (norm 1.23455 at 151 rad/s) it returns the
+    feedthrough 1.0 for tol <= 1e-8, and for the PI loop K = 6.56 + 13.74/s, t1 = 10, t2 = 12 it
+    returns 1.0 instead of 1.48343 for tol <= 1e-11. A result below ``lower`` is therefore
+    retried with looser tolerances, then with python-control's Hamiltonian bisection
+    (``method="scipy"``); if every result stays below, it is a :class:`SolverError`.
+    """
     from slycot.exceptions import SlycotError
 
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            value = control.norm(sys, "inf", tol=_NORM_TOL, method="slycot", print_warning=False)
-    except (SlycotError, ArithmeticError, np.linalg.LinAlgError, ValueError, ImportError) as e:
-        raise SolverError(f"slycot failed to compute ||{what}||_inf: {e}", system=sys) from e
-    return float(value)
+    value = math.nan
+    attempts = [("slycot", tol) for tol in _NORM_TOLS] + [("scipy", _NORM_TOLS[0])]
+    for method, tol in attempts:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                value = float(control.norm(sys, "inf", tol=tol, method=method,
+                                           print_warning=False))
+        except (SlycotError, ArithmeticError, np.linalg.LinAlgError, ValueError,
+                ImportError) as e:
+            raise SolverError(f"{method} failed to compute ||{what}||_inf: {e}",
+                              system=sys) from e
+        if value >= lower * (1.0 - 10.0 * tol):
+            return value
+    raise SolverError(
+        f"||{what}||_inf = {value:.10g} from slycot and scipy is below the sampled "
+        f"|{what}(j w)| = {lower:.10g}", system=sys,
+    )
 
 
 def _exact(structure: ControllerStructure, gains: FloatArray, models: FloatArray, xi: float,
-           wd: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+           wd: float, omega: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Exact norms per model: gamma (m,), ||T_c|| (m,), largest pole real part (m,) [rad/s].
 
-    Norms are H-infinity norms only for stable closed loops; unstable models get ``inf``.
+    The poles are checked first: the norms are H-infinity norms only for stable closed loops
+    (python-control's is an L-infinity norm); unstable models get ``inf``. The sampled peaks on
+    ``omega`` guard the slycot results (see :func:`_hinf_norm`).
     """
     gam = np.full(len(models), np.inf)
     tau = np.full(len(models), np.inf)
     maxre = np.empty(len(models))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        low_g, low_t = (v[0] for v in _Family(structure, models, xi, wd, omega).peaks(gains[None]))
     for i, (t1, t2) in enumerate(models):
         perf, tc = closed_loop_transfers(structure, gains, t1, t2, xi, wd)
         maxre[i] = np.roots(perf.den[0][0]).real.max()
         if maxre[i] < 0.0:
-            gam[i] = _hinf_norm(perf, "S/S_des")
-            tau[i] = _hinf_norm(tc, "T_c")
+            gam[i] = _hinf_norm(perf, "S/S_des", low_g[i])
+            tau[i] = _hinf_norm(tc, "T_c", low_t[i])
     return gam, tau, maxre
 
 
@@ -802,7 +826,8 @@ def _design_from(struct: ControllerStructure, g: FloatArray, t1b: tuple[float, f
                  t2b: tuple[float, float], c: float, xi: float, wd: float,
                  shape: tuple[int, int], gmax: float | None) -> PIDesign:
     models = _model_grid(t1b, t2b, shape)
-    gam, tau, maxre = _exact(struct, g, models, xi, wd)
+    omega = default_frequencies(t2b, wd, struct.n_f)
+    gam, tau, maxre = _exact(struct, g, models, xi, wd, omega)
     verts = _vertices(t1b, t2b)
     poles = []
     for t1, t2 in verts:
@@ -979,7 +1004,8 @@ def synthesize_pi(
     n_starts
         Number of Nelder-Mead starts (the best of 16 n_starts random candidates).
     margin
-        Relative safety margin: the optimiser targets ||T_c|| <= (1 - margin) / c_max.
+        Relative safety margin, 0 < margin < 0.5: the optimiser targets
+        ||T_c|| <= (1 - margin) / c_max and the exact check accepts up to (1 - margin/2) / c_max.
 
     Returns
     -------
@@ -1011,8 +1037,8 @@ def synthesize_pi(
     gmax = _optional_positive(gamma_max, "gamma_max")
     n_starts = positive_int(n_starts, "n_starts")
     margin = float(margin)
-    if not 0.0 <= margin < 0.5:
-        raise InvalidInput(f"margin = {margin!r}, expected 0 <= margin < 0.5", name="margin",
+    if not 0.0 < margin < 0.5:
+        raise InvalidInput(f"margin = {margin!r}, expected 0 < margin < 0.5", name="margin",
                            value=margin)
     struct = _resolve_structure(structure, _optional_positive(n_f, "n_f"), t2b, wd)
     omega = default_frequencies(t2b, wd, struct.n_f, n_freq)
@@ -1025,7 +1051,8 @@ def synthesize_pi(
             requirement="gamma_max", best=1.0,
         )
 
-    target = bound * (1.0 - margin)
+    target = bound * (1.0 - margin)  # what the optimiser aims at (sampled models and norms)
+    accept = bound * (1.0 - margin / 2.0)  # what the exact check accepts
     models = _model_grid(t1b, t2b, shape)
     x_ref = _search_box(struct, t1b, t2b, wd)
     extra: list[FloatArray] = []
@@ -1040,20 +1067,20 @@ def synthesize_pi(
                 requirement="coupling", best=obj.min_coupling,
             )
         design = _design_from(struct, np.exp(obj.best_x), t1b, t2b, c, xi, wd, vshape, gmax)
-        bad = (design.pole_real_max >= 0.0) | (design.gamma_coupling_models > target * (1 + 1e-9))
+        bad = (design.pole_real_max >= 0.0) | (design.gamma_coupling_models > accept)
         if not bad.any():
             break
-        # The sampled models missed a worse (or unstable) model: add the offending models and
-        # back the target off by the violation, then solve again from the previous optimum.
+        # The sampled models or frequencies missed a worse (or unstable) model: add the offending
+        # models, back the target off by the violation, and solve again from the last optimum.
         models = np.unique(np.vstack([models, design.models[bad]]), axis=0)
-        if np.isfinite(design.gamma_coupling) and design.gamma_coupling > target:
+        if np.isfinite(design.gamma_coupling) and design.gamma_coupling > accept:
             target -= design.gamma_coupling - target
         extra = [obj.best_x]
     else:
         raise SolverError(
             f"the exact check on the {vshape[0]}x{vshape[1]} validation grid still finds "
-            f"||T_c||_inf = {design.gamma_coupling:.6g} >= {target:.6g} or an unstable model "
-            f"after {_MAX_ROUNDS} rounds; use a finer grid",
+            f"||T_c||_inf = {design.gamma_coupling:.6g} > {accept:.6g} or an unstable model "
+            f"after {_MAX_ROUNDS} rounds; use a finer grid or more frequencies",
             design=design,
         )
     if gmax is not None and design.gamma_perf > gmax:
