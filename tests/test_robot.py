@@ -287,12 +287,19 @@ def test_any_array_like_input_gives_the_same_result(planar):
 
 
 # ----------------------------------------------------------------------------- batched pass
+@pytest.fixture(scope="module")
+def mixed_rows() -> Robot:
+    """Rows that are not a prefix, in a non-sorted order."""
+    return Robot.from_urdf(MIXED_URDF, "tip", output=[2, 0])
+
+
+@pytest.fixture(scope="module")
+def panda_xz() -> Robot:
+    return Robot.from_example_robot_data("panda", "panda_hand_tcp", output=[0, 2])
+
+
 @pytest.fixture(params=["planar", "panda", "mixed", "mixed_rows", "panda_xz"])
 def batch_robot(request: pytest.FixtureRequest) -> Robot:
-    if request.param == "mixed_rows":
-        return Robot.from_urdf(MIXED_URDF, "tip", output=[2, 0])
-    if request.param == "panda_xz":
-        return Robot.from_example_robot_data("panda", "panda_hand_tcp", output=[0, 2])
     return request.getfixturevalue(request.param)
 
 
@@ -369,6 +376,22 @@ def test_mass_matrix_symmetric_positive_definite(any_robot):
         assert M.shape == (any_robot.n, any_robot.n)
         np.testing.assert_array_equal(M, M.T)
         assert np.linalg.eigvalsh(M).min() > 0
+
+
+def test_mass_matrix_symmetrised_when_pinocchio_fills_one_triangle(monkeypatch):
+    """Pinocchio bindings that return only crba's upper triangle are detected and completed."""
+    q = np.array([0.3, -1.1, 2.0])
+    reference = Robot.planar_3r().mass_matrix(q)
+    full = pin.crba
+
+    def upper(*args):
+        return np.triu(full(*args))
+
+    monkeypatch.setattr(robot_module, "_crba", upper)
+    monkeypatch.setattr(pin, "crba", upper)
+    upper_only = Robot.planar_3r()
+    assert not upper_only._crba_full
+    np.testing.assert_array_equal(upper_only.mass_matrix(q), reference)
 
 
 def test_coriolis_and_gravity_make_the_nonlinear_effects(any_robot):

@@ -83,6 +83,9 @@ _frame_jacobian = pin.getFrameJacobian
 _frame_hessian = pin.getFrameKinematicHessian
 _update_frame = pin.updateFramePlacement
 _forward_kinematics = pin.forwardKinematics
+_crba = pin.crba
+_nle = pin.nonLinearEffects
+_aba = pin.aba
 
 
 def _urdf_dir() -> Path:
@@ -218,7 +221,7 @@ class Robot:
         self._rows_idx = np.asarray(self.rows, dtype=np.intp)
         # a slice when the rows are a prefix (0,), (0, 1), (0, 1, 2): basic indexing is cheaper
         m = len(self.rows)
-        self._rsel: slice | FloatArray = (
+        self._rsel: slice | np.ndarray = (
             slice(0, m) if self.rows == tuple(range(m)) else self._rows_idx
         )
         self._hshape = (self._nv, self._nv, 6)
@@ -230,11 +233,10 @@ class Robot:
         self._other = np.array(other, dtype=np.intp)
         self._other_iq = np.array([self._joints[i].idx_q for i in other], dtype=np.intp)
         # crba of Pinocchio's Python bindings returns the full symmetric matrix; older bindings
-        # returned only its upper triangle: probe once instead of symmetrising on every call
-        probe = pin.crba(model, model.createData(), pin.neutral(model))
-        self._crba_full = bool(np.array_equal(probe, probe.T)) and bool(
-            np.any(np.tril(probe, -1)) or not np.any(np.triu(probe, 1))
-        )
+        # returned only its upper triangle: probe once (at a generic configuration) instead of
+        # symmetrising on every call; when in doubt (no lower entry at all), symmetrise
+        probe = pin.crba(model, model.createData(), self._pin_q(np.full(n, 0.3)))
+        self._crba_full = bool(np.array_equal(probe, probe.T) and np.any(np.tril(probe, -1)))
         self._tril = np.tril_indices(self._nv, -1)
         self._prepare_batch()
 
@@ -874,6 +876,12 @@ class Robot:
         return self._batch_pass(self._batch_input(Q), False, False)[0]
 
     # ------------------------------------------------------------------ dynamics
+    # Each method checks its clean float64 inputs inline (one finiteness test on the sum of
+    # all of them); anything else goes through _vec, which names the offending argument.
+    def _state(self, q: Any, v: Any) -> tuple[FloatArray, FloatArray]:
+        q, v = self._vec(q, "q"), self._vec(v, "v")
+        return (q if self._identity_q else self._pin_q(q)), v
+
     def mass_matrix(self, q: Any) -> FloatArray:
         """Joint-space mass matrix M(q) (n, n) [kg m²], symmetric positive definite.
 
@@ -883,20 +891,28 @@ class Robot:
         >>> float(Robot.planar_3r().mass_matrix(np.zeros(3))[0, 0].round(12))  # 3 kg, 1.2 m
         1.44
         """
-        M = pin.crba(self.model, self.data, self._pin_q(self._vec(q, "q")))
-        if not self._crba_full:  # pragma: no cover - depends on the Pinocchio version
+        if not (q.__class__ is np.ndarray and q.shape == self._shape and q.dtype is _F64
+                and _isfinite(sum(q.tolist()))):
+            q = as_vector(q, "q", self._n)
+        if not self._identity_q:
+            q = self._pin_q(q)
+        M = _crba(self.model, self.data, q)
+        if not self._crba_full:  # an older binding: only the upper triangle is filled
             M[self._tril] = M.T[self._tril]
         return M
 
     def nonlinear_effects(self, q: Any, v: Any) -> FloatArray:
         """Coriolis, centrifugal and gravity torques C(q, v) v + g(q) (n,) [N m]."""
-        return pin.nonLinearEffects(self.model, self.data, self._pin_q(self._vec(q, "q")),
-                                    self._vec(v, "v"))
+        shape = self._shape
+        if (q.__class__ is np.ndarray and v.__class__ is np.ndarray and q.shape == shape
+                and v.shape == shape and q.dtype is _F64 and v.dtype is _F64
+                and _isfinite(sum(q.tolist()) + sum(v.tolist())) and self._identity_q):
+            return _nle(self.model, self.data, q, v)
+        return _nle(self.model, self.data, *self._state(q, v))
 
     def coriolis_matrix(self, q: Any, v: Any) -> FloatArray:
         """Coriolis matrix C(q, v) (n, n) [N m s] with Ṁ − 2C skew-symmetric."""
-        return pin.computeCoriolisMatrix(self.model, self.data,
-                                         self._pin_q(self._vec(q, "q")), self._vec(v, "v"))
+        return pin.computeCoriolisMatrix(self.model, self.data, *self._state(q, v))
 
     def gravity(self, q: Any) -> FloatArray:
         """Generalised gravity torques g(q) (n,) [N m] (zero for the horizontal planar arm)."""
@@ -905,13 +921,20 @@ class Robot:
 
     def forward_dynamics(self, q: Any, v: Any, tau: Any) -> FloatArray:
         """Joint accelerations q̈ = M⁻¹(τ − C v − g) (n,) [rad/s²] (Pinocchio's ABA)."""
-        return pin.aba(self.model, self.data, self._pin_q(self._vec(q, "q")),
-                       self._vec(v, "v"), self._vec(tau, "tau"))
+        shape = self._shape
+        if (q.__class__ is np.ndarray and v.__class__ is np.ndarray
+                and tau.__class__ is np.ndarray and q.shape == shape and v.shape == shape
+                and tau.shape == shape and q.dtype is _F64 and v.dtype is _F64
+                and tau.dtype is _F64 and self._identity_q
+                and _isfinite(sum(q.tolist()) + sum(v.tolist()) + sum(tau.tolist()))):
+            return _aba(self.model, self.data, q, v, tau)
+        qp, v = self._state(q, v)
+        return _aba(self.model, self.data, qp, v, self._vec(tau, "tau"))
 
     def inverse_dynamics(self, q: Any, v: Any, a: Any) -> FloatArray:
         """Joint torques τ = M a + C v + g (n,) [N m] (Pinocchio's RNEA)."""
-        return pin.rnea(self.model, self.data, self._pin_q(self._vec(q, "q")),
-                        self._vec(v, "v"), self._vec(a, "a"))
+        qp, v = self._state(q, v)
+        return pin.rnea(self.model, self.data, qp, v, self._vec(a, "a"))
 
     # ------------------------------------------------------------------ helpers
     def manipulability(self, q: Any) -> float:
