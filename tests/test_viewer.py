@@ -279,6 +279,36 @@ def test_show_kinematic_run_draws_and_animates_the_arm(robot, server):
     assert server.alive  # a handle on someone else's server leaves it running
 
 
+def test_show_every_shipped_robot(robots, server):
+    import pinocchio as pin
+
+    from overact_pin.kinematic import simulate_kinematic
+    from overact_pin.robot_spec import default_q0
+
+    q0 = Q0 if robots.n == 3 else default_q0(robots)
+    res = simulate_kinematic(robots, "pinv", q0, np.full(robots.m, 0.2), 0.1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MissingGeometryWarning)
+        handle = show(robots, res, zmq_url=server.zmq_url)
+    with handle:
+        cmds = scene(handle)
+        objs, anim = objects(cmds), tracks(cmds)
+        trace, _ = line_points(objs["/meshcat/overact/paths/trace/000"])
+        expected = np.zeros((len(res.t), 3))
+        expected[:, list(robots.rows)] = [robots.output(q) for q in res.q]
+        np.testing.assert_allclose(trace, expected, atol=1e-6)
+        vm = robots.visual_model
+        data, gdata = robots.model.createData(), vm.createData()
+        pin.forwardKinematics(robots.model, data, robots.pin_configuration(res.q[-1]))
+        pin.updateGeometryPlacements(robots.model, data, vm, gdata)
+        for g, obj in enumerate(vm.geometryObjects):
+            path = f"/meshcat/overact/robot/visuals/{obj.name}"
+            assert path in objs
+            times, pos = anim[path]["position"]
+            assert len(times) == len(res.t)
+            np.testing.assert_allclose(pos[-1], gdata.oMg[g].translation, atol=1e-6)
+
+
 def test_show_open_loop_all_directions(robot, server):
     res = open_loop_result(robot, 4)
     with show(robot, res, zmq_url=server.zmq_url) as handle:
@@ -324,6 +354,23 @@ def test_show_reuses_a_viewer_and_replaces_the_scene(robot, server):
         assert paths == ["/meshcat/overact/paths/trace/000"]  # the 4 open-loop lines are gone
     finally:
         handle.close()
+
+
+# meshcat.Visualizer(zmq_url=...) itself leaks its first socket and imports a deprecated module
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning",
+                            "ignore::DeprecationWarning")
+def test_show_draws_into_a_given_meshcat_visualizer(robot, server):
+    import meshcat
+
+    vis = meshcat.Visualizer(zmq_url=server.zmq_url)
+    try:
+        handle = show(robot, kinematic_result(robot), viewer=vis)
+        assert handle.meshcat is vis and handle.server is None
+        handle.close()
+        assert not vis.window.zmq_socket.closed  # the caller's connection stays usable
+        assert "/meshcat/overact/paths/trace/000" in objects(scene(handle))
+    finally:
+        vis.window.zmq_socket.close(linger=0)
 
 
 def test_show_starts_and_stops_its_own_loopback_server(robot):
@@ -536,6 +583,11 @@ def test_find_and_load_saved_results(robot, tmp_path):
     Playback.from_result(robot, generic)  # viewable as is
     with pytest.raises(UnknownName, match="viewable results: open_loop, closed_loop, kinematic"):
         load_run(tmp_path, "nope")
+    for one in ("closed_loop.json", "closed_loop.npz", "closed_loop"):  # one saved result
+        name, loaded = load_run(tmp_path / one)
+        assert name == "closed_loop" and type(loaded).__name__ == "ClosedLoopResult"
+    with pytest.raises(UnknownName, match="is the saved result 'closed_loop', not 'kinematic'"):
+        load_run(tmp_path / "closed_loop.json", "kinematic")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -586,6 +638,8 @@ def test_cli_view_saved_run(robot, tmp_path, capsys):
     out = capsys.readouterr()
     assert code == 0, out.err
     assert re.fullmatch(r"viewer \(closed_loop\): http://127\.0\.0\.1:\d+/static/\n", out.out)
+    code = main(["view", str(tmp_path / "closed_loop.json"), "--no-open", "--no-wait"])
+    assert code == 0 and capsys.readouterr().out.startswith("viewer (closed_loop): ")
 
 
 PANDA = ["--example-robot", "panda", "--ee-frame", "panda_hand_tcp"]

@@ -1066,7 +1066,8 @@ def load_run(folder: str | os.PathLike[str], name: str | None = None) -> tuple[s
     Parameters
     ----------
     folder
-        A folder written by ``overact-pin tune``/``reproduce`` (or any folder of saved results).
+        A folder written by ``overact-pin tune``/``reproduce`` (or any folder of saved results),
+        or one saved result (``NAME.json``, ``NAME.npz`` or the base path ``NAME``).
     name
         Which result (e.g. ``"closed_loop"``); ``None`` = the first of :func:`find_results`.
 
@@ -1077,6 +1078,13 @@ def load_run(folder: str | os.PathLike[str], name: str | None = None) -> tuple[s
     UnknownName
         ``name`` is not one of the folder's viewable results (the message lists them).
     """
+    path = Path(folder)
+    base = path.with_suffix("") if path.suffix in (".json", ".npz") else path
+    if not path.is_dir() and base.with_suffix(".json").is_file():  # one saved result
+        if name is not None and name != base.name:
+            raise UnknownName(f"{str(path)!r} is the saved result {base.name!r}, not {name!r}",
+                              name=name, valid=[base.name])
+        return base.name, load_result(base)
     found = find_results(folder)
     if not found:
         known = ", ".join(f"{stem}.json" for stem, _, _ in KNOWN_RESULTS)

@@ -31,7 +31,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "view", help="play a saved run's manoeuvres in the browser (meshcat)",
         description="Play a saved run (open-loop manoeuvres, closed-loop run, ...) in a Meshcat "
                     "browser viewer served on 127.0.0.1; serve until Ctrl-C.")
-    p.add_argument("run_dir", metavar="DIR", help="run folder written by 'tune'/'reproduce'")
+    p.add_argument("run_dir", metavar="DIR",
+                   help="run folder written by 'tune'/'reproduce', or one saved result (.json)")
     p.add_argument("--result", metavar="NAME", default=None,
                    help="which saved result to play, e.g. open_loop or closed_loop "
                         "(default: the first found, open_loop first)")
@@ -56,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     from ..viewer import load_run, show
 
     name, result = load_run(args.run_dir, args.result)
-    robot = _robot(Path(args.run_dir), result, name,
+    run_dir = Path(args.run_dir)
+    robot = _robot(run_dir if run_dir.is_dir() else run_dir.parent, result, name,
                    (args.urdf, args.example_robot, args.ee_frame, args.output))
     try:
         handle = show(robot, result, direction=args.direction, open=not args.no_open,
