@@ -193,3 +193,50 @@ def plot_hinf_design(design: Any, fig: Figure | None = None, *, omega: Any = Non
 
 
 # --- Stage 5: closed loop (paper Fig 12) ------------------------------------------------------
+def plot_closed_loop(result: Any, open_loop: Any = None, fig: Figure | None = None) -> Figure:
+    """Paper Fig 12: a closed-loop run against the open loop on the same reference.
+
+    ``result`` and ``open_loop`` are :class:`~overact_pin.closed_loop.ClosedLoopResult` (the
+    open loop from ``simulate_closed_loop(..., controller=None)``; ``None`` draws ``result``
+    alone). Left: the output paths in the first two output coordinates with the reference path
+    (dashed). Right: the distance to the reference path [mm] (top) and the angle between each
+    output step and the path's direction [deg] (bottom) over time.
+    """
+    import numpy as np
+
+    if fig is None:
+        fig = _pyplot().figure(figsize=(11, 5.5), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.3))
+    ax_path = fig.add_subplot(grid[:, 0])
+    ax_dist = fig.add_subplot(grid[0, 1])
+    ax_dir = fig.add_subplot(grid[1, 1], sharex=ax_dist)
+
+    def plane(y: Any) -> Any:
+        y = np.asarray(y)
+        return y[:, :2] if y.shape[1] >= 2 else np.column_stack([y[:, 0], np.zeros(len(y))])
+
+    runs = [(result, "C0")] + ([(open_loop, "C3")] if open_loop is not None else [])
+    ref = plane(result.y_d)
+    ax_path.plot(ref[:, 0], ref[:, 1], "k--", lw=1.0, label="reference")
+    for res, color in runs:
+        label = "closed loop" if res.closed_loop else "open loop"
+        path = plane(res.y)
+        ax_path.plot(path[:, 0], path[:, 1], color=color, lw=1.5,
+                     label=f"{label}: max {res.max_path_deviation * 1e3:.3g} mm")
+        ax_dist.plot(res.t, np.asarray(res.path_deviation) * 1e3, color=color, label=label)
+        ax_dir.plot(res.t[:-1], res.direction_deviation_deg, color=color, lw=1.0,
+                    label=f"{label}: max {res.max_direction_deviation_deg:.3g}°")
+    ax_path.plot(ref[0, 0], ref[0, 1], "ko", ms=4, label="start")
+    ax_path.set_aspect("equal", adjustable="datalim")
+    ax_path.set_xlabel("y₁ [m]")
+    ax_path.set_ylabel("y₂ [m]")
+    ax_path.set_title("output paths")
+    ax_dist.set_ylabel("distance to path [mm]")
+    ax_dir.set_ylabel("direction deviation [deg]")
+    ax_dir.set_xlabel("t [s]")
+    for ax in (ax_path, ax_dist, ax_dir):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{result.allocator} on {result.dynamics} dynamics, K = {result.controller}"
+                 + (f", model error {result.model_error}" if result.model_error else ""))
+    return fig
