@@ -414,6 +414,35 @@ def test_server_binds_loopback_only(server):
         assert _listening_addresses(port) == {"0100007F"}, port  # 127.0.0.1 only
 
 
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux /proc")
+def test_server_exits_when_its_parent_dies_without_stopping_it():
+    import os
+    import subprocess
+    import sys
+    import time
+
+    script = ("import os\nfrom overact_pin.viewer import MeshcatServer\n"
+              "server = MeshcatServer()\nprint(server.pid, flush=True)\n"
+              "os._exit(0)  # no finaliser, no atexit: the server is left running\n")
+    pid = int(subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                             check=True, timeout=60).stdout)
+    def running() -> bool:  # exists and is not a zombie (PID 1 may be slow to reap it)
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text()
+        except OSError:
+            return False
+        return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+    assert running()  # orphaned, still running
+    deadline = time.monotonic() + 10
+    while running() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    alive = running()
+    if alive:
+        os.kill(pid, 9)
+    assert not alive
+
+
 def test_server_port_in_use_is_a_clear_error():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

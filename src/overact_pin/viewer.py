@@ -299,7 +299,7 @@ def _straight_reference(robot: Robot, trace: FloatArray, d: FloatArray) -> Float
 # ---------------------------------------------------------------------- the server
 _SERVER_SCRIPT = r"""
 import os, sys
-import tornado.web
+import tornado.ioloop, tornado.web
 from meshcat.servers import zmqserver as zs
 
 class LoopbackApp(tornado.web.Application):
@@ -314,11 +314,17 @@ class LoopbackBridge(zs.ZMQWebSocketBridge):
             (r"/", zs.WebSocketHandler, {"bridge": self}),
         ])
 
+def orphaned():  # the process that started this server died without stopping it: exit
+    if os.getppid() != parent:
+        os._exit(0)
+
 port = int(sys.argv[1]) if sys.argv[1] else None
+parent = int(sys.argv[2])
 bridge = LoopbackBridge(host="127.0.0.1", port=port)
 print("zmq_url=" + bridge.zmq_url)
 print("web_url=" + bridge.web_url, flush=True)
 sys.stdout = open(os.devnull, "w")
+tornado.ioloop.PeriodicCallback(orphaned, 1000).start()
 bridge.run()
 """
 
@@ -327,7 +333,8 @@ class MeshcatServer:
     """A Meshcat server subprocess bound to 127.0.0.1 (web page and ZeroMQ socket).
 
     meshcat's own ``start_zmq_server_as_subprocess`` serves the page on every network
-    interface; this one binds both sockets to the loopback interface. The page and its
+    interface; this one binds both sockets to the loopback interface, and exits by itself if
+    the process that started it dies without stopping it. The page and its
     JavaScript come from the installed ``meshcat`` package (no internet access).
 
     Parameters
@@ -359,7 +366,8 @@ class MeshcatServer:
         self._stderr = tempfile.TemporaryFile()
         try:
             self.process = subprocess.Popen(
-                [sys.executable, "-u", "-c", _SERVER_SCRIPT, "" if port is None else str(port)],
+                [sys.executable, "-u", "-c", _SERVER_SCRIPT, "" if port is None else str(port),
+                 str(os.getpid())],
                 stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=self._stderr,
                 start_new_session=True)
         except OSError as e:
