@@ -1,0 +1,157 @@
+"""``overact-pin tune``: tune the EKF allocator with NSGA-II on the manoeuvre suite (paper §3).
+
+Reads an optional ``tuning.toml`` (:class:`~overact_pin.config.TuningConfig`: tables
+``[robot]``, ``[suite]``, ``[search]``, ``[ga]``; a typo in a key is an error naming the valid
+keys); command-line options override it. Writes into ``--out``:
+
+- ``tuning.json`` + ``tuning.npz``: the :class:`~overact_pin.tuning.TuningResult` (every
+  individual, the Pareto front, the chosen design point);
+- ``pareto.png``: paper Fig 5 (all individuals, the front, the chosen point);
+- ``open_loop.json`` + ``.npz`` and ``chosen_directions.png``: the open loop of the chosen
+  point (paper Fig 6), which ``overact-pin identify OUT`` reads;
+- ``tuning.toml``: the effective configuration (with the overrides), so the folder describes
+  its run;
+- ``checkpoint.pkl``: the state after the last generation (``--resume`` continues from it).
+
+Example
+-------
+``overact-pin tune --config tuning.toml --out runs/tune --workers 2``
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from typing import Any
+
+#: File names written by the command.
+RESULT = "tuning"
+PARETO_FIG = "pareto.png"
+DIRECTIONS_FIG = "chosen_directions.png"
+OPEN_LOOP = "open_loop"
+CONFIG_COPY = "tuning.toml"
+CHECKPOINT = "checkpoint.pkl"
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add the ``tune`` sub-command."""
+    p = sub.add_parser(
+        "tune",
+        help="tune the EKF allocator's covariances with NSGA-II (paper Fig 4-6)",
+        description="Tune the EKF allocator's Qd and Rd diagonals with NSGA-II on the open-loop "
+                    "manoeuvre suite (max deviation, mean time to saturation); write "
+                    "tuning.json, pareto.png and chosen_directions.png.",
+    )
+    p.add_argument("--config", default=None, help="tuning.toml (default: every default)")
+    p.add_argument("--out", default="tuning_run", help="output folder (default: tuning_run)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes per generation (default: [ga] workers, 1)")
+    p.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="evaluate on a dask.distributed scheduler at ADDRESS instead")
+    p.add_argument("--resume", action="store_true",
+                   help="continue an interrupted run from OUT/checkpoint.pkl")
+    p.add_argument("--generations", type=int, default=None, help="NSGA-II generations")
+    p.add_argument("--population", type=int, default=None, help="individuals per generation")
+    p.add_argument("--seed", type=int, default=None, help="seed of the genetic algorithm")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g = p.add_argument_group("robot (overrides the config's [robot])")
+    g.add_argument("--urdf", help="URDF file")
+    g.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
+    g.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
+    g.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
+    p.set_defaults(func=run)
+
+
+def effective_config(args: argparse.Namespace) -> Any:
+    """Return the :class:`~overact_pin.config.TuningConfig` of the file with the CLI overrides."""
+    from ..config import load_tuning_config
+    from ..robot_spec import RobotSpec
+
+    cfg = load_tuning_config(args.config)
+    ga = cfg.ga
+    overrides = {"generations": args.generations, "population": args.population,
+                 "seed": args.seed, "workers": args.workers, "dask": args.dask}
+    ga = dataclasses.replace(ga, **{k: v for k, v in overrides.items() if v is not None})
+    robot = cfg.robot
+    if any(o is not None for o in (args.urdf, args.example_robot, args.ee_frame, args.output)):
+        robot = RobotSpec.from_cli(args.urdf, args.example_robot, args.ee_frame, args.output)
+    return dataclasses.replace(cfg, ga=ga, robot=robot)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Tune, print the summary, write the result, the figures and the effective config."""
+    from .._io import atomic_write_text, ensure_dir
+    from ..allocators import EKFParams
+    from ..config import dump_toml
+    from ..open_loop import evaluate_open_loop
+    from ..plots import save_figure
+    from ..tuning import SearchSpace, tune_allocator
+
+    cfg = effective_config(args)
+    out = ensure_dir(args.out)
+    robot = cfg.robot.build()
+    suite = cfg.suite.build(robot, cfg.robot.initial_configuration(robot))
+    space = SearchSpace.default(robot, form=cfg.search.form, decades=cfg.search.decades,
+                                bounds=cfg.search.bounds)
+    atomic_write_text(out / CONFIG_COPY, dump_toml(cfg))
+    print(f"tuning the EKF allocator on {robot.name} (n = {robot.n}, m = {robot.m}): "
+          f"{cfg.ga.generations} generations × {cfg.ga.population} individuals × "
+          f"{suite.n_directions} directions, {space.size} genes ({space.form}), "
+          + (f"dask at {cfg.ga.dask}" if cfg.ga.dask else f"{cfg.ga.workers} worker(s)"))
+    bar = _ProgressBar(cfg.ga.generations, enabled=not args.no_progress)
+    try:
+        result = tune_allocator(
+            robot, suite, space, generations=cfg.ga.generations, population=cfg.ga.population,
+            rng=cfg.ga.seed, workers=cfg.ga.workers, dask=cfg.ga.dask,
+            checkpoint=out / CHECKPOINT, resume=args.resume, progress=bar,
+        )
+    finally:
+        bar.close()
+    json_path = result.save(out / RESULT)
+    save_figure(result.plot(), out / PARETO_FIG)
+    untuned = evaluate_open_loop(robot, EKFParams(), suite)
+    lines = [f"evaluated {len(result.individuals)} individuals, "
+             f"{int(result.individuals.feasible.sum())} feasible, Pareto front of "
+             f"{len(result.front_index)}",
+             f"untuned default (spec §2): max deviation {untuned.max_deviation_deg:.3f} deg, "
+             f"mean time to saturation {untuned.mean_time_to_saturation:.3f} s"]
+    written = [str(json_path), str(out / PARETO_FIG)]
+    if result.chosen_index >= 0:
+        chosen = evaluate_open_loop(robot, result.chosen, suite)
+        chosen.save(out / OPEN_LOOP)
+        save_figure(chosen.plot(), out / DIRECTIONS_FIG)
+        written += [str(out / (OPEN_LOOP + ".json")), str(out / DIRECTIONS_FIG)]
+        lines.append(f"chosen design point: max deviation {chosen.max_deviation_deg:.3f} deg, "
+                     f"mean time to saturation {chosen.mean_time_to_saturation:.3f} s, "
+                     f"feasible {chosen.feasible}")
+        lines.append("  qd = " + ", ".join(f"{v:.4g}" for v in result.chosen.qd or ()))
+        lines.append("  rd = " + ", ".join(f"{v:.4g}" for v in result.chosen.rd or ()))
+    else:
+        lines.append("no feasible individual: no design point chosen (widen the search space)")
+    print("\n".join(lines))
+    print(f"wrote {', '.join(written)}, {out / CONFIG_COPY}")
+    return 0
+
+
+class _ProgressBar:
+    """tqdm bar fed by the tuner's ``progress(generation, generations, info)`` callback."""
+
+    def __init__(self, total: int, *, enabled: bool) -> None:
+        self._bar: Any = None
+        if enabled:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, unit="gen", desc="NSGA-II", dynamic_ncols=True)
+
+    def __call__(self, generation: int, generations: int, info: dict[str, Any]) -> None:
+        if self._bar is None:
+            return
+        self._bar.n = generation
+        self._bar.set_postfix(best_dev=f"{info['best_deviation_deg']:.3g}°",
+                              feasible=f"{info['feasible']}/{info['evaluated']}",
+                              front=info["front_size"], refresh=False)
+        self._bar.refresh()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
