@@ -53,6 +53,117 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) ->
 # --- Stage 2: allocators / kinematic simulation -----------------------------------------------
 
 # --- Stage 3: open loop and tuning (paper Fig 5, 6) -------------------------------------------
+def _open_loop_direction_axis(directions: Any) -> tuple[Any, str]:
+    """Abscissa of per-direction plots: θ [deg] in the plane, else the direction index."""
+    import numpy as np
+
+    d = np.asarray(directions)
+    if d.shape[1] == 2:
+        return np.degrees(np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * np.pi)), "direction θ [deg]"
+    return np.arange(d.shape[0]), "direction index"
+
+
+def plot_open_loop(result: Any, fig: Figure | None = None) -> Figure:
+    """Paper Fig 6: deviation and time to saturation per direction, and the end-effector paths.
+
+    ``result`` is an :class:`~overact_pin.open_loop.OpenLoopResult`. Left: the largest
+    instantaneous deviation [deg] per direction (top) and the time to saturation [s] (bottom;
+    red crosses at the penalty time where the saturation is not reached). Right: the paths of
+    the end effector in the first two output coordinates with the saturation circle, the
+    worst-deviation manoeuvre in red.
+    """
+    import numpy as np
+
+    if fig is None:
+        fig = _pyplot().figure(figsize=(11, 5.5), layout="constrained")
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.3, 1.0))
+    ax_dev = fig.add_subplot(grid[0, 0])
+    ax_time = fig.add_subplot(grid[1, 0], sharex=ax_dev)
+    ax_path = fig.add_subplot(grid[:, 1])
+    x, xlabel = _open_loop_direction_axis(result.directions)
+    worst = result.worst_direction
+    ax_dev.plot(x, result.deviation_deg, "o-", ms=3)
+    ax_dev.plot([x[worst]], [result.deviation_deg[worst]], "r*", ms=12,
+                label=f"max {result.max_deviation_deg:.3g}°")
+    ax_dev.set_ylabel("max deviation [deg]")
+    ax_dev.legend(fontsize=8)
+    ax_dev.grid(True, alpha=0.3)
+    reached = np.asarray(result.reached, dtype=bool)
+    ax_time.plot(x, result.time_to_saturation, "o-", ms=3, color="C2",
+                 label=f"mean {result.mean_time_to_saturation:.3g} s")
+    if not reached.all():
+        ax_time.plot(x[~reached], result.time_to_saturation[~reached], "rx", ms=8,
+                     label=f"not reached: penalty {result.suite.penalty_time:g} s")
+    ax_time.set_xlabel(xlabel)
+    ax_time.set_ylabel("time to saturation [s]")
+    ax_time.legend(fontsize=8)
+    ax_time.grid(True, alpha=0.3)
+    base = np.asarray(result.base_output, dtype=float)
+    for i in range(result.y.shape[0]):
+        k = int(result.n_steps[i]) + 1
+        path = result.y[i, :k]
+        if path.shape[1] == 1:
+            path = np.column_stack([path[:, 0], np.zeros(k)])
+        ax_path.plot(path[:, 0], path[:, 1], color="r" if i == worst else "C0",
+                     lw=1.6 if i == worst else 0.8, zorder=3 if i == worst else 2)
+    if result.y.shape[2] >= 2:
+        phi = np.linspace(0.0, 2 * np.pi, 200)
+        r = result.saturation_radius
+        ax_path.plot(base[0] + r * np.cos(phi), base[1] + r * np.sin(phi), "k--", lw=0.8,
+                     label=f"saturation |y − y_base| = {r:.3g} m")
+        ax_path.set_aspect("equal", adjustable="datalim")
+    ax_path.plot(result.y[:, 0, 0], result.y[:, 0, 1] if result.y.shape[2] > 1 else 0.0,
+                 "ko", ms=4, label="start")
+    ax_path.set_xlabel("y₁ [m]")
+    ax_path.set_ylabel("y₂ [m]")
+    ax_path.legend(fontsize=8, loc="upper right")
+    ax_path.grid(True, alpha=0.3)
+    fig.suptitle(f"Open loop, {result.allocator} on {result.robot} "
+                 f"(V = {result.suite.speed:g} m/s, N = {len(x)} directions)")
+    return fig
+
+
+def plot_pareto(result: Any, fig: Figure | None = None) -> Figure:
+    """Paper Fig 5: every evaluated individual, the Pareto front and the chosen design point.
+
+    ``result`` is a :class:`~overact_pin.tuning.TuningResult`. Feasible individuals are
+    coloured by generation, infeasible ones are grey crosses; deviation on a log axis.
+    """
+    import numpy as np
+
+    if fig is None:
+        fig, ax = new_figure(figsize=(7, 5))
+    else:
+        ax = fig.subplots()
+    ind = result.individuals
+    ok = np.asarray(ind.feasible, dtype=bool)
+    crit = np.asarray(ind.criteria)
+    if (~ok).any():
+        ax.plot(crit[~ok, 0], crit[~ok, 1], "x", color="0.6", ms=5,
+                label=f"infeasible ({int((~ok).sum())})")
+    if ok.any():
+        sc = ax.scatter(crit[ok, 0], crit[ok, 1], c=ind.generation[ok], cmap="viridis", s=14,
+                        label=f"feasible ({int(ok.sum())})")
+        fig.colorbar(sc, ax=ax, label="generation")
+    front = crit[np.asarray(result.front_index, dtype=int)]
+    if len(front):
+        ax.step(front[:, 0], front[:, 1], "r-", where="post", lw=1.2,
+                label=f"Pareto front ({len(front)})")
+        ax.plot(front[:, 0], front[:, 1], "ro", ms=4, mfc="none")
+    if result.chosen_index >= 0:
+        c = crit[result.chosen_index]
+        ax.plot([c[0]], [c[1]], "*", color="gold", mec="k", ms=16,
+                label=f"chosen: {c[0]:.3g}°, {c[1]:.3g} s")
+    ax.set_xscale("log")
+    ax.set_xlabel("max deviation [deg]")
+    ax.set_ylabel("mean time to saturation [s]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"NSGA-II on {result.robot}: {result.generations} generations × "
+                 f"{result.population} individuals")
+    return fig
+
+
 
 # --- Stage 4: identification and H-infinity (paper Fig 8, 9, 11) ------------------------------
 def _identification_direction_axis(directions: Any) -> tuple[Any, str]:
