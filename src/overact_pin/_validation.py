@@ -40,7 +40,8 @@ def as_array(
     if finite and not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))
         raise InvalidInput(
-            f"{name} contains non-finite values (NaN or inf) at index {tuple(bad[0])}: {arr!r}",
+            f"{name} contains non-finite values (NaN or inf) at index "
+            f"{tuple(int(i) for i in bad[0])}: {arr!r}",
             name=name,
             value=arr,
         )
