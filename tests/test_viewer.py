@@ -506,6 +506,30 @@ def test_show_rejects_conflicting_server_options(robot, server):
         show(robot, res, zmq_url=server.zmq_url, port=7000)
 
 
+def test_open_in_browser(robot, server, monkeypatch):
+    import webbrowser
+
+    opened = []
+    monkeypatch.setattr(webbrowser, "open", lambda url, new=0: opened.append(url) or True)
+    monkeypatch.setattr("sys.platform", "linux")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    with show(robot, kinematic_result(robot), zmq_url=server.zmq_url, open=True) as handle:
+        assert not handle.opened and opened == []  # no display: no (console) browser
+    monkeypatch.setenv("DISPLAY", ":0")
+    with show(robot, kinematic_result(robot), zmq_url=server.zmq_url, open=True) as handle:
+        assert handle.opened and opened == [handle.url]
+
+
+def test_cli_view_says_when_no_browser_was_opened(robot, tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    open_loop_result(robot, 3).save(tmp_path / "open_loop")
+    assert main(["view", str(tmp_path), "--no-wait"]) == 0
+    assert "no web browser could be opened here" in capsys.readouterr().err
+
+
 def test_viewer_before_load_is_a_clear_error(server):
     with Viewer.connect(server.zmq_url) as handle:
         with pytest.raises(InvalidInput, match="nothing is shown yet"):

@@ -491,6 +491,9 @@ class Viewer:
         The robot shown (``None`` before :meth:`load`).
     skeleton
         Whether the simplified drawing is shown (missing geometry).
+    opened
+        Whether :func:`show` started a web browser on :attr:`url` (see
+        :func:`open_in_browser`).
 
     Example
     -------
@@ -515,6 +518,7 @@ class Viewer:
         self.pinocchio_visualizer: Any = None
         self.playback: Playback | None = None
         self.skeleton = False
+        self.opened = False
         self.robot: Robot | None = None
         self._animation: Any = None
 
@@ -933,7 +937,8 @@ def show(
         Draw into this :class:`Viewer` (its scene is replaced; it is returned) or this
         ``meshcat.Visualizer`` instead of starting a server.
     open
-        Open the page in the default web browser.
+        Open the page in the default web browser, where there is a display
+        (:func:`open_in_browser`; ``handle.opened`` says whether it was).
     zmq_url
         Use the running Meshcat server at this ZeroMQ address (e.g. ``meshcat-server``'s).
     port
@@ -993,8 +998,24 @@ def show(
             handle.close()
         raise
     if open:
-        webbrowser.open(handle.url, new=2)
+        handle.opened = open_in_browser(handle.url)
     return handle
+
+
+def open_in_browser(url: str) -> bool:
+    """Open ``url`` in the desktop's web browser; return whether one was started.
+
+    Without a display (Linux with neither ``DISPLAY`` nor ``WAYLAND_DISPLAY``, e.g. over SSH)
+    nothing is started: Python's :mod:`webbrowser` would fall back to a console browser that
+    takes over the terminal.
+    """
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        return False
+    try:
+        return bool(webbrowser.open(url, new=2))
+    except webbrowser.Error:
+        return False
 
 
 # ---------------------------------------------------------------------- saved runs
@@ -1119,5 +1140,6 @@ __all__ = [
     "find_results",
     "load_result",
     "load_run",
+    "open_in_browser",
     "show",
 ]

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import urllib.parse
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +69,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         what = f"{name}" + ("" if args.direction is None else f", direction {args.direction}")
         print(f"viewer ({what}): {handle.url}", flush=True)
+        if not args.no_open and not handle.opened:
+            port = urllib.parse.urlsplit(handle.url).port
+            print("no web browser could be opened here: open the URL above in one (from another "
+                  f"machine, forward the port first: ssh -L {port}:127.0.0.1:{port} HOST)",
+                  file=sys.stderr)
         if args.no_wait:
             return 0
         print("serving on 127.0.0.1; press Ctrl-C to stop", file=sys.stderr, flush=True)
