@@ -311,8 +311,10 @@ def test_result_shapes_save_load_and_plot(robot: Robot, worst, tmp_path) -> None
     assert closed.ydot_d.shape == (K, 2) and closed.qdot_d.shape == closed.tau.shape == (K, 3)
     assert closed.direction_deviation_deg.shape == (K,)
     np.testing.assert_array_equal(closed.error, closed.y_d - closed.y)
-    for res in (closed, simulate_closed_loop(robot, "pinv", None, Ramp.from_angle(0.0), 0.05,
-                                              dynamics="kinematic")):
+    kinematic = simulate_closed_loop(robot, "pinv", None, Ramp.from_angle(0.0), 0.05,
+                                     dynamics="kinematic",
+                                     noise=MeasurementNoise(q_std=(0.0, 0.0, 1e-3)), rng=1)
+    for res in (closed, kinematic):
         path = res.save(tmp_path / res.dynamics)
         back = ClosedLoopResult.load(path)
         for name in ("t", "q", "qdot", "y", "y_d", "ydot_d", "qdot_d", "tau", "path_deviation"):

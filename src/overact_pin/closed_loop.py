@@ -93,8 +93,9 @@ DISCRETIZATIONS: tuple[str, ...] = ("tustin", "zoh", "foh", "euler", "backward_d
 #: Low-level joint-rate gain [rad/s] (spec §1 [resolved]: the paper gives none).
 DEFAULT_KW = 100.0
 #: Integration tolerances of ``dynamics="rigid"`` (state q [rad], q̇ [rad/s]). On the paper's
-#: planar arm (EKF, 3 s ramp) they keep the output within 4e-8 m of a DOP853 run at rtol 1e-12,
-#: with 8 right-hand-side evaluations per sample (one accepted step of Ts per interval).
+#: planar arm (EKF, 3 s ramp along its worst direction, exact or 20 % model error) they keep the
+#: output within 3e-7 m of a DOP853 run at rtol 1e-12, with 7 right-hand-side evaluations per
+#: sample (one accepted step of Ts) once the allocator's transient has passed, 19 during it.
 DEFAULT_RTOL = 1e-4
 DEFAULT_ATOL = 1e-7
 
@@ -302,22 +303,21 @@ class _RigidBody:
         self._inverse = None if model is None else model.inverse_dynamics
         self._zero = np.zeros(robot.n)
         self.qdot_d = np.zeros(robot.n)
-        self.noise_q: FloatArray | None = None
-        self.noise_v: FloatArray | None = None
+        self.noise: tuple[FloatArray, FloatArray] | None = None  # held (n_q, n_q̇)
 
     def torque(self, q: FloatArray, v: FloatArray) -> FloatArray:
         """Low-level torque τ = k_w M̂(q_m)(q̇_d − q̇_m) + Ĉ(q_m, q̇_m) (n,) [N m]."""
         if self._inverse is None:
             return self._zero
-        if self.noise_q is not None:
-            q = q + self.noise_q
-            v = v + self.noise_v
+        if self.noise is not None:
+            q = q + self.noise[0]
+            v = v + self.noise[1]
         return self._inverse(q, v, self.kw * (self.qdot_d - v))
 
     def __call__(self, t: float, x: FloatArray) -> FloatArray:
         n = self.n
         q, v = x[:n], x[n:]
-        if self._inverse is None or self.noise_q is not None:
+        if self._inverse is None or self.noise is not None:
             tau = self.torque(q, v)
         else:  # the hot path, inlined
             tau = self._inverse(q, v, self.kw * (self.qdot_d - v))
@@ -453,7 +453,8 @@ def _outer_loop(controller: Any, ts: float, m: int, method: str) -> tuple[_Outer
     D = D.reshape(ss.noutputs, ss.ninputs)
     if ss.ninputs == ss.noutputs == 1 and m > 1:
         eye = np.eye(m)
-        A, B, C, D = np.kron(eye, A), np.kron(eye, B), np.kron(eye, C), D[0, 0] * eye
+        A, B, C = (np.asarray(np.kron(eye, M), dtype=np.float64) for M in (A, B, C))
+        D = D[0, 0] * eye
     elif (ss.noutputs, ss.ninputs) != (m, m):
         raise InvalidInput(
             f"controller is {ss.noutputs}x{ss.ninputs}, expected SISO (applied per axis) or "
@@ -528,7 +529,7 @@ def _allocator(allocator: Any, robot: Robot) -> Allocator:
             f"allocator is for n = {a_n}, m = {a_m}, the robot has n = {robot.n}, m = {robot.m}",
             name="allocator", value=(a_n, a_m),
         )
-    return allocator  # type: ignore[no-any-return]
+    return allocator
 
 
 def _default_q0(robot: Robot) -> FloatArray:
@@ -595,7 +596,7 @@ def simulate_closed_loop(
         The first step tried is the whole interval.
     rtol, atol
         Integration tolerances (state: q [rad] and q̇ [rad/s]); the defaults keep the output
-        within ~1e-7 m of a tight reference on the planar arm.
+        within ~3e-7 m of a tight reference on the planar arm.
     noise
         Measurement noise: :class:`MeasurementNoise` or ``(q_std, qdot_std)``; ``None`` = none.
     delay
@@ -674,7 +675,7 @@ def simulate_closed_loop(
     q_init = _default_q0(robot) if q0 is None else as_array(q0, "q0", (n,))
 
     K = max(1, math.ceil(duration / ts - 1e-9))
-    t = np.arange(K + 1) * ts
+    t: FloatArray = np.arange(K + 1, dtype=np.float64) * ts
     ref = as_reference(reference)
     ref_m = getattr(ref, "m", m)
     if ref_m != m:
@@ -735,7 +736,7 @@ def simulate_closed_loop(
         if plant is not None:
             plant.qdot_d = qd
             if noise_model is not None:
-                plant.noise_q, plant.noise_v = noise_q[k], noise_v[k]
+                plant.noise = (noise_q[k], noise_v[k])
             TAU[k] = plant.torque(q, v)
             x, calls = _integrate(plant, np.concatenate((q, v)), t[k], t[k + 1], integrator,
                                   rtol, atol)
