@@ -75,7 +75,8 @@ from scipy.integrate import RK45, solve_ivp
 from ._io import load_dataclass, save_dataclass
 from ._validation import FloatArray, as_array, positive
 from .exceptions import InvalidInput, OveractError, SolverError, UnknownName
-from .references import MIN_STEP, Reference, as_reference
+from .open_loop import MOTION_THRESHOLD
+from .references import Reference, as_reference
 from .robot import Robot
 
 if TYPE_CHECKING:
@@ -773,10 +774,11 @@ def simulate_closed_loop(
 def _direction_deviation(dY: FloatArray, D: FloatArray) -> FloatArray:
     """Angle [deg] between each output step ``dY`` (K, m) and the unit directions ``D`` (K, m).
 
-    NaN where the step is shorter than 1e-9 m or the direction is undefined.
+    NaN where the step is not longer than Stage 3's motion threshold (1e-9 m, spec §3) or the
+    direction is undefined.
     """
     norm = np.linalg.norm(dY, axis=1)
-    ok = (norm > MIN_STEP) & np.all(np.isfinite(D), axis=1)
+    ok = (norm > MOTION_THRESHOLD) & np.all(np.isfinite(D), axis=1)
     cos = np.einsum("km,km->k", dY, np.where(np.isfinite(D), D, 0.0)) / np.where(ok, norm, 1.0)
     return np.where(ok, np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))), np.nan)
 

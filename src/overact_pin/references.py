@@ -46,8 +46,8 @@ from numpy.typing import ArrayLike
 from ._validation import FloatArray, as_array, positive
 from .exceptions import InvalidInput
 
-#: Motions shorter than this [m] have no direction (spec §3 uses the same threshold on |Δy_k|).
-MIN_STEP = 1e-9
+#: A reference rate below this [m/s] gives the path no direction at that time.
+_MIN_RATE = 1e-9
 
 
 class Reference(abc.ABC):
@@ -123,7 +123,7 @@ class Reference(abc.ABC):
 def _unit_rows(V: FloatArray) -> FloatArray:
     norm = np.linalg.norm(V, axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(norm > MIN_STEP, V / norm, np.nan)
+        return np.where(norm > _MIN_RATE, V / norm, np.nan)
 
 
 def polyline_distance(Y: FloatArray, P: FloatArray) -> FloatArray:
@@ -401,5 +401,4 @@ def as_reference(reference: Reference | Callable[[float], Any]) -> Reference:
     return _Function(reference)
 
 
-__all__ = ["MIN_STEP", "Ramp", "Reference", "Step", "Trajectory", "as_reference",
-           "polyline_distance"]
+__all__ = ["Ramp", "Reference", "Step", "Trajectory", "as_reference", "polyline_distance"]
