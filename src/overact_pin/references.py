@@ -169,8 +169,49 @@ def _unanchored(ref: Reference) -> InvalidInput:
     )
 
 
+class _StraightPath(Reference):
+    """A reference moving along the straight line through ``origin`` along :meth:`_unit`.
+
+    Subclasses (:class:`Ramp`, :class:`Step`) are frozen dataclasses with an ``origin`` field
+    (``None`` until anchored) and an ``m`` property.
+    """
+
+    origin: tuple[float, ...] | None
+
+    @property
+    @abc.abstractmethod
+    def m(self) -> int:
+        """Output dimension."""
+
+    @abc.abstractmethod
+    def _unit(self) -> FloatArray:
+        """Return the unit direction (m,) of the line."""
+
+    def _start(self) -> FloatArray:
+        if self.origin is None:
+            raise _unanchored(self)
+        return np.asarray(self.origin, dtype=np.float64)
+
+    def anchored(self, y0: ArrayLike) -> Reference:
+        """Return this reference starting from ``y0`` (m,) if it has no origin yet."""
+        if self.origin is not None:
+            return self
+        return dataclasses.replace(self, origin=_origin(y0, "y0", self.m))  # type: ignore[type-var]
+
+    def path_distance(self, y: ArrayLike, t: ArrayLike | None = None) -> FloatArray:
+        """Perpendicular distance [m] from each ``y`` (N, m) to the line (N,)."""
+        start = self._start()
+        Y = as_array(y, "y", (None, self.m))
+        return _line_distance(Y, start, self._unit())
+
+    def path_direction(self, t: ArrayLike) -> FloatArray:
+        """Return the line's unit direction, repeated at the times ``t`` (N, m)."""
+        times = as_array(t, "t", (None,))
+        return np.tile(self._unit(), (times.size, 1))
+
+
 @dataclasses.dataclass(frozen=True)
-class Ramp(Reference):
+class Ramp(_StraightPath):
     """A ramp along a direction: ``y_d(t) = origin + slope·d·max(t − t_start, 0)``.
 
     The paper's closed-loop test (paper §5, Fig 12): slope 1 m/s along the direction of maximal
@@ -221,37 +262,21 @@ class Ramp(Reference):
         """Output dimension."""
         return len(self.direction)
 
-    def anchored(self, y0: ArrayLike) -> Ramp:
-        """Return this ramp starting from ``y0`` (m,) if it has no origin yet."""
-        if self.origin is not None:
-            return self
-        return dataclasses.replace(self, origin=_origin(y0, "y0", self.m))
+    def _unit(self) -> FloatArray:
+        return np.asarray(self.direction)
 
     def __call__(self, t: float) -> tuple[FloatArray, FloatArray]:
         """``y_d`` (m,) [m] and ``ẏ_d`` (m,) [m/s] at time ``t`` [s]."""
-        if self.origin is None:
-            raise _unanchored(self)
-        d = np.asarray(self.direction)
+        start = self._start()
         tau = t - self.t_start
         if tau < 0.0:
-            return np.asarray(self.origin, dtype=np.float64), np.zeros(self.m)
-        return np.asarray(self.origin) + self.slope * tau * d, self.slope * d
-
-    def path_distance(self, y: ArrayLike, t: ArrayLike | None = None) -> FloatArray:
-        """Perpendicular distance [m] from each ``y`` (N, m) to the ramp's line (N,)."""
-        if self.origin is None:
-            raise _unanchored(self)
-        Y = as_array(y, "y", (None, self.m))
-        return _line_distance(Y, np.asarray(self.origin), np.asarray(self.direction))
-
-    def path_direction(self, t: ArrayLike) -> FloatArray:
-        """Return the ramp's unit direction, repeated at the times ``t`` (N, m)."""
-        times = as_array(t, "t", (None,))
-        return np.tile(np.asarray(self.direction), (times.size, 1))
+            return start, np.zeros(self.m)
+        d = self._unit()
+        return start + self.slope * tau * d, self.slope * d
 
 
 @dataclasses.dataclass(frozen=True)
-class Step(Reference):
+class Step(_StraightPath):
     """A position step: ``y_d(t) = origin + amplitude`` for ``t ≥ t_step``, ``origin`` before.
 
     The rate ``ẏ_d`` is zero (the step's derivative is an impulse: no feed-forward).
@@ -289,36 +314,16 @@ class Step(Reference):
         """Output dimension."""
         return len(self.amplitude)
 
-    def anchored(self, y0: ArrayLike) -> Step:
-        """Return this step starting from ``y0`` (m,) if it has no origin yet."""
-        if self.origin is not None:
-            return self
-        return dataclasses.replace(self, origin=_origin(y0, "y0", self.m))
-
-    def __call__(self, t: float) -> tuple[FloatArray, FloatArray]:
-        """``y_d`` (m,) [m] and ``ẏ_d = 0`` (m,) at time ``t`` [s]."""
-        if self.origin is None:
-            raise _unanchored(self)
-        y = np.asarray(self.origin, dtype=np.float64)
-        if t >= self.t_step:
-            y = y + np.asarray(self.amplitude)
-        return y, np.zeros(self.m)
-
     def _unit(self) -> FloatArray:
         a = np.asarray(self.amplitude)
         return a / np.linalg.norm(a)
 
-    def path_distance(self, y: ArrayLike, t: ArrayLike | None = None) -> FloatArray:
-        """Perpendicular distance [m] from each ``y`` (N, m) to the line origin → target (N,)."""
-        if self.origin is None:
-            raise _unanchored(self)
-        Y = as_array(y, "y", (None, self.m))
-        return _line_distance(Y, np.asarray(self.origin), self._unit())
-
-    def path_direction(self, t: ArrayLike) -> FloatArray:
-        """Return the step's unit direction, repeated at the times ``t`` (N, m)."""
-        times = as_array(t, "t", (None,))
-        return np.tile(self._unit(), (times.size, 1))
+    def __call__(self, t: float) -> tuple[FloatArray, FloatArray]:
+        """``y_d`` (m,) [m] and ``ẏ_d = 0`` (m,) at time ``t`` [s]."""
+        y = self._start()
+        if t >= self.t_step:
+            y = y + np.asarray(self.amplitude)
+        return y, np.zeros(self.m)
 
 
 @dataclasses.dataclass(frozen=True)
