@@ -57,6 +57,7 @@ Example
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 import warnings
@@ -101,11 +102,11 @@ _UNSTABLE = 1e15
 # optimiser within +-4 decades (8 decades down for ki).
 _START_DECADES = 2.0
 _BOUND_DECADES = 4.0
-# Peak refinement: local maxima refined per response, section-search levels and points per
-# level (the bracket shrinks 8x per level).
-_REFINE_LEVELS = 2
-_REFINE_POINTS = 17
+# Peak refinement (_Family._refine): peaks refined per response, block size of the peak search
+# [grid points], samples of each peak's bracket (spacing 1/16 of the grid's).
+_REFINE_POINTS = 33
 _REFINE_PEAKS = 3
+_REFINE_BLOCK = 40
 # Rounds of "add violating models, back off, re-solve" before giving up.
 _MAX_ROUNDS = 5
 # Relative tolerances of slycot's ab13dd, tried in turn (see _hinf_norm).
@@ -233,7 +234,9 @@ class _Family:
 
     Ascending coefficient arrays of length L = q + 2 (q = len(dK)):
     E = s^2 dK; F_m = t2 s dK; A_m = (s + t2) (dK / s) P_des; for gains g,
-    N_tc = F_m + t1 g @ B (numerator of T_c) and chi = E + N_tc.
+    N_tc = F_m + t1 g @ B (numerator of T_c) and chi = E + N_tc. Magnitudes are evaluated as
+    |p(j w)|^2, a polynomial in w^2 (:func:`_abs2`), so each response on the grid costs one
+    matrix product (rows, L) @ (L, F) with the powers of w^2.
     """
 
     def __init__(self, structure: ControllerStructure, models: FloatArray, xi: float, wd: float,
@@ -253,15 +256,11 @@ class _Family:
         a = np.convolve(np.convolve(den[1:], pdes), [0.0, 1.0])  # s (dK / s) P_des, length L
         b = np.convolve(den[1:], pdes)  # (dK / s) P_des, length L - 1
         self.A = a[None, :] + t2[:, None] * np.concatenate([b, [0.0]])[None, :]  # (m, L)
-        # Real and imaginary parts of j^k (L,) and of (j omega)^k (L, F), k = 0..L-1.
-        k = np.arange(L)
-        self.jr = np.where(k % 2 == 0, (-1.0) ** (k // 2), 0.0)
-        self.ji = np.where(k % 2 == 1, (-1.0) ** ((k - 1) // 2), 0.0)
-        pw = omega[None, :] ** k[:, None]
-        self.Wr, self.Wi = self.jr[:, None] * pw, self.ji[:, None] * pw
-        self.E_r, self.E_i = self.E @ self.Wr, self.E @ self.Wi  # (F,)
-        self.A2 = (self.A @ self.Wr) ** 2 + (self.A @ self.Wi) ** 2  # (m, F)
+        self.W2 = omega[None, :] ** (2 * np.arange(L)[:, None])  # (L, F): w^(2m)
+        self.A2 = _abs2(self.A) @ self.W2  # (m, F): |A_m(j w)|^2
+        self.A2c = _abs2(self.A)  # (m, L)
         self.logw = np.log(omega)
+        self.t_refine = np.linspace(0.0, 1.0, _REFINE_POINTS)
 
     # coefficient arrays for a batch of gains (c, p)
     def _coefs(self, gains: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -282,15 +281,22 @@ class _Family:
     def magnitudes(self, gains: FloatArray) -> tuple[FloatArray, FloatArray]:
         """|S/S_des| and |T_c| on the frequency grid, each (c, m, F)."""
         with np.errstate(divide="ignore", invalid="ignore"):
-            p2, t2 = self._squared(self._coefs(gains)[0])
-        return np.sqrt(p2), np.sqrt(t2)
+            both = self._squared(*self._abs2_coefs(gains))
+        return np.sqrt(both[0]), np.sqrt(both[1])
 
-    def _squared(self, ntc: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """|S/S_des|^2 and |T_c|^2 on the grid from the T_c numerators (c, m, L)."""
-        ntc_r, ntc_i = ntc @ self.Wr, ntc @ self.Wi  # (c, m, F)
-        chi_r, chi_i = ntc_r + self.E_r, ntc_i + self.E_i
-        inv = 1.0 / (chi_r * chi_r + chi_i * chi_i)
-        return self.A2[None] * inv, (ntc_r * ntc_r + ntc_i * ntc_i) * inv
+    def _abs2_coefs(self, gains: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """|N_tc(j w)|^2 and |chi(j w)|^2 as polynomials in w^2, each (c, m, L)."""
+        ntc, chi = self._coefs(gains)
+        return _abs2(ntc), _abs2(chi)
+
+    def _squared(self, ntc2: FloatArray, chi2: FloatArray) -> FloatArray:
+        """|S/S_des|^2 and |T_c|^2 on the grid, stacked: (2, c, m, F)."""
+        out = np.empty((2, *chi2.shape[:-1], self.W2.shape[1]))
+        inv = 1.0 / (chi2 @ self.W2)
+        np.multiply(self.A2, inv, out=out[0])
+        np.matmul(ntc2, self.W2, out=out[1])
+        out[1] *= inv
+        return out
 
     def peaks(self, gains: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Sup over omega in [0, inf] of |S/S_des| and |T_c|, each (c, m).
@@ -302,79 +308,86 @@ class _Family:
             return self._peaks(gains)
 
     def _peaks(self, gains: FloatArray) -> tuple[FloatArray, FloatArray]:
-        ntc, chi = self._coefs(gains)
-        perf2, tc2 = self._squared(ntc)
-        shape = ntc.shape[:-1]
-        L = ntc.shape[-1]
-        nums = np.concatenate([np.broadcast_to(self.A, ntc.shape).reshape(-1, L),
-                               ntc.reshape(-1, L)])  # (2 N, L), N = c m
-        dens = np.concatenate([chi.reshape(-1, L)] * 2)
-        vals = np.concatenate([perf2.reshape(-1, perf2.shape[-1]), tc2.reshape(-1, tc2.shape[-1])])
-        ends = np.fmax((nums[:, 0] / dens[:, 0]) ** 2, (nums[:, -1] / dens[:, -1]) ** 2)
+        ntc2, chi2 = self._abs2_coefs(gains)
+        shape, L = ntc2.shape[:-1], ntc2.shape[-1]
+        vals = self._squared(ntc2, chi2).reshape(-1, self.W2.shape[1])  # (2 N, F), N = c m
+        nums = np.concatenate([np.broadcast_to(self.A2c, ntc2.shape).reshape(-1, L),
+                               ntc2.reshape(-1, L)])  # (2 N, L)
+        dens = np.concatenate([chi2.reshape(-1, L)] * 2)
+        ends = np.fmax(nums[:, 0] / dens[:, 0], nums[:, -1] / dens[:, -1])
         out = np.sqrt(np.fmax(self._refine(vals, nums, dens), ends))
         n = out.size // 2
         return out[:n].reshape(shape), out[n:].reshape(shape)
 
     def _refine(self, vals: FloatArray, nums: FloatArray, dens: FloatArray) -> FloatArray:
-        """Refine the grid maxima of rows of |num/den|^2 (R, F) in log omega; return (R,).
+        """Refine the grid maxima of rows num/den (R, F) in log omega; return (R,).
 
-        The ``_REFINE_PEAKS`` largest local maxima of each row are refined (one is not enough:
-        at a nonsmooth optimum two peaks are equal and the optimiser would otherwise hide the
-        true one between samples). Each bracket is the two grid neighbours of a maximum; each
-        level evaluates ``_REFINE_POINTS`` points of it at once and keeps the neighbours of the
-        best (the bracket shrinks by (P - 1) / 2 per level, the vectorised form of golden
-        section); a parabolic step through the last three points ends it.
+        ``nums`` and ``dens`` (R, L) are the squared magnitudes as polynomials in w^2. The grid
+        is cut into blocks of ``_REFINE_BLOCK`` points; the block maxima that are local maxima of
+        the row (not the edge of a monotone stretch) are the candidate peaks, and the
+        ``_REFINE_PEAKS`` highest of each row are refined. One is not enough: at a nonsmooth
+        optimum two peaks are equal (e.g. the DC plateau of S/S_des and a resonance), and the
+        optimiser would otherwise hide the true one between samples. Two peaks closer than a
+        block (0.15 decade by default) are not separated. The bracket of a peak, its two grid
+        neighbours, is sampled at ``_REFINE_POINTS`` points at once (a one-level, many-point
+        section search: the vectorised counterpart of golden section) and a parabolic step
+        through the best sample and its neighbours ends it; the result is the best value seen.
         """
         R, F = vals.shape
-        K = min(_REFINE_PEAKS, F)
-        local = np.empty(vals.shape, dtype=bool)
-        local[:, 1:-1] = (vals[:, 1:-1] >= vals[:, :-2]) & (vals[:, 1:-1] >= vals[:, 2:])
-        local[:, 0] = vals[:, 0] >= vals[:, 1]
-        local[:, -1] = vals[:, -1] >= vals[:, -2]
-        cand = np.where(local, vals, -np.inf)
-        r = np.arange(R)
-        ks = []
-        for _ in range(K):
-            ks.append(cand.argmax(axis=-1))
-            cand[r, ks[-1]] = -np.inf
-        k = np.stack(ks, axis=1).ravel()  # (R K,)
-        best = vals[np.repeat(r, K), k]
-        rows = np.arange(R * K)
+        bs = _REFINE_BLOCK
+        B = -(-F // bs)
+        padded = vals if B * bs == F else np.pad(vals, ((0, 0), (0, B * bs - F)),
+                                                 constant_values=-np.inf)
+        pos = padded.reshape(R, B, bs).argmax(axis=-1) + bs * np.arange(B)  # (R, B)
+        r = np.arange(R)[:, None]
+        v = vals[r, pos]
+        peak = (((v > vals[r, np.maximum(pos - 1, 0)]) | (pos == 0))
+                & (v >= vals[r, np.minimum(pos + 1, F - 1)]))
+        cand = np.where(peak, v, -np.inf)
+        K = min(_REFINE_PEAKS, B)
+        chosen = np.empty((R, K), dtype=np.intp)
+        for i in range(K):
+            chosen[:, i] = cand.argmax(axis=-1)
+            cand[r[:, 0], chosen[:, i]] = -np.inf
+        k = pos[r, chosen].ravel()  # (R K,)
+        best = vals[r, pos[r, chosen]].ravel()
         nums, dens = np.repeat(nums, K, axis=0), np.repeat(dens, K, axis=0)
         lo = self.logw[np.maximum(k - 1, 0)]
-        hi = self.logw[np.minimum(k + 1, F - 1)]
-        t = np.linspace(0.0, 1.0, _REFINE_POINTS)
-        P = _REFINE_POINTS
-        coefs = (nums * self.jr, nums * self.ji, dens * self.jr, dens * self.ji)
-        for _ in range(_REFINE_LEVELS):
-            u = lo[:, None] + (hi - lo)[:, None] * t  # (R, P)
-            f = _ratio2(*coefs, u)
-            j = f.argmax(axis=-1)
-            best = np.fmax(best, f[rows, j])
-            lo, hi = u[rows, np.maximum(j - 1, 0)], u[rows, np.minimum(j + 1, P - 1)]
-        jc = np.clip(j, 1, P - 2)
-        y0, y1, y2 = f[rows, jc - 1], f[rows, jc], f[rows, jc + 1]
+        u = lo[:, None] + (self.logw[np.minimum(k + 1, F - 1)] - lo)[:, None] * self.t_refine
+        f = _ratio2(nums, dens, u)  # (R K, P)
+        rows = np.arange(R * K)
+        j = np.clip(f.argmax(axis=-1), 1, _REFINE_POINTS - 2)
+        y0, y1, y2 = f[rows, j - 1], f[rows, j], f[rows, j + 1]
         curv = y0 - 2.0 * y1 + y2
-        step = np.where(curv < 0.0, 0.5 * (y0 - y2) / np.where(curv < 0.0, curv, -1.0), 0.0)
-        step = np.clip(step, -1.0, 1.0)
-        us = u[rows, jc] + step * (u[:, 1] - u[:, 0])
-        best = np.fmax(best, _ratio2(*coefs, us[:, None])[:, 0])
+        step = np.clip(np.where(curv < 0.0, 0.5 * (y0 - y2) / np.where(curv < 0.0, curv, -1.0),
+                                0.0), -1.0, 1.0)
+        us = u[rows, j] + step * (u[:, 1] - u[:, 0])
+        best = np.fmax(np.fmax(best, y1), _ratio2(nums, dens, us[:, None])[:, 0])
         return best.reshape(R, K).max(axis=1)
 
 
-def _ratio2(nums_r: FloatArray, nums_i: FloatArray, dens_r: FloatArray, dens_i: FloatArray,
-            u: FloatArray) -> FloatArray:
-    """|num(j w)|^2 / |den(j w)|^2 at w = exp(u) (R, P).
+def _ratio2(nums: FloatArray, dens: FloatArray, u: FloatArray) -> FloatArray:
+    """num(w^2) / den(w^2) at w = exp(u) (R, P), for polynomials in w^2 (R, L), ascending."""
+    pw = np.exp(u[..., None] * (2.0 * np.arange(nums.shape[-1])))  # (R, P, L): w^(2m)
+    return np.einsum("rl,rpl->rp", nums, pw) / np.einsum("rl,rpl->rp", dens, pw)
 
-    ``*_r`` / ``*_i`` (R, L) are ascending coefficients already multiplied by the real / imaginary
-    part of j^k, so that p(j w) = sum_k (c_r[k] + j c_i[k]) w^k.
+
+@functools.cache
+def _abs2_matrix(L: int) -> FloatArray:
+    """M (L^2, L) with |p(j w)|^2 = sum_m (vec(c c^T) @ M)[m] w^(2m), c ascending (L,).
+
+    p(j w) conj(p(j w)) = sum_jk c_j c_k j^(j+k) (-1)^k w^(j+k); the odd j + k cancel and
+    j^(2m) = (-1)^m.
     """
-    pw = np.exp(u[..., None] * np.arange(nums_r.shape[-1]))  # (R, P, L): w^k
-    nr = np.einsum("rl,rpl->rp", nums_r, pw)
-    ni = np.einsum("rl,rpl->rp", nums_i, pw)
-    dr = np.einsum("rl,rpl->rp", dens_r, pw)
-    di = np.einsum("rl,rpl->rp", dens_i, pw)
-    return (nr * nr + ni * ni) / (dr * dr + di * di)
+    j, k, m = np.ogrid[:L, :L, :L]
+    return np.where(j + k == 2 * m, (-1.0) ** ((m + k) % 2), 0.0).reshape(L * L, L)
+
+
+def _abs2(c: FloatArray) -> FloatArray:
+    """Coefficients (..., L) in powers of w^2 of |p(j w)|^2 for ascending real p (..., L)."""
+    L = c.shape[-1]
+    outer = c[..., :, None] * c[..., None, :]
+    return outer.reshape(*c.shape[:-1], L * L) @ _abs2_matrix(L)
 
 
 # --- input checks and grids ------------------------------------------------------------------
