@@ -51,6 +51,50 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) ->
 # --- Stage 1: robot ---------------------------------------------------------------------------
 
 # --- Stage 2: allocators / kinematic simulation -----------------------------------------------
+def plot_kinematic(result: Any, fig: Figure | None = None) -> Figure:
+    """Plot a kinematic-model simulation: the output path and the joint rates.
+
+    ``result`` is a :class:`~overact_pin.kinematic.KinematicResult`. Left: the end-effector
+    path in the plane (m = 2; m = 1 against time) or in 3-D (m = 3), start and end marked.
+    Right: the allocator's joint rates q̇_d [rad/s] against time.
+    """
+    import numpy as np
+
+    if fig is None:
+        fig = _pyplot().figure(figsize=(10, 4.5), layout="constrained")
+    y = np.asarray(result.y)
+    m = y.shape[1]
+    if m == 3:
+        ax_path = fig.add_subplot(1, 2, 1, projection="3d")
+        ax_path.plot(y[:, 0], y[:, 1], y[:, 2], lw=1.2)
+        ax_path.scatter(*y[0], color="k", s=15, label="start")
+        ax_path.scatter(*y[-1], color="r", s=15, label="end")
+        ax_path.set_zlabel("y₃ [m]")
+    else:
+        ax_path = fig.add_subplot(1, 2, 1)
+        px, py = (y[:, 0], y[:, 1]) if m >= 2 else (result.t, y[:, 0])
+        ax_path.plot(px, py, lw=1.2)
+        ax_path.plot(px[:1], py[:1], "ko", ms=4, label="start")
+        ax_path.plot(px[-1:], py[-1:], "ro", ms=4, label="end")
+        if m >= 2:
+            ax_path.set_aspect("equal", adjustable="datalim")
+        ax_path.grid(True, alpha=0.3)
+    ax_path.set_xlabel("y₁ [m]" if m >= 2 else "t [s]")
+    ax_path.set_ylabel("y₂ [m]" if m >= 2 else "y₁ [m]")
+    ax_path.legend(fontsize=8)
+    ax_path.set_title("end-effector path")
+    ax_rate = fig.add_subplot(1, 2, 2)
+    qdot = np.asarray(result.qdot_d)
+    for j in range(qdot.shape[1]):
+        ax_rate.step(result.t[:-1], qdot[:, j], where="post", lw=1.0, label=f"q̇_d{j + 1}")
+    ax_rate.set_xlabel("t [s]")
+    ax_rate.set_ylabel("q̇_d [rad/s]")
+    ax_rate.legend(fontsize=8, ncol=2)
+    ax_rate.grid(True, alpha=0.3)
+    ax_rate.set_title("joint rates")
+    fig.suptitle(f"Kinematic model, {result.allocator} on {result.robot} (Ts = {result.ts:g} s)")
+    return fig
+
 
 # --- Stage 3: open loop and tuning (paper Fig 5, 6) -------------------------------------------
 def _open_loop_direction_axis(directions: Any) -> tuple[Any, str]:

@@ -1,0 +1,145 @@
+"""Damped least squares / singularity-robust inverse q̇_d = Jᵀ(J Jᵀ + λ² I)⁻¹ ẏ_d (paper eq 6).
+
+Two variants of the damping W = λ² I (``DLSParams.variant``):
+
+- ``"constant"`` (Wampler 1986): λ = ``damping`` everywhere. It minimises
+  ‖J q̇ − ẏ_d‖² + λ²‖q̇‖², so the tracking error is λ²(J Jᵀ + λ² I)⁻¹ ẏ_d: at most
+  λ²/(σ_min² + λ²)·‖ẏ_d‖, small away from singularities, and the rates stay bounded by
+  ‖ẏ_d‖/(2λ) at and near them.
+- ``"nakamura"`` (Nakamura & Hanafusa 1986): the damping is switched on as the manipulability
+  w = √det(J Jᵀ) falls below a threshold w0: λ² = ``damping``² (1 − w/w0)² for w < w0, else 0
+  (the exact pseudo-inverse away from singularities, full damping at one).
+
+Example
+-------
+>>> import numpy as np
+>>> from overact_pin import Robot
+>>> from overact_pin.allocators import make_allocator
+>>> robot = Robot.planar_3r()
+>>> dls = make_allocator("dls", robot, variant="nakamura")
+>>> q0 = np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3])   # w = 0.139 > w0: exact
+>>> np.allclose(robot.jacobian(q0) @ dls.step(q0, np.array([1.0, 0.0])), [1.0, 0.0])
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from .._validation import FloatArray, positive
+from ..exceptions import InvalidInput
+from ..robot import Robot
+from .base import Allocator, AllocatorParams, BatchAllocator, Kinematics, det_small, solve_spd
+
+VARIANTS = ("constant", "nakamura")
+# Not given by the paper (eq 6 leaves W "to tune"); chosen for arms of ~1 m reach:
+DEFAULT_DAMPING = 0.01  # λ [m]: λ² = 1e-4 m², 0.1 % of σ_min² = 0.08 m² at the paper's q0
+DEFAULT_W0 = 0.05  # Nakamura threshold on w = √det(J Jᵀ) [m^m]; 0.36 × w(q0) of the planar arm
+
+
+@dataclasses.dataclass(frozen=True)
+class DLSParams(AllocatorParams):
+    """Parameters of the damped least-squares allocator.
+
+    Parameters
+    ----------
+    damping
+        λ [m] (> 0): the constant damping, or the maximal damping (at w = 0) for
+        ``"nakamura"``. Default 0.01 m.
+    variant
+        ``"constant"`` (W = λ² I) or ``"nakamura"`` (W = λ²(1 − w/w0)² I for w < w0, else 0).
+    w0
+        Manipulability threshold [m^m] of the ``"nakamura"`` variant (> 0, default 0.05).
+    """
+
+    damping: float = DEFAULT_DAMPING
+    variant: Literal["constant", "nakamura"] = "constant"
+    w0: float = DEFAULT_W0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "damping", positive(self.damping, "damping"))
+        object.__setattr__(self, "w0", positive(self.w0, "w0"))
+        if self.variant not in VARIANTS:
+            raise InvalidInput(f"variant = {self.variant!r}, expected one of {list(VARIANTS)}",
+                               name="variant", value=self.variant)
+
+
+def damping_squared(M: FloatArray, damping: Any, nakamura: Any, w0: Any) -> Any:
+    """λ² for J Jᵀ = ``M`` (..., m, m); parameters scalars or (...,) arrays."""
+    lam2 = np.asarray(damping) ** 2
+    if not np.any(nakamura):
+        return lam2
+    w = np.sqrt(np.maximum(det_small(M), 0.0))
+    lam2_nh = np.where(w < w0, lam2 * (1.0 - w / w0) ** 2, 0.0)
+    return np.where(nakamura, lam2_nh, lam2)
+
+
+def dls_rates(J: FloatArray, ydot: FloatArray, damping: Any, nakamura: Any = False,
+              w0: Any = DEFAULT_W0) -> FloatArray:
+    """q̇ = Jᵀ(J Jᵀ + λ² I)⁻¹ ẏ for J (..., m, n), ẏ (..., m) → (..., n)."""
+    Jt = np.swapaxes(J, -1, -2)
+    M = J @ Jt
+    lam2 = damping_squared(M, damping, nakamura, w0)
+    m = J.shape[-2]
+    A = M + np.asarray(lam2)[..., None, None] * np.eye(m)
+    return (Jt @ solve_spd(A, ydot)[..., None])[..., 0]
+
+
+class DLS(Allocator):
+    """Damped least squares, constant or Nakamura–Hanafusa damping (paper eq 6).
+
+    Parameters
+    ----------
+    robot, ts
+        The robot (m ≤ n) and sampling period [s].
+    params
+        :class:`DLSParams` (``damping``, ``variant``, ``w0``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from overact_pin import Robot
+    >>> robot = Robot.planar_3r()
+    >>> qdot = DLS(robot, damping=0.05).step(np.zeros(3), np.array([0.0, 1.0]))
+    >>> bool(np.all(np.isfinite(qdot)))
+    True
+    """
+
+    name: ClassVar[str] = "dls"
+    Params: ClassVar[type[AllocatorParams]] = DLSParams
+    params: DLSParams
+
+    def _setup(self) -> None:
+        self._jac = self.robot.jacobian
+        p = self.params
+        self._args = (p.damping, p.variant == "nakamura", p.w0)
+
+    def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
+        return dls_rates(self._jac(q), ydot_d, *self._args)
+
+    def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchAllocator:
+        return BatchDLS(self.robot, self.ts, params)
+
+
+class BatchDLS(BatchAllocator):
+    """B damped least-squares allocators, parameters per row."""
+
+    def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams]) -> None:
+        super().__init__(robot, ts, params)
+        self._arrays()
+
+    def _arrays(self) -> None:
+        ps: list[DLSParams] = self.params  # type: ignore[assignment]
+        self._damping = np.array([p.damping for p in ps])
+        self._nakamura = np.array([p.variant == "nakamura" for p in ps], dtype=bool)
+        self._w0 = np.array([p.w0 for p in ps])
+
+    def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
+        """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
+        return dls_rates(kin[1], Ydot_d, self._damping, self._nakamura, self._w0)
+
+    def _keep(self, mask: FloatArray) -> None:
+        self._arrays()

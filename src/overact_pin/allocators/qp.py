@@ -1,0 +1,189 @@
+"""Joint-rate-limited allocator (actuator saturation) as a small quadratic program.
+
+    min_q̇ ‖J q̇ − ẏ_d‖² + ρ ‖q̇‖²   s.t.  −q̇_max ≤ q̇ ≤ q̇_max
+
+i.e. ``P = JᵀJ + ρ I``, ``c = −Jᵀ ẏ_d`` (positive definite for ρ > 0, so the problem always
+has a unique solution, also at singularities). When the limits are inactive it equals the
+damped least squares ``Jᵀ(J Jᵀ + ρ I)⁻¹ ẏ_d``; when ẏ_d is out of reach it returns the closest
+achievable output rate with the saturated joints at their limits (graceful degradation). It is
+solved with qpsolvers' DAQP backend (optional extra: ``pip install overact_pin[qp]``); the
+solution is clipped to the box to remove the solver's round-off outside it.
+
+The batched version loops over its rows (one QP per row): QP solves are per problem.
+
+Example
+-------
+>>> import numpy as np
+>>> from overact_pin import Robot
+>>> from overact_pin.allocators import make_allocator
+>>> robot = Robot.planar_3r()                       # velocity limits 10 rad/s
+>>> qp = make_allocator("qp", robot, qdot_max=(1.0, 1.0, 1.0))
+>>> q0 = np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3])
+>>> qdot = qp.step(q0, np.array([5.0, 0.0]))        # far beyond reach: saturates
+>>> bool(np.all(np.abs(qdot) <= 1.0))
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .._validation import FloatArray, positive
+from ..exceptions import InvalidInput, SolverError
+from ..robot import Robot
+from .base import DEFAULT_TS, Allocator, AllocatorParams, BatchAllocator, Kinematics
+
+INSTALL_HINT = "pip install overact_pin[qp]"
+# Not in the paper: ρ [m²/rad²] = λ² of the "dls" default (λ = 0.01 m).
+DEFAULT_QP_DAMPING = 1e-4
+
+
+def qp_available() -> bool:
+    """Whether the optional QP dependencies (qpsolvers and daqp) are importable."""
+    return all(importlib.util.find_spec(mod) is not None for mod in ("qpsolvers", "daqp"))
+
+
+def _require_qp() -> Any:
+    missing = [mod for mod in ("qpsolvers", "daqp") if importlib.util.find_spec(mod) is None]
+    if missing:
+        raise SolverError(
+            f"the 'qp' allocator needs {' and '.join(missing)}, which "
+            f"{'is' if len(missing) == 1 else 'are'} not installed: {INSTALL_HINT}",
+            missing=missing)
+    import qpsolvers
+
+    return qpsolvers
+
+
+@dataclasses.dataclass(frozen=True)
+class QPParams(AllocatorParams):
+    """Parameters of the rate-limited QP allocator.
+
+    Parameters
+    ----------
+    damping
+        ρ > 0 [m²/rad²], weight of ‖q̇‖² (default 1e-4 = the ``"dls"`` λ²).
+    qdot_max
+        Joint rate limits (n,) [rad/s] (> 0, ``inf`` allowed); ``None`` = the robot's
+        :attr:`~overact_pin.robot.Robot.velocity_limits` (resolved at construction).
+    """
+
+    damping: float = DEFAULT_QP_DAMPING
+    qdot_max: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "damping", positive(self.damping, "damping"))
+        if self.qdot_max is not None:
+            try:
+                arr = np.ravel(np.asarray(self.qdot_max, dtype=float))
+            except (TypeError, ValueError) as e:
+                raise InvalidInput(f"qdot_max = {self.qdot_max!r} is not numeric",
+                                   name="qdot_max", value=self.qdot_max) from e
+            bad = np.flatnonzero(~(arr > 0))  # NaN or <= 0
+            if bad.size:
+                i = int(bad[0])
+                raise InvalidInput(f"qdot_max[{i}] = {float(arr[i])!r}, expected every entry > 0 "
+                                   f"(inf allowed); got {arr.tolist()}", name="qdot_max",
+                                   value=arr)
+            object.__setattr__(self, "qdot_max", tuple(float(x) for x in arr))
+
+    def resolve(self, robot: Robot) -> QPParams:
+        """Explicit limits for ``robot`` (sizes checked)."""
+        qmax = tuple(float(x) for x in robot.velocity_limits) if self.qdot_max is None \
+            else self.qdot_max
+        if len(qmax) != robot.n:
+            raise InvalidInput(f"qdot_max has {len(qmax)} entries, expected n = {robot.n} for "
+                               f"robot {robot.name!r}", name="qdot_max", value=len(qmax))
+        return dataclasses.replace(self, qdot_max=qmax)
+
+
+def qp_rates(qpsolvers: Any, J: FloatArray, ydot: FloatArray, damping: float,
+             qdot_max: FloatArray) -> FloatArray:
+    """Solve the rate-limited least squares for one J (m, n), ẏ (m,) → q̇ (n,)."""
+    n = J.shape[1]
+    P = J.T @ J + damping * np.eye(n)
+    c = -(J.T @ ydot)
+    try:
+        x = qpsolvers.solve_qp(P, c, lb=-qdot_max, ub=qdot_max, solver="daqp")
+    except Exception as e:  # noqa: BLE001 - backend errors of any type
+        raise SolverError(f"qpsolvers/daqp failed on the rate-limited QP: {e}") from e
+    if x is None or not np.all(np.isfinite(x)):
+        raise SolverError(f"qpsolvers/daqp found no solution of the rate-limited QP "
+                          f"(ẏ_d = {ydot!r}, q̇_max = {qdot_max!r})", value=ydot)
+    return np.clip(x, -qdot_max, qdot_max)
+
+
+class QPAllocator(Allocator):
+    """Rate-limited damped least squares, one QP per step (qpsolvers + DAQP).
+
+    Parameters
+    ----------
+    robot, ts
+        The robot (m ≤ n) and sampling period [s].
+    params
+        :class:`QPParams` (``damping``, ``qdot_max``).
+
+    Raises
+    ------
+    SolverError
+        qpsolvers or daqp is not installed (the message says ``pip install overact_pin[qp]``),
+        or the solver fails.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from overact_pin import Robot
+    >>> robot = Robot.planar_3r()
+    >>> q = np.array([0.3, 0.5, 0.7])
+    >>> qdot = QPAllocator(robot).step(q, np.array([0.1, 0.0]))
+    >>> bool(np.linalg.norm(robot.jacobian(q) @ qdot - [0.1, 0.0]) < 1e-3)
+    True
+    """
+
+    name: ClassVar[str] = "qp"
+    Params: ClassVar[type[AllocatorParams]] = QPParams
+    params: QPParams
+
+    def __init__(self, robot: Robot, ts: float = DEFAULT_TS,
+                 params: AllocatorParams | None = None, **overrides: Any) -> None:
+        self._qpsolvers = _require_qp()
+        super().__init__(robot, ts, params, **overrides)
+
+    def _setup(self) -> None:
+        self._jac = self.robot.jacobian
+        self._qmax = np.array(self.params.qdot_max)
+
+    def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
+        return qp_rates(self._qpsolvers, self._jac(q), ydot_d, self.params.damping, self._qmax)
+
+    def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchAllocator:
+        return BatchQP(self.robot, self.ts, params)
+
+
+class BatchQP(BatchAllocator):
+    """B rate-limited QP allocators: a loop of per-row QP solves (no vectorisation)."""
+
+    def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams]) -> None:
+        super().__init__(robot, ts, params)
+        self._qpsolvers = _require_qp()
+        self._arrays()
+
+    def _arrays(self) -> None:
+        ps: list[QPParams] = self.params  # type: ignore[assignment]
+        self._damping = [p.damping for p in ps]
+        self._qmax = [np.array(p.qdot_max) for p in ps]
+
+    def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
+        """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
+        J = kin[1]
+        out = np.empty((self.size, self.robot.n))
+        for b in range(self.size):
+            out[b] = qp_rates(self._qpsolvers, J[b], Ydot_d[b], self._damping[b], self._qmax[b])
+        return out
+
+    def _keep(self, mask: FloatArray) -> None:
+        self._arrays()
