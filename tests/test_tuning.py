@@ -157,18 +157,25 @@ def test_small_run_front_individuals_and_choice(planar, small_suite, small_run):
     assert evaluate_open_loop(planar, res.chosen, small_suite).feasible
 
 
-def test_same_seed_same_result_for_every_evaluator(planar, small_suite, small_run):
-    distributed = pytest.importorskip("distributed")
+def test_same_seed_same_result_serial_and_process_pool(planar, small_suite, small_run):
     again = tune_allocator(planar, small_suite, **SMALL)
     _same(small_run, again)
     pool = tune_allocator(planar, small_suite, **SMALL, workers=2)
     _same(small_run, pool)
+    other = tune_allocator(planar, small_suite, **{**SMALL, "rng": 8})
+    assert not np.array_equal(other.individuals.genes, small_run.individuals.genes)
+
+
+def test_same_seed_same_result_on_dask(planar, small_suite, small_run):
+    distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         dask_run = tune_allocator(planar, small_suite, **SMALL, dask=cluster.scheduler_address)
+        with distributed.Client(cluster) as client:
+            client_run = tune_allocator(planar, small_suite, **SMALL, dask=client)
+            assert client.status == "running"  # a client we did not open stays open
     _same(small_run, dask_run)
-    other = tune_allocator(planar, small_suite, **{**SMALL, "rng": 8})
-    assert not np.array_equal(other.individuals.genes, small_run.individuals.genes)
+    _same(small_run, client_run)
 
 
 def test_progress_and_resume_after_a_kill(planar, small_suite, small_run, tmp_path):

@@ -288,7 +288,7 @@ def evaluate_open_loop(
     ydot[:, 1:] = np.diff(runs.y, axis=1) / suite.ts
     return OpenLoopResult(
         directions=directions,
-        t=np.arange(K + 1) * suite.ts,
+        t=np.arange(K + 1, dtype=np.float64) * suite.ts,
         q=runs.q,
         y=runs.y,
         ydot=ydot,

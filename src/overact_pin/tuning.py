@@ -436,7 +436,7 @@ class TuningResult:
                                    f"[0, {len(front) - 1}] (the front has {len(front)} points)",
                                    name="index", value=index)
             return int(front[index])
-        w = as_array(weights, "weights", (2,))
+        w = as_array(np.asarray(weights, dtype=object), "weights", (2,))
         if np.any(w < 0) or not np.any(w > 0):
             raise InvalidInput(f"weights = {w.tolist()}, expected two values >= 0, not both 0",
                                name="weights", value=w)
@@ -538,7 +538,8 @@ def _worker_init(robot: Robot, suite: ManeuverSuite, space: SearchSpace) -> None
 
 
 def _worker_eval(genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
-    return evaluate_genes(*_WORKER["args"], genes)
+    robot, suite, space = _WORKER["args"]
+    return evaluate_genes(robot, suite, space, genes)
 
 
 class _PoolEvaluator:
@@ -681,7 +682,10 @@ def read_checkpoint(path: str | os.PathLike[str], settings: str) -> dict[str, An
         state = pickle.loads(payload)
     except Exception as e:  # noqa: BLE001 - unpickling can raise anything
         raise CheckpointError(f"checkpoint {str(p)!r} cannot be loaded: {e}", path=p) from e
-    return state  # type: ignore[no-any-return]
+    if not isinstance(state, dict):
+        raise CheckpointError(f"checkpoint {str(p)!r} holds a {type(state).__name__}, expected "
+                              "the tuning state", path=p)
+    return state
 
 
 # ---------------------------------------------------------------------- the tuner
@@ -752,9 +756,12 @@ def tune_allocator(
     dask
         A dask.distributed scheduler address or ``Client``: evaluate on that cluster instead.
     checkpoint
-        File written atomically after every generation.
+        File written atomically after every generation (a run without ``resume`` overwrites
+        it).
     resume
-        Continue from ``checkpoint`` if it exists (else start afresh).
+        Continue from ``checkpoint`` if it exists (else start afresh). The run's settings
+        (robot, suite, space, budget, seed — not the evaluator) must be those of the
+        checkpoint; ``workers``/``dask`` may differ.
     progress
         ``progress(generation, generations, info)`` after each generation, ``info`` a dict
         with ``evaluated``, ``feasible``, ``best_deviation_deg``, ``front_size``,

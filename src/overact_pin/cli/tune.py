@@ -33,7 +33,7 @@ CONFIG_COPY = "tuning.toml"
 CHECKPOINT = "checkpoint.pkl"
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``tune`` sub-command."""
     p = sub.add_parser(
         "tune",
@@ -105,8 +105,13 @@ def run(args: argparse.Namespace) -> int:
             rng=cfg.ga.seed, workers=cfg.ga.workers, dask=cfg.ga.dask,
             checkpoint=out / CHECKPOINT, resume=args.resume, progress=bar,
         )
-    finally:
+    except KeyboardInterrupt:
         bar.close()
+        if (out / CHECKPOINT).exists():
+            print(f"interrupted: the last finished generation is in {out / CHECKPOINT}; "
+                  "continue with the same options and --resume")
+        raise
+    bar.close()
     json_path = result.save(out / RESULT)
     save_figure(result.plot(), out / PARETO_FIG)
     untuned = evaluate_open_loop(robot, EKFParams(), suite)
