@@ -26,12 +26,13 @@ price of performance.
 Method (a nonsmooth, sampled-uncertainty, multi-start local method):
 
 1. *Models*: the vertices of the box plus an interior grid (``grid``, default 3 x 3).
-2. *Frequency evaluation*: chi, the numerators and hence |S/S_des| and |T_c| are polynomial
-   evaluations on j omega, written as one matrix product of the coefficients (candidates x models,
-   order + 1) with the powers of j omega (order + 1, frequencies). The peak of every response is
-   then refined around its grid maximum by a vectorised section search in log omega (the
-   many-point form of golden section) followed by a parabolic step, and the analytic limits at
-   omega = 0 and omega -> inf are included, so the sampled value is accurate to ~1e-9.
+2. *Frequency evaluation*: |S/S_des|^2 and |T_c|^2 are ratios of polynomials in omega^2 (the
+   squared magnitudes of the polynomials on j omega), so each is one matrix product of their
+   coefficients (candidates x models, order + 1) with the powers of omega^2 (order + 1,
+   frequencies), vectorised with numpy. The largest peaks of every response are then refined
+   around their grid maxima by a vectorised section search in log omega (the many-point form of
+   golden section) and a parabolic step, and the analytic limits at omega = 0 and omega -> inf
+   are included, so the sampled value is accurate to ~1e-9.
 3. *Optimisation*: Nelder-Mead on the log-gains of an exact penalty
    ``max gamma + mu * max(0, max ||T_c|| - bound)`` (unstable candidates are rejected), from the
    best of a batch of random starts drawn with ``np.random.default_rng(rng)``; the best strictly
@@ -241,9 +242,6 @@ class _Family:
 
     def __init__(self, structure: ControllerStructure, models: FloatArray, xi: float, wd: float,
                  omega: FloatArray) -> None:
-        self.structure = structure
-        self.models = models  # (m, 2): (t1, t2)
-        self.omega = omega  # (F,)
         den = _asc(structure.den)  # (q,)
         q = den.size
         L = q + 2
@@ -257,8 +255,8 @@ class _Family:
         b = np.convolve(den[1:], pdes)  # (dK / s) P_des, length L - 1
         self.A = a[None, :] + t2[:, None] * np.concatenate([b, [0.0]])[None, :]  # (m, L)
         self.W2 = omega[None, :] ** (2 * np.arange(L)[:, None])  # (L, F): w^(2m)
-        self.A2 = _abs2(self.A) @ self.W2  # (m, F): |A_m(j w)|^2
-        self.A2c = _abs2(self.A)  # (m, L)
+        self.A2c = _abs2(self.A)  # (m, L): |A_m(j w)|^2 in powers of w^2
+        self.A2 = self.A2c @ self.W2  # (m, F)
         self.logw = np.log(omega)
         self.t_refine = np.linspace(0.0, 1.0, _REFINE_POINTS)
 
@@ -475,14 +473,14 @@ def default_frequencies(t2_bounds: ArrayLike, wd: float = DEFAULT_WD, n_f: float
     Example
     -------
     >>> w = default_frequencies((8.0, 12.0), 3.0)
-    >>> w.shape, float(w[0]), float(w[-1])
+    >>> w.shape, round(float(w[0]), 12), round(float(w[-1]), 6)
     ((2000,), 0.0003, 12000.0)
     """
     lo, hi = _bounds(t2_bounds, "t2_bounds")
     wd = positive(wd, "wd")
     top = max(wd, hi, 0.0 if n_f is None else positive(n_f, "n_f"))
     n = positive_int(n_freq, "n_freq", minimum=16)
-    return np.logspace(np.log10(1e-4 * min(wd, lo)), np.log10(1e3 * top), n)
+    return np.geomspace(1e-4 * min(wd, lo), 1e3 * top, n)
 
 
 def _resolve_structure(structure: str, n_f: float | None, t2b: tuple[float, float],
@@ -634,9 +632,10 @@ class PIDesign:
     paper's identified box is not printed; static gain t1/t2 ~ 1 and time constant 1/t2 ~ 0.1 s):
 
     - t1, t2 in [8, 12]^2: gamma = 2.036, ||T_c|| = 1.981 (at t1 = 12, t2 = 8): the paper's
-      controller violates ||T_c|| < 1.515 there; the optimum PI that meets it has gamma ~ 3.07.
-    - t1 in [8, 12], t2 in [12, 16]: gamma = 1.524, ||T_c|| = 1.479 (feasible); the optimum PI,
-      kp ~ 7.1, ki ~ 12.3, has gamma ~ 1.48, close to the paper's gains.
+      controller violates ||T_c|| < 1.515 there; the optimum PI that meets it (kp = 3.52,
+      ki = 4.51) has gamma = 3.017.
+    - t1 in [8, 12], t2 in [12, 16]: gamma = 1.524, ||T_c|| = 1.479 (feasible); the optimum PI
+      (kp = 6.97, ki = 12.19, close to the paper's gains) has gamma = 1.477.
 
     Example
     -------
@@ -1041,7 +1040,7 @@ def synthesize_pi(
     -------
     >>> d = synthesize_pi((10.0, 10.0), (10.0, 10.0), c_max=0.66)
     >>> round(d.kp, 2), round(d.ki, 2), round(d.gamma_perf, 3), d.coupling_margin > 0
-    (5.16, 6.45, 1.423, True)
+    (5.1, 6.34, 1.42, True)
     """
     t1b, t2b = _bounds(t1_bounds, "t1_bounds"), _bounds(t2_bounds, "t2_bounds")
     c = _c_max(c_max)
