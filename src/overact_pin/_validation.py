@@ -1,7 +1,8 @@
 """Input checks shared by every module (private).
 
-Each helper returns a clean ``float64`` array or raises :class:`~overact_pin.exceptions.InvalidInput`
-naming the argument, the bad value and what was expected.
+Each helper returns a clean ``float64`` array or raises
+:class:`~overact_pin.exceptions.InvalidInput` naming the argument, the bad value and what was
+expected.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ def positive(x: float, name: str, *, strict: bool = True) -> float:
         raise InvalidInput(f"{name} = {x!r} is not a number", name=name, value=x) from e
     if not np.isfinite(val) or (val <= 0 if strict else val < 0):
         expected = "> 0" if strict else ">= 0"
-        raise InvalidInput(f"{name} = {x!r}, expected a finite value {expected}", name=name, value=x)
+        raise InvalidInput(f"{name} = {x!r}, expected a finite value {expected}", name=name,
+                           value=x)
     return val
 
 

@@ -115,8 +115,11 @@ class RobotSpec:
         return robot
 
     def initial_configuration(self, robot: Robot) -> FloatArray:
-        """The manoeuvres' start: ``q0`` if given, the paper's for the planar arm, else a
-        well-conditioned configuration (see :func:`default_q0`)."""
+        """Return the manoeuvres' start configuration (n,) [rad].
+
+        ``q0`` if given, the paper's for the planar arm, else a well-conditioned configuration
+        (see :func:`default_q0`).
+        """
         if self.q0 is not None:
             return as_vector(self.q0, "q0", robot.n)
         if self.urdf is None and self.example_robot_data is None:
@@ -125,10 +128,13 @@ class RobotSpec:
 
 
 def default_q0(robot: Robot, *, samples: int = 2000, rng: int = 0) -> FloatArray:
-    """A start configuration for a robot without a paper q0: among ``samples`` configurations
-    drawn uniformly within the joint limits (±π where unbounded), the one whose output is
-    closest to half the reach from the base with the largest manipulability, so that the
-    manoeuvres in every direction have room before saturation. Deterministic for ``rng``."""
+    """Choose a start configuration for a robot without a paper q0.
+
+    Among ``samples`` configurations drawn uniformly within the joint limits (±π where
+    unbounded), the one whose output is closest to half the reach from the base with the
+    largest manipulability, so that the manoeuvres in every direction have room before
+    saturation. Deterministic for ``rng``.
+    """
     gen = np.random.default_rng(rng)
     lim = np.clip(robot.q_limits, -np.pi, np.pi)
     Q = gen.uniform(lim[:, 0], lim[:, 1], size=(samples, robot.n))

@@ -1,0 +1,125 @@
+"""``overact-pin reproduce``: the paper's whole procedure, resumable.
+
+See :mod:`overact_pin.pipeline`.
+
+Example
+-------
+``overact-pin reproduce --out overact_pin_out --workers 2``
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from typing import Any
+
+from ..pipeline import STAGES
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``reproduce`` sub-command."""
+    p = sub.add_parser(
+        "reproduce",
+        help="run the whole procedure: tune, identify, design the PI, validate in closed loop",
+        description="Run the paper's procedure on the built-in planar arm (or the robot of "
+                    "--config): genetic tuning of the EKF allocator, identification, robust "
+                    "H-infinity PI, closed-loop validation; write results.json, report.md and "
+                    "the figures of paper Fig 5, 6, 8, 9, 11, 12 into --out. An interrupted run "
+                    "resumes from its last finished stage.",
+    )
+    p.add_argument("--config", default=None, metavar="FILE.toml",
+                   help="settings (tables [robot] [suite] [search] [ga] [identification] "
+                        "[design] [closed_loop]); default: the paper's")
+    p.add_argument("--out", default="overact_pin_out", metavar="DIR",
+                   help="output folder (default: overact_pin_out)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local processes for the genetic tuning (default: [ga] workers, 1)")
+    p.add_argument("--fast", action="store_true",
+                   help="reduced budget (3 generations x 12 individuals, 12 directions) for a "
+                        "quick look")
+    p.add_argument("--seed", type=int, default=None, help="seed of the genetic algorithm")
+    p.add_argument("--restart", action="store_true",
+                   help="ignore (and overwrite) a previous run in --out")
+    p.add_argument("--no-progress", action="store_true", help="no progress display")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the pipeline and print the headline numbers."""
+    from ..exceptions import InvalidInput
+    from ..pipeline import ReproduceConfig, reproduce
+
+    if args.workers is not None and args.workers < 1:
+        raise InvalidInput(f"--workers {args.workers}: expected an integer >= 1",
+                           name="workers", value=args.workers)
+    cfg = ReproduceConfig.from_toml(args.config) if args.config else ReproduceConfig()
+    if args.fast:
+        fast = ReproduceConfig.fast()
+        cfg = dataclasses.replace(cfg, suite=dataclasses.replace(
+            cfg.suite, n_directions=cfg.suite.n_directions or fast.suite.n_directions),
+            ga=dataclasses.replace(cfg.ga, generations=fast.ga.generations,
+                                   population=fast.ga.population))
+    if args.seed is not None:
+        cfg = dataclasses.replace(cfg, ga=dataclasses.replace(cfg.ga, seed=args.seed))
+    display = _Progress(enabled=not args.no_progress)
+    try:
+        result = reproduce(cfg, args.out, workers=args.workers, resume=not args.restart,
+                           progress=display)
+    finally:
+        display.close()
+    s = result.summary()
+    d, i, c = s["design"], s["identification"], s["closed_loop"]
+    print(f"robot: {s['robot']}")
+    print(f"chosen allocator: max deviation {s['open_loop']['chosen']['max_deviation_deg']:.3f} "
+          f"deg, mean time to saturation "
+          f"{s['open_loop']['chosen']['mean_time_to_saturation_s']:.3f} s")
+    print(f"identified: t1 in [{i['t1_bounds_per_s'][0]:.4g}, {i['t1_bounds_per_s'][1]:.4g}] "
+          f"1/s, t2 in [{i['t2_bounds_per_s'][0]:.4g}, {i['t2_bounds_per_s'][1]:.4g}] 1/s, "
+          f"c_max = {d['c_max_used']:.4g}")
+    print(f"PI: K(s) = {d['kp']:.4g} + {d['ki_per_s']:.4g}/s  (paper: 6.56 + 13.74/s), "
+          f"||S/S_des|| = {d['gamma_perf']:.4f}, ||T_c|| = {d['gamma_coupling']:.4f} "
+          f"< {d['coupling_bound']:.4f}")
+    print(f"closed loop on direction {c['direction_index']}: max path deviation "
+          f"{c['max_path_deviation_closed_m']:.4g} m (open loop "
+          f"{c['max_path_deviation_open_m']:.4g} m)")
+    print(f"wrote {args.out}/results.json, {args.out}/report.md and the figures")
+    return 0
+
+
+class _Progress:
+    """Stage lines on stderr and a progress bar over the genetic generations."""
+
+    def __init__(self, *, enabled: bool) -> None:
+        self.enabled = enabled
+        self.bar: Any = None
+
+    def __call__(self, stage: str, info: dict[str, Any]) -> None:
+        if not self.enabled:
+            return
+        event = info.get("event")
+        label = f"[{STAGES.index(stage) + 1}/{len(STAGES)}] {stage}" if stage in STAGES \
+            else stage
+        if event == "generation":
+            if self.bar is None:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=info["generations"], desc=label, unit="gen",
+                                file=sys.stderr, leave=False)
+            self.bar.n = info["generation"]
+            self.bar.refresh()
+            return
+        if event == "start":
+            print(f"{label} ...", file=sys.stderr, flush=True)
+        elif event == "done":
+            self.close()
+            seconds = info.get("seconds")
+            tail = f" ({seconds:.1f} s)" if seconds is not None else ""
+            print(f"{label} done{tail}", file=sys.stderr, flush=True)
+        elif event == "loaded":
+            print(f"{label}: loaded from the previous run", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
