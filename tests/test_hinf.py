@@ -231,7 +231,7 @@ def test_coupling_alone_always_satisfiable(c_max):
     assert d.feasible and d.gamma_coupling < d.coupling_bound
     if c_max == 0.0:
         assert d.coupling_bound == np.inf
-    else:  # small gains with ki / kp -> 0: ||T_c|| ~ 1 + ki / (t2 kp)
+    else:  # small gains with ki / kp -> 0: ||T_c|| - 1 ~ ki / (t2 kp) + t1 kp / t2^2
         assert d.ki / (10.0 * d.kp) < 1.0 / c_max - 1.0
 
 

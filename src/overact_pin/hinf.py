@@ -19,9 +19,10 @@ chi = s^3 + t2 s^2 + t1 kp s + t1 ki and
     S / S_des = (s + t2)(s^2 + 2 xi wd s + wd^2) / chi,   T_c = (t2 s^2 + t1 kp s + t1 ki) / chi.
 
 S / S_des -> 1 at high frequency, so gamma >= 1; T_c -> 1 at DC, so ||T_c||_inf >= 1 and the
-coupling constraint needs c_max < 1 (c_max >= 1 is also the model's own stability limit). As the
-gains go to zero ||T_c||_inf -> 1: for every c_max < 1 the constraint alone can be met, at the
-price of performance.
+coupling constraint needs c_max < 1 (c_max >= 1 is also the model's own stability limit). For
+small gains ||T_c||_inf - 1 is of the order of ki / (t2 kp) + t1 kp / t2^2: ||T_c||_inf -> 1 when
+kp -> 0 *and* ki / kp -> 0 (with ki / kp fixed it does not: 1.18 for ki / kp = 1.5, t1 = t2 = 10):
+for every c_max < 1 the constraint alone can be met, at the price of performance.
 
 Method (a nonsmooth, sampled-uncertainty, multi-start local method):
 
@@ -942,8 +943,8 @@ def _multistart(obj: _Objective, x_ref: FloatArray, gen: np.random.Generator, n_
     down = np.array([1.0, 2.0, 1.0])[:p]
     lo, hi = x_ref - down * _BOUND_DECADES * ln10, x_ref + _BOUND_DECADES * ln10
     X = x_ref + gen.uniform(-1.0, 1.0, (max(16 * n_starts, 32), p)) * _START_DECADES * ln10
-    # Small gains with ki / kp -> 0 (kp ~ a, ki ~ a^2, kd ~ a): for small gains
-    # ||T_c||_inf ~ 1 + ki / (t2 kp), so some point of this curve meets any c_max < 1, a
+    # Small gains with ki / kp -> 0 (kp ~ a, ki ~ a^2, kd ~ a): there ||T_c||_inf - 1 ~
+    # ki / (t2 kp) + t1 kp / t2^2 -> 0, so some point of this curve meets any c_max < 1, a
     # feasible start even when the coupling constraint is tight.
     ray = x_ref - np.linspace(0.0, 0.75 * _BOUND_DECADES, 13)[:, None] * ln10 * down
     X = np.vstack([X, ray])
