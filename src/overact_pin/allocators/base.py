@@ -129,6 +129,24 @@ def det_small(M: FloatArray) -> Any:
     return np.linalg.det(M)
 
 
+def det_rows(M: list[list[float]]) -> float:
+    """Return the determinant of a small matrix given as nested lists (single-step paths).
+
+    Python floats: the same closed forms, in the same order (hence the same numbers), as
+    :func:`det_small` on arrays, at a fraction of the cost for one small matrix.
+    """
+    k = len(M)
+    if k == 1:
+        return M[0][0]
+    if k == 2:
+        return M[0][0] * M[1][1] - M[0][1] * M[1][0]
+    if k == 3:
+        return (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1])
+                - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0])
+                + M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]))
+    return float(np.linalg.det(np.array(M)))
+
+
 def solve_spd(M: FloatArray, b: FloatArray) -> FloatArray:
     """Solve ``M x = b`` for symmetric positive definite ``M`` (..., k, k), ``b`` (..., k).
 

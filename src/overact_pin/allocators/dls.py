@@ -13,6 +13,7 @@ Two variants of the damping W = λ² I (``DLSParams.variant``):
 Example
 -------
 >>> import numpy as np
+from scipy.linalg import lapack
 >>> from overact_pin import Robot
 >>> from overact_pin.allocators import make_allocator
 >>> robot = Robot.planar_3r()
@@ -25,14 +26,24 @@ True
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, ClassVar, Literal
 
 import numpy as np
+from scipy.linalg import lapack
 
 from .._validation import FloatArray, positive
 from ..exceptions import InvalidInput
 from ..robot import Robot
-from .base import Allocator, AllocatorParams, BatchAllocator, Kinematics, det_small, solve_spd
+from .base import (
+    Allocator,
+    AllocatorParams,
+    BatchAllocator,
+    Kinematics,
+    det_rows,
+    det_small,
+    solve_spd,
+)
 
 VARIANTS = ("constant", "nakamura")
 # Not given by the paper (eq 6 leaves W "to tune"); chosen for arms of ~1 m reach:
@@ -101,6 +112,7 @@ class DLS(Allocator):
     Examples
     --------
     >>> import numpy as np
+    from scipy.linalg import lapack
     >>> from overact_pin import Robot
     >>> robot = Robot.planar_3r()
     >>> qdot = DLS(robot, damping=0.05).step(np.zeros(3), np.array([0.0, 1.0]))
@@ -113,12 +125,25 @@ class DLS(Allocator):
     params: DLSParams
 
     def _setup(self) -> None:
-        self._jac = self.robot.jacobian
         p = self.params
-        self._args = (p.damping, p.variant == "nakamura", p.w0)
+        m = self.m
+        self._hot = (self.robot.jacobian, p.variant == "nakamura", p.damping**2,
+                     p.damping**2 * np.eye(m), p.w0, np.eye(m))
 
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
-        return dls_rates(self._jac(q), ydot_d, *self._args)
+        # The single-step hot path of dls_rates (the same formulas; Cholesky instead of LU).
+        jacobian, nakamura, lam2, lam2_eye, w0, eye = self._hot
+        J = jacobian(q)
+        M = np.dot(J, J.T)
+        if nakamura:
+            w = math.sqrt(max(det_rows(M.tolist()), 0.0))
+            M += (lam2 * (1.0 - w / w0) ** 2 if w < w0 else 0.0) * eye
+        else:
+            M += lam2_eye
+        _, x, info = lapack.dposv(M, ydot_d)
+        if info:  # not positive definite to round-off (undamped and singular): LU
+            x = np.linalg.solve(M, ydot_d)
+        return np.dot(J.T, x)
 
     def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchAllocator:
         return BatchDLS(self.robot, self.ts, params)

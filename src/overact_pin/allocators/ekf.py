@@ -51,7 +51,14 @@ from scipy.linalg import lapack
 from .._validation import FloatArray, as_array, positive
 from ..exceptions import InvalidInput, SolverError
 from ..robot import Robot
-from .base import Allocator, AllocatorParams, BatchAllocator, Kinematics, det_small
+from .base import (
+    Allocator,
+    AllocatorParams,
+    BatchAllocator,
+    Kinematics,
+    det_rows,
+    det_small,
+)
 
 BoolArray = NDArray[np.bool_]
 
@@ -219,23 +226,6 @@ class _Structure:
         C[..., m + n:, :n] = np.eye(n)  # m3 row: + I_n on v1
         diag = np.einsum("...ii->...i", C[..., m:m + n, :n])  # writable view
         return C, C[..., :m, :n], C[..., :m, n:2 * n], diag
-
-
-def _det_rows(M: list[list[float]]) -> float:
-    """Return the determinant of a small matrix given as nested lists (the single κ).
-
-    The same closed forms, in the same order, as :func:`~overact_pin.allocators.base.det_small`.
-    """
-    k = len(M)
-    if k == 1:
-        return M[0][0]
-    if k == 2:
-        return M[0][0] * M[1][1] - M[0][1] * M[1][0]
-    if k == 3:
-        return (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1])
-                - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0])
-                + M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]))
-    return float(np.linalg.det(np.array(M)))
 
 
 def _solve_batch(S: FloatArray, U: FloatArray) -> FloatArray:
@@ -479,7 +469,7 @@ class EKF(Allocator):
         v1 = vm[:n]
         Hd = T.diagonal(0, 1, 2)  # (m, n): column i = T[:, i, i]
         # κ (eq 9)
-        kap = on * (1.0 + gain * _det_rows(dot(J, J.T).tolist())) ** (-expo)
+        kap = on * (1.0 + gain * det_rows(dot(J, J.T).tolist())) ** (-expo)
         # C
         np.negative(J, out=C_J)
         np.multiply(Hd, -0.5, out=C_H)
