@@ -487,7 +487,7 @@ def default_frequencies(t2_bounds: ArrayLike, wd: float = DEFAULT_WD, n_f: float
 def _resolve_structure(structure: str, n_f: float | None, t2b: tuple[float, float],
                        wd: float) -> ControllerStructure:
     if str(structure).lower() == "pid" and n_f is None:
-        n_f = 10.0 * max(wd, t2b[1])
+        n_f = default_n_f(t2b, wd)
     return controller_structure(structure, n_f=n_f)
 
 
