@@ -13,7 +13,6 @@ Two variants of the damping W = λ² I (``DLSParams.variant``):
 Example
 -------
 >>> import numpy as np
-from scipy.linalg import lapack
 >>> from overact_pin import Robot
 >>> from overact_pin.allocators import make_allocator
 >>> robot = Robot.planar_3r()
@@ -112,7 +111,6 @@ class DLS(Allocator):
     Examples
     --------
     >>> import numpy as np
-    from scipy.linalg import lapack
     >>> from overact_pin import Robot
     >>> robot = Robot.planar_3r()
     >>> qdot = DLS(robot, damping=0.05).step(np.zeros(3), np.array([0.0, 1.0]))
