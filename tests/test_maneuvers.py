@@ -4,20 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from overact_pin import Robot
 from overact_pin.exceptions import InvalidInput
 from overact_pin.maneuvers import ManeuverSuite, sample_directions
 from overact_pin.robot_spec import PAPER_Q0, default_q0
-
-
-@pytest.fixture(scope="module")
-def planar():
-    return Robot.planar_3r()
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return Robot.from_example_robot_data("panda", "panda_hand_tcp")
 
 
 def test_defaults_are_the_paper_and_spec_values(planar):

@@ -1,25 +1,14 @@
 import dataclasses
 from typing import ClassVar
 
-import matplotlib
+import numpy as np
+import pytest
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from overact_pin import Robot  # noqa: E402
-from overact_pin.allocators import (  # noqa: E402
-    DLSParams,
-    EKFParams,
-    available_allocators,
-    make_allocator,
-)
-from overact_pin.allocators.base import Allocator, AllocatorParams, BatchAllocator  # noqa: E402
-from overact_pin.exceptions import CheckpointError, InvalidInput, UnknownName  # noqa: E402
-from overact_pin.maneuvers import ManeuverSuite  # noqa: E402
-from overact_pin.open_loop import (  # noqa: E402
+from overact_pin.allocators import DLSParams, EKFParams, available_allocators, make_allocator
+from overact_pin.allocators.base import Allocator, AllocatorParams, BatchAllocator
+from overact_pin.exceptions import CheckpointError, InvalidInput, UnknownName
+from overact_pin.maneuvers import ManeuverSuite
+from overact_pin.open_loop import (
     P_COND_LIMIT,
     OpenLoopResult,
     evaluate_batch,
@@ -27,16 +16,6 @@ from overact_pin.open_loop import (  # noqa: E402
 )
 
 ALLOCATORS = available_allocators()
-
-
-@pytest.fixture(scope="module")
-def planar():
-    return Robot.planar_3r()
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return Robot.from_example_robot_data("panda", "panda_hand_tcp")
 
 
 @pytest.fixture(scope="module")
@@ -200,11 +179,9 @@ def test_load_corrupted_is_detected(tmp_path, untuned):
 
 def test_plot(untuned):
     fig = untuned.plot()
-    try:
-        assert len(fig.axes) == 3
-        assert fig.axes[0].get_ylabel() == "max deviation [deg]"
-    finally:
-        plt.close(fig)
+    assert len(fig.axes) == 3
+    assert fig.axes[0].get_ylabel() == "max deviation [deg]"
+    assert len(fig.axes[2].lines) >= 36  # one path per direction
 
 
 # ---------------------------------------------------------------------- stability monitor
