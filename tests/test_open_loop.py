@@ -331,3 +331,16 @@ def test_invalid_inputs(planar, panda):
         evaluate_batch(planar, [], suite)
     with pytest.raises(InvalidInput, match=r"params_list\[1\] is a DLSParams, expected EKFParams"):
         evaluate_batch(planar, [EKFParams(), DLSParams()], suite)
+
+
+def test_another_robot_four_joint_arm(four_joint_urdf):
+    """A user's 4-joint planar arm (n = 4, m = 2): default q0, both paths agree."""
+    from overact_pin import Robot
+
+    robot = Robot.from_urdf(four_joint_urdf, "tip", output="xy")
+    suite = ManeuverSuite.for_robot(robot, n_directions=8, t_max=2.0)
+    assert len(suite.q0) == 4 and suite.saturation_radius(robot) == pytest.approx(0.995 * 1.2)
+    fast = evaluate_open_loop(robot, "ekf", suite)
+    ref = evaluate_open_loop(robot, "ekf", suite, method="reference")
+    _compare(fast, ref, atol_q=1e-9)
+    assert fast.q.shape == (8, suite.n_steps_max + 1, 4) and fast.feasible

@@ -366,3 +366,15 @@ def test_paper_budget_beats_the_untuned_default(planar):
     assert chosen.max_deviation_deg < untuned.max_deviation_deg
     assert chosen.max_deviation_deg < 10.0  # vs 122° untuned
     np.testing.assert_array_equal(chosen.criteria, res.chosen_criteria)
+
+
+def test_tuning_another_robot(four_joint_urdf):
+    from overact_pin import Robot
+
+    robot = Robot.from_urdf(four_joint_urdf, "tip", output="xy")
+    suite = ManeuverSuite.for_robot(robot, n_directions=4, t_max=1.5)
+    res = tune_allocator(robot, suite, generations=1, population=4, rng=0, workers=2)
+    assert res.space.size == 2 * (2 * 4 + 2) and res.individuals.genes.shape == (4, 20)
+    assert len(res.chosen.qd) == 10 and len(res.chosen.rd) == 10
+    again = evaluate_open_loop(robot, res.chosen, suite)
+    np.testing.assert_array_equal(again.criteria, res.chosen_criteria)
