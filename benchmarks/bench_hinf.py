@@ -30,15 +30,20 @@ C_MAX = 0.66
 N_FREQ = 2000
 
 
-def median_time(fn, repeats: int, inner: int = 1) -> float:
-    """Median over ``repeats`` of the mean time of ``inner`` calls [s]."""
-    times = []
+def median_times(contenders: dict, repeats: int) -> dict:
+    """Median over ``repeats`` of the mean time of ``inner`` calls of each contender [s].
+
+    ``contenders`` maps a name to ``(fn, inner)``; the contenders are timed in turn within each
+    repeat, so a change of machine load affects all of them alike and the ratios stay fair.
+    """
+    times: dict = {name: [] for name in contenders}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(inner):
-            fn()
-        times.append((time.perf_counter() - t0) / inner)
-    return statistics.median(times)
+        for name, (fn, inner) in contenders.items():
+            t0 = time.perf_counter()
+            for _ in range(inner):
+                fn()
+            times[name].append((time.perf_counter() - t0) / inner)
+    return {name: statistics.median(t) for name, t in times.items()}
 
 
 def main() -> None:
@@ -67,13 +72,18 @@ def main() -> None:
     mag = np.concatenate(fam.magnitudes(gains[None]), axis=1)
     assert np.isclose(mag.max(), loop_pc(prebuilt), rtol=1e-12)
 
-    t_pc = median_time(loop_pc, r, 5)
-    t_pc_pre = median_time(lambda: loop_pc(prebuilt), r, 5)
-    t_grid = median_time(lambda: fam.magnitudes(gains[None]), r, 200)
-    t_peaks = median_time(lambda: fam.peaks(gains[None]), r, 200)
-    t_batch = median_time(lambda: fam.peaks(batch), r, 20) / len(batch)
-    t_synth = median_time(lambda: hinf.synthesize_pi(*BOX, C_MAX, grid=(3, 3), n_freq=N_FREQ),
-                          max(3, r // 2))
+    t = median_times({
+        "pc": (loop_pc, 5),
+        "pc_pre": (lambda: loop_pc(prebuilt), 5),
+        "grid": (lambda: fam.magnitudes(gains[None]), 100),
+        "peaks": (lambda: fam.peaks(gains[None]), 100),
+        "batch": (lambda: fam.peaks(batch), 10),
+    }, r)
+    t_pc, t_pc_pre, t_grid, t_peaks = t["pc"], t["pc_pre"], t["grid"], t["peaks"]
+    t_batch = t["batch"] / len(batch)
+    t_synth = median_times({"synth": (lambda: hinf.synthesize_pi(*BOX, C_MAX, grid=(3, 3),
+                                                                 n_freq=N_FREQ), 1)},
+                           max(3, r // 2))["synth"]
     d = hinf.synthesize_pi(*BOX, C_MAX, grid=(3, 3), n_freq=N_FREQ)
 
     rows = [

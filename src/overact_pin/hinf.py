@@ -355,11 +355,11 @@ class _Family:
         u = lo[:, None] + (self.logw[np.minimum(k + 1, F - 1)] - lo)[:, None] * self.t_refine
         f = _ratio2(nums, dens, u)  # (R K, P)
         rows = np.arange(R * K)
-        j = np.clip(f.argmax(axis=-1), 1, _REFINE_POINTS - 2)
+        j = np.minimum(np.maximum(f.argmax(axis=-1), 1), _REFINE_POINTS - 2)
         y0, y1, y2 = f[rows, j - 1], f[rows, j], f[rows, j + 1]
         curv = y0 - 2.0 * y1 + y2
-        step = np.clip(np.where(curv < 0.0, 0.5 * (y0 - y2) / np.where(curv < 0.0, curv, -1.0),
-                                0.0), -1.0, 1.0)
+        step = np.where(curv < 0.0, 0.5 * (y0 - y2) / np.where(curv < 0.0, curv, -1.0), 0.0)
+        step = np.minimum(np.maximum(step, -1.0), 1.0)
         us = u[rows, j] + step * (u[:, 1] - u[:, 0])
         best = np.fmax(np.fmax(best, y1), _ratio2(nums, dens, us[:, None])[:, 0])
         return best.reshape(R, K).max(axis=1)
@@ -367,8 +367,13 @@ class _Family:
 
 def _ratio2(nums: FloatArray, dens: FloatArray, u: FloatArray) -> FloatArray:
     """num(w^2) / den(w^2) at w = exp(u) (R, P), for polynomials in w^2 (R, L), ascending."""
-    pw = np.exp(u[..., None] * (2.0 * np.arange(nums.shape[-1])))  # (R, P, L): w^(2m)
-    return np.einsum("rl,rpl->rp", nums, pw) / np.einsum("rl,rpl->rp", dens, pw)
+    x = np.exp(2.0 * u)
+    num = np.broadcast_to(nums[:, -1:], x.shape)
+    den = np.broadcast_to(dens[:, -1:], x.shape)
+    for k in range(nums.shape[1] - 2, -1, -1):  # Horner
+        num = num * x + nums[:, k:k + 1]
+        den = den * x + dens[:, k:k + 1]
+    return num / den
 
 
 @functools.cache
