@@ -97,6 +97,11 @@ class RobotSpec:
         return cls(urdf=urdf, example_robot_data=example, ee_frame=ee_frame, output=out)
 
     @property
+    def is_builtin(self) -> bool:
+        """True for the built-in planar arm."""
+        return self.urdf is None and self.example_robot_data is None
+
+    @property
     def label(self) -> str:
         """Short name for reports."""
         return self.urdf or self.example_robot_data or self.builtin
@@ -122,7 +127,7 @@ class RobotSpec:
         """
         if self.q0 is not None:
             return as_vector(self.q0, "q0", robot.n)
-        if self.urdf is None and self.example_robot_data is None:
+        if self.is_builtin:
             return np.array(PAPER_Q0)
         return default_q0(robot)
 
@@ -143,3 +148,37 @@ def default_q0(robot: Robot, *, samples: int = 2000, rng: int = 0) -> FloatArray
     manip = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
     score = manip / (manip.max() + 1e-300) - 4.0 * np.abs(dist - 0.5)
     return Q[int(np.argmax(score))]
+
+
+def workspace_radius(robot: Robot, *, starts: int = 64, rng: int = 0) -> float:
+    """Estimate the largest distance [m] the output can reach from :attr:`Robot.base_output`.
+
+    :attr:`Robot.reach` sums the chain's link lengths: an upper bound that a chain with lateral
+    offsets (the Panda's) never attains, so manoeuvres would never "saturate". This maximises
+    ``|y(q) − y_base|`` over q (joint limits ignored, as the kinematic manoeuvres ignore them)
+    by gradient ascent from ``starts`` random configurations, and returns the best value; for
+    a planar chain of collinear links it equals the chain length. Deterministic for ``rng``.
+
+    Example
+    -------
+    >>> round(workspace_radius(Robot.planar_3r()), 6)
+    1.2
+    """
+    from scipy.optimize import minimize
+
+    gen = np.random.default_rng(rng)
+    base = robot.base_output
+    Q = gen.uniform(-np.pi, np.pi, size=(starts, robot.n))
+    Y, _ = robot.jacobian_batch(Q)
+    order = np.argsort(-np.linalg.norm(Y - base, axis=1))[: max(4, starts // 8)]
+
+    def cost(q: FloatArray) -> tuple[float, FloatArray]:
+        y, J, _ = robot.kinematics(q)
+        d = y - base
+        return -float(d @ d), -2.0 * (J.T @ d)
+
+    best = 0.0
+    for q in Q[order]:
+        res = minimize(cost, q, jac=True, method="L-BFGS-B")
+        best = max(best, float(np.sqrt(-res.fun)))
+    return min(best, robot.reach)
