@@ -13,8 +13,9 @@ Usage::
 
     python benchmarks/bench_allocators.py [--repeat 15] [--number 2000]
 
-Each figure is the median over ``repeat`` runs of ``number`` calls (single steps) or of a few
-batch steps; the machine may be shared, so compare the ratios of one run, not runs.
+Each figure is the median (and the minimum) over ``repeat`` runs of ``number`` calls (single
+steps) or of a few batch steps; the machine may be shared, so compare the ratios of one run, not
+runs (the minimum is the least disturbed estimate). The ratios use the medians.
 """
 
 from __future__ import annotations
@@ -33,8 +34,8 @@ from overact_pin.allocators.ekf import BatchEKF
 TS = 0.01  # [s] paper §3.1
 
 
-def median_us(fn: Callable[[], object], number: int, repeat: int) -> float:
-    """Median over ``repeat`` runs of the mean time of ``number`` calls [µs]."""
+def median_us(fn: Callable[[], object], number: int, repeat: int) -> tuple[float, float]:
+    """Median and minimum over ``repeat`` runs of the mean time of ``number`` calls [µs]."""
     fn()  # warm up
     runs = []
     for _ in range(repeat):
@@ -42,7 +43,7 @@ def median_us(fn: Callable[[], object], number: int, repeat: int) -> float:
         for _ in range(number):
             fn()
         runs.append((time.perf_counter() - t0) / number * 1e6)
-    return statistics.median(runs)
+    return statistics.median(runs), min(runs)
 
 
 def pink_step(robot: Robot, q: np.ndarray, ydot: np.ndarray) -> Callable[[], object] | str:
@@ -87,7 +88,7 @@ def main() -> None:
                   np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]),
                   np.array([0.1, 0.0, 0.05])),
     }
-    rows: list[tuple[str, str, float]] = []
+    rows: list[tuple[str, str, tuple[float, float]]] = []
     notes: list[str] = []
     for rname, (robot, q, u) in robots.items():
         rows.append((rname, "Robot.kinematics (y, J, H)",
@@ -107,8 +108,9 @@ def main() -> None:
                     alloc.step(q, u)
                 t0 = time.perf_counter()
                 alloc.monitor()
+                per_step = (time.perf_counter() - t0) / 1000 * 1e6
                 rows.append((rname, "ekf.monitor() after 1000 steps, per step",
-                             (time.perf_counter() - t0) / 1000 * 1e6))
+                             (per_step, per_step)))
         step = pink_step(robot, q, u)
         if isinstance(step, str):
             notes.append(step)
@@ -125,20 +127,21 @@ def main() -> None:
         for every in (True, False):
             batch = BatchEKF(robot, TS, [proto.params] * B, eigenvalues_every_step=every)
             batch.reset(Q)
-            per_row = median_us(lambda b=batch, Q=Q, U=U, kin=kin: b.step(Q, U, kin), 3,
-                                max(args.repeat // 3, 3)) / B
+            med, low = median_us(lambda b=batch, Q=Q, U=U, kin=kin: b.step(Q, U, kin), 3,
+                                 max(args.repeat // 3, 3))
+            per_row = (med / B, low / B)
             label = "with" if every else "without"
             rows.append((rname, f"BatchEKF.step per row, B={B}, {label} per-step eigenvalues",
                          per_row))
-        rows.append((rname, f"Robot.kinematics_batch per row, B={B}",
-                     median_us(lambda r=robot, Q=Q: r.kinematics_batch(Q), 3,
-                               max(args.repeat // 3, 3)) / B))
+        med, low = median_us(lambda r=robot, Q=Q: r.kinematics_batch(Q), 3,
+                             max(args.repeat // 3, 3))
+        rows.append((rname, f"Robot.kinematics_batch per row, B={B}", (med / B, low / B)))
     # table
     width = max(len(label) for _, label, _ in rows)
-    print(f"{'robot':<10} {'what':<{width}} {'median µs':>10}")
-    for rname, label, value in rows:
-        print(f"{rname:<10} {label:<{width}} {value:10.2f}")
-    table = {(r, label): v for r, label, v in rows}
+    print(f"{'robot':<10} {'what':<{width}} {'median µs':>10} {'min µs':>8}")
+    for rname, label, (med, low) in rows:
+        print(f"{rname:<10} {label:<{width}} {med:10.2f} {low:8.2f}")
+    table = {(r, label): v[0] for r, label, v in rows}
     print()
     for rname in robots:
         ekf = table[(rname, "ekf.step")]

@@ -304,3 +304,30 @@ def test_checked_vector_fast_path_and_fallback():
     assert checked_vector(big, "x", 2) is not None
     with pytest.raises(InvalidInput, match=r"x contains non-finite"):
         checked_vector(np.array([np.inf, -np.inf]), "x", 2)
+
+
+@pytest.mark.parametrize("name", ALLOCATORS)
+def test_pickle_keeps_state_and_rebuilds_buffers(planar, q0, name):
+    """A pickled allocator (or batch) continues exactly where the original is (for worker
+    processes); its preallocated buffers and their views are rebuilt, not copied."""
+    import pickle
+
+    alloc = make_allocator(name, planar)
+    alloc.reset(q0)
+    u = np.array([0.3, -0.2])
+    q = q0.copy()
+    for _ in range(5):
+        q = q + alloc.ts * alloc.step(q, u)
+    twin = pickle.loads(pickle.dumps(alloc))
+    batch = alloc.batched(2)
+    Q = np.tile(q, (2, 1))
+    batch.reset(Q)
+    batch.step(Q, np.tile(u, (2, 1)), planar.kinematics_batch(Q))
+    batch_twin = pickle.loads(pickle.dumps(batch))
+    for _ in range(5):
+        a, b = alloc.step(q, u), twin.step(q, u)
+        np.testing.assert_array_equal(a, b)
+        kin = planar.kinematics_batch(Q)
+        np.testing.assert_array_equal(batch.step(Q, np.tile(u, (2, 1)), kin),
+                                      batch_twin.step(Q, np.tile(u, (2, 1)), kin))
+        q = q + alloc.ts * a

@@ -214,8 +214,25 @@ class Allocator(abc.ABC):
         self.ts = positive(ts, "ts")
         self.params = make_params(type(self), params, overrides).resolve(robot)
         self._q0: FloatArray | None = None
+        before = set(self.__dict__)
         self._setup()
+        self._setup_keys = tuple(sorted(set(self.__dict__) - before))
         self.reset(robot.neutral)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Return the pickled state: all but what :meth:`_setup` derived.
+
+        Views into buffers, bound methods and modules are rebuilt on unpickling; the state
+        (e.g. the EKF's v, P) survives.
+        """
+        state = self.__dict__.copy()
+        for key in self._setup_keys:
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._setup()
 
     @property
     def n(self) -> int:
@@ -330,11 +347,28 @@ class BatchAllocator(abc.ABC):
         The rows' parameters (resolved), in row order.
     """
 
+    #: Attributes :meth:`_build` derives (buffers and their views, modules): not pickled, rebuilt.
+    _derived: ClassVar[tuple[str, ...]] = ()
+
     def __init__(self, robot: Robot, ts: float, params: Sequence[AllocatorParams]) -> None:
         self.robot = robot
         self.ts = ts
         self.params = list(params)
         self.size = len(self.params)
+
+    def _build(self) -> None:  # noqa: B027 - batches without derived buffers keep this
+        """(Re)build the attributes listed in :attr:`_derived`."""
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the derived buffers (views would not survive); see :attr:`_derived`."""
+        state = self.__dict__.copy()
+        for key in self._derived:
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._build()
 
     def reset(self, Q0: Any) -> None:
         """Restart every row at ``Q0`` (B, n) (or one configuration (n,) for every row)."""

@@ -564,6 +564,8 @@ class BatchEKF(BatchAllocator):
         computes them only when :meth:`monitor` is called (last step only).
     """
 
+    _derived: ClassVar[tuple[str, ...]] = ("_Qm", "_Rm", "_sqrt_rd", "_c", "_X")
+
     def __init__(self, robot: Robot, ts: float, params: Sequence[AllocatorParams], *,
                  eigenvalues_every_step: bool = True) -> None:
         super().__init__(robot, ts, params)

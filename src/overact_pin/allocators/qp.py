@@ -150,10 +150,11 @@ class QPAllocator(Allocator):
 
     def __init__(self, robot: Robot, ts: float = DEFAULT_TS,
                  params: AllocatorParams | None = None, **overrides: Any) -> None:
-        self._qpsolvers = _require_qp()
+        _require_qp()  # fail before validating anything else
         super().__init__(robot, ts, params, **overrides)
 
     def _setup(self) -> None:
+        self._qpsolvers = _require_qp()
         self._jac = self.robot.jacobian
         self._qmax = np.array(self.params.qdot_max)
 
@@ -167,10 +168,15 @@ class QPAllocator(Allocator):
 class BatchQP(BatchAllocator):
     """B rate-limited QP allocators: a loop of per-row QP solves (no vectorisation)."""
 
+    _derived: ClassVar[tuple[str, ...]] = ("_qpsolvers",)
+
     def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams]) -> None:
         super().__init__(robot, ts, params)
-        self._qpsolvers = _require_qp()
+        self._build()
         self._arrays()
+
+    def _build(self) -> None:
+        self._qpsolvers = _require_qp()
 
     def _arrays(self) -> None:
         ps: list[QPParams] = self.params  # type: ignore[assignment]
