@@ -459,10 +459,11 @@ class EKF(Allocator):
         # re-implementation to 1e-12).
         (n, a, aa, Qm, Rm, sqrt_rd, vm, vm3, cw, inv_ts, gain, expo, on, C, Ct, C_J, C_H, C_diag,
          zbuf, z1, z2, z3, eye, X, X_L, X_K, Xt, kinematics) = self._hot
-        dot = np.dot  # less call overhead than @ on small 2-D arrays; the same BLAS products
+        # local names: fewer lookups; np.dot has less call overhead than @ on small 2-D arrays
+        dot, multiply, negative, subtract = np.dot, np.multiply, np.negative, np.subtract
         _, J, T = kinematics(q)
         # prediction (A, Q diagonal; B w = [0; 0; ½ Ts ẏ_d])
-        np.multiply(a, self._v, out=vm)
+        multiply(a, self._v, out=vm)
         vm3 += cw * ydot_d
         Pm = aa * self._P
         Pm += Qm
@@ -471,14 +472,14 @@ class EKF(Allocator):
         # κ (eq 9)
         kap = on * (1.0 + gain * det_rows(dot(J, J.T).tolist())) ** (-expo)
         # C
-        np.negative(J, out=C_J)
-        np.multiply(Hd, -0.5, out=C_H)
-        np.multiply(v1, -2.0, out=C_diag)
+        negative(J, out=C_J)
+        multiply(Hd, -0.5, out=C_H)
+        multiply(v1, -2.0, out=C_diag)
         # innovation e = z − h(v⁻) = [½ Σ_j v1_j H'_j v1; −v1∘v1; κ 1] − C v⁻
         v1sq = v1 * v1
-        np.subtract(dot(dot(T, v1), v1), dot(Hd, v1sq), out=z1)
+        subtract(dot(dot(T, v1), v1), dot(Hd, v1sq), out=z1)
         z1 *= 0.5
-        np.negative(v1sq, out=z2)
+        negative(v1sq, out=z2)
         z3.fill(kap)
         e = zbuf - dot(C, vm)
         # gain Kᵀ = S⁻¹ C P⁻ (Cholesky)
@@ -486,7 +487,7 @@ class EKF(Allocator):
         S = dot(U, Ct)
         S += Rm
         _, Kt, info = lapack.dposv(S, U)
-        F, info_f = lapack.dpotrf(Pm, lower=1)
+        F, info_f = lapack.dpotrf(Pm, 1)  # lower
         if info or info_f:
             raise SolverError(
                 f"EKF covariance not positive definite at step {self._k + 1} (LAPACK info: "
@@ -496,9 +497,9 @@ class EKF(Allocator):
         # Joseph form X Xᵀ (exactly symmetric: numpy computes X Xᵀ with syrk)
         K = Kt.T
         L = dot(K, C)
-        np.subtract(eye, L, out=L)
+        subtract(eye, L, out=L)
         np.matmul(L, F, out=X_L)
-        np.multiply(K, sqrt_rd, out=X_K)
+        multiply(K, sqrt_rd, out=X_K)
         P = dot(X, Xt)
         qdot = v[:n] * inv_ts
         self._k += 1
