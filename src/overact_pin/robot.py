@@ -86,6 +86,7 @@ _forward_kinematics = pin.forwardKinematics
 _crba = pin.crba
 _nle = pin.nonLinearEffects
 _aba = pin.aba
+_rnea = pin.rnea
 
 
 def _urdf_dir() -> Path:
@@ -933,8 +934,15 @@ class Robot:
 
     def inverse_dynamics(self, q: Any, v: Any, a: Any) -> FloatArray:
         """Joint torques τ = M a + C v + g (n,) [N m] (Pinocchio's RNEA)."""
+        shape = self._shape
+        if (q.__class__ is np.ndarray and v.__class__ is np.ndarray
+                and a.__class__ is np.ndarray and q.shape == shape and v.shape == shape
+                and a.shape == shape and q.dtype is _F64 and v.dtype is _F64
+                and a.dtype is _F64 and self._identity_q
+                and _isfinite(sum(q.tolist()) + sum(v.tolist()) + sum(a.tolist()))):
+            return _rnea(self.model, self.data, q, v, a)
         qp, v = self._state(q, v)
-        return pin.rnea(self.model, self.data, qp, v, self._vec(a, "a"))
+        return _rnea(self.model, self.data, qp, v, self._vec(a, "a"))
 
     # ------------------------------------------------------------------ helpers
     def manipulability(self, q: Any) -> float:
