@@ -344,3 +344,15 @@ def test_another_robot_four_joint_arm(four_joint_urdf):
     ref = evaluate_open_loop(robot, "ekf", suite, method="reference")
     _compare(fast, ref, atol_q=1e-9)
     assert fast.q.shape == (8, suite.n_steps_max + 1, 4) and fast.feasible
+
+
+def test_manoeuvres_starting_saturated(planar):
+    """Started beyond the saturation radius (q = 0, |y| = 1.2 m): time 0, no step, no crash."""
+    suite = ManeuverSuite(q0=(0.0, 0.0, 0.0), n_directions=3)
+    for method in ("batched", "reference"):
+        res = evaluate_open_loop(planar, "ekf", suite, method=method)
+        assert res.reached.all() and res.feasible
+        np.testing.assert_array_equal(res.time_to_saturation, 0.0)
+        np.testing.assert_array_equal(res.n_steps, 0)
+        np.testing.assert_array_equal(res.deviation_deg, 0.0)
+        assert np.isnan(res.p_eig_min).all() and np.isnan(res.q[:, 1:]).all()

@@ -583,8 +583,9 @@ def _simulate_batch(
             scale = scale[keep]
             kin = tuple(a[keep] for a in kin)
     out.deviation_deg = np.degrees(np.arccos(np.clip(min_cos, -1.0, 1.0)))
-    if have_monitor:
-        out.p_eig_min, out.p_eig_max = p_lo, p_hi
+    if have_monitor:  # rows that never stepped (saturated at t = 0) have no record: NaN
+        out.p_eig_min = np.where(np.isinf(p_lo), np.nan, p_lo)
+        out.p_eig_max = np.where(np.isinf(p_hi), np.nan, p_hi)
     return out
 
 
