@@ -13,11 +13,17 @@ Implementation notes (the numbers are spec §2's, the arrangement exploits its s
 - ``h(v⁻) = C v⁻ + [0; v1⁻∘v1⁻; 0]``, so the innovation costs one product with C.
 - ``Kᵀ`` solves ``S Kᵀ = C P⁻`` (S symmetric positive definite; never inverted): a Cholesky
   solve (LAPACK ``dposv``) for one filter, an LU solve (``numpy.linalg.solve``) over a batch.
-- The Joseph form ``(I − K C) P⁻ (I − K C)ᵀ + K R Kᵀ`` is kept (R diagonal) and the result is
-  symmetrised, so P stays symmetric positive definite for any gain.
-- :func:`ekf_update` is the one implementation: it works on arrays with any leading batch
-  dimensions, so :class:`EKF` (one filter) and :class:`BatchEKF` (B filters, one set of
-  parameters per row) compute the same numbers.
+- The Joseph form ``(I − K C) P⁻ (I − K C)ᵀ + K R Kᵀ`` (valid for any gain) is evaluated in
+  factored form: with the Cholesky factor P⁻ = F Fᵀ it equals X Xᵀ for
+  X = [(I − K C) F, K R^½], which numpy computes with a symmetric rank-k product, so P is
+  exactly symmetric and positive semi-definite by construction.
+- :func:`ekf_update` works on arrays with leading batch dimensions: it is the implementation of
+  :class:`BatchEKF` (B filters, one set of parameters per row). :meth:`EKF._step` performs the
+  same operations for one filter with the fewest numpy calls (the hot path); the two are tested
+  against each other and against a dense re-implementation of spec §2 (to 1e-12).
+- The per-step monitor (λ_min, λ_max of P) keeps each step's P and computes the eigenvalues in
+  one vectorised call when :meth:`EKF.monitor` is asked (≈ 3 µs per recorded step for the
+  planar arm), not inside the step.
 
 Example
 -------
