@@ -82,7 +82,7 @@ def positive_vector(x: ArrayLike, name: str, size: int | None = None) -> FloatAr
     if np.any(arr <= 0):
         i = int(np.argmax(arr <= 0))
         raise InvalidInput(
-            f"{name}[{i}] = {arr[i]!r}, expected every entry > 0 (got {arr!r})",
+            f"{name}[{i}] = {float(arr[i])!r}, expected every entry > 0 (got {arr.tolist()})",
             name=name,
             value=arr,
         )
