@@ -951,7 +951,7 @@ def _multistart(obj: _Objective, x_ref: FloatArray, gen: np.random.Generator, n_
     # Small gains with ki / kp -> 0 (kp ~ a, ki ~ a^2, kd ~ a): there ||T_c||_inf - 1 ~
     # ki / (t2 kp) + t1 kp / t2^2 -> 0, so some point of this curve meets any c_max < 1, a
     # feasible start even when the coupling constraint is tight.
-    ray = x_ref - np.linspace(0.0, 0.75 * _BOUND_DECADES, 13)[:, None] * ln10 * down
+    ray = x_ref - np.linspace(0.0, _BOUND_DECADES, 17)[:, None] * ln10 * down
     X = np.vstack([X, ray])
     f = np.concatenate([obj.batch(X[i:i + 16]) for i in range(0, len(X), 16)])
     starts = [*X[np.argsort(f, kind="stable")[:n_starts]], *extra]
