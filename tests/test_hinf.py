@@ -319,3 +319,14 @@ def test_save_load_to_dict_plot(design_a, tmp_path):
     fig = d.plot()
     assert len(fig.axes) == 2
     assert all(len(ax.lines) >= len(d.models) + 2 for ax in fig.axes)
+
+
+def test_wide_box_and_tight_coupling_still_feasible_with_small_gains():
+    # a box as a poorly tuned allocator gives it (some directions barely move): the coupling
+    # requirement alone is satisfiable for any c_max < 1 (small kp, ki/kp -> 0), at the price
+    # of performance; the synthesis must find it rather than report an infeasible spec.
+    d = synthesize_pi((0.604, 72.5), (1.343, 101.1), 0.9208)
+    assert d.feasible
+    assert d.gamma_coupling < 1.0 / 0.9208
+    assert d.kp < 0.1 and d.ki < d.kp
+    assert np.all(d.pole_real_max < 0)
