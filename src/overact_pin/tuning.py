@@ -137,7 +137,7 @@ class SearchSpace:
     >>> space = SearchSpace.default(Robot.planar_3r(), form="tied")
     >>> space.names[0], space.lower[0], space.upper[0]
     ('Qd_v1', -6.0, -2.0)
-    >>> space.to_params(space.center).rd[-1]
+    >>> round(space.to_params(space.center).rd[-1], 12)  # the untuned default of spec §2
     0.0025
     """
 
