@@ -186,7 +186,7 @@ def test_fast_on_the_panda_position_output(tmp_path):
 @pytest.mark.parametrize(
     ("toml", "match"),
     [
-        ("[ga]\ngeneration = 3\n", r"unknown key 'generation'.*did you mean 'generations'"),
+        ("[ga]\ngeneration = 3\n", r"unknown key 'ga\.generation'.*did you mean 'generations'"),
         ("[ga]\ngenerations = 'three'\n", r"ga\.generations"),
         ("[closed_loop]\nkw = -1.0\n", r"kw = -1\.0, expected > 0"),
         ("[robot]\nexample_robot_data = 'no_such_robot'\nee_frame = 'x'\n",
