@@ -787,9 +787,9 @@ NB05 = [
         # 5. Closed loop on the rigid-body dynamics
 
         The last stage of the procedure validates the design on the **true dynamics** (paper §5,
-        Fig 12; `spec/procedure.md` §1 and §7): the PI of notebook 4 and the tuned allocator,
-        both sampled at $T_s = 0.01$ s with zero-order hold, drive Pinocchio's rigid-body
-        dynamics through the low-level controller
+        Fig 12; `spec/procedure.md` §1 and §7): a robust PI designed as in notebook 4 and the
+        tuned allocator, both sampled at $T_s = 0.01$ s with zero-order hold, drive
+        Pinocchio's rigid-body dynamics through the low-level controller
         $\\tau = k_w \\hat M(q_m)(\\dot q_d - \\dot q_m) + \\hat C(q_m, \\dot q_m)$, integrated
         by scipy between samples. None of the design steps saw these dynamics: the allocator was
         tuned and identified on the kinematic model.
@@ -911,10 +911,10 @@ NB05 = [
         Then $\\ddot q = k_w M^{-1}\\hat M(\\dot q_d - \\dot q) + M^{-1}(\\hat C - C)$: a
         uniform error rescales $k_w$ (an over-estimated inertia makes the joint loop faster,
         an under-estimated one slower) and leaves a Coriolis residual; a per-link error also
-        couples the joints through $M^{-1}\\hat M$. The table shows exactly the $k_w$ trend of
-        the sweep above (under-estimated inertias are the harmful direction), and the outer
-        loop keeps roughly halving the open loop's deviation: neither the identification nor
-        the H∞ design needed to know about it.
+        couples the joints through $M^{-1}\\hat M$. The table shows the same trend as the
+        $k_w$ sweep above (under-estimated inertias are the harmful direction), and the outer
+        loop keeps reducing the open loop's deviation although neither the identification nor
+        the H∞ design knew about the error.
         """),
     code("""
         errors = {"exact": None, "-50 %": -0.5, "-25 %": -0.25, "+25 %": 0.25, "+50 %": 0.5,
