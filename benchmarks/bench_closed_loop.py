@@ -12,12 +12,13 @@ median wall and CPU time over the repeats, the speed against real time (simulate
 ratio against the exact-ZOH lag model (``dynamics="lag"``) measured in the same run (each repeat
 runs every variant in turn, so machine load affects all alike; the ratio is the median of the
 per-repeat ratios), and the ODE right-hand-side evaluations per sample. Target: the default
-rigid-body run (RK45) ≥ 60× faster than real time (3 s in ≤ 50 ms).
+rigid-body run (RK45, the default driver) ≥ 60× faster than real time (3 s in ≤ 50 ms).
 
 Table 2, per call [µs], median over the repeats: the pieces of one sample of the rigid-body
 loop — the right-hand side (one ``Robot.inverse_dynamics`` for the low-level torque on the
 model, one ``Robot.forward_dynamics`` on the true robot) against the bare Pinocchio calls the
-Robot methods wrap, one interval's integration (``solve_ivp`` RK45 vs ``dopri5``), and the
+Robot methods wrap, one interval's integration (``solve_ivp`` RK45 vs the default driver of the
+same RK45 steps), and the
 allocator's step.
 """
 
@@ -74,10 +75,11 @@ def main() -> None:
     T = args.duration
 
     variants: dict[str, dict[str, object]] = {
-        "rigid, RK45 (solve_ivp), default": {},
-        "rigid, dopri5": {"integrator": "dopri5"},
+        "rigid, RK45, default": {},
+        "rigid, RK45 through solve_ivp": {"integrator": "solve_ivp:RK45"},
         "rigid, RK45, model_error=0.2": {"model_error": 0.2},
-        "rigid, dopri5, model_error=0.2": {"model_error": 0.2, "integrator": "dopri5"},
+        "rigid, solve_ivp:RK45, model_error=0.2": {"model_error": 0.2,
+                                                   "integrator": "solve_ivp:RK45"},
         "lag (exact ZOH of the ideal loop)": {"dynamics": "lag"},
         "kinematic (q+ = q + Ts qd)": {"dynamics": "kinematic"},
     }
@@ -106,12 +108,11 @@ def main() -> None:
         ratio = statistics.median(a / b for a, b in zip(wall[name], wall[base], strict=True))
         print(f"{name:36s} {w:10.1f} {c:9.1f} {T / (w / 1e3):11.0f}x {ratio:6.2f}x "
               f"{evals[name]:11.1f}")
-    w_default = statistics.median(wall["rigid, RK45 (solve_ivp), default"])
-    w_fast = statistics.median(wall["rigid, dopri5"])
+    w_default = statistics.median(wall["rigid, RK45, default"])
+    w_ivp = statistics.median(wall["rigid, RK45 through solve_ivp"])
     print(f"target >= {TARGET_SPEEDUP:g}x real time ({T / TARGET_SPEEDUP * 1e3:.0f} ms): "
-          f"RK45 {'met' if T / w_default >= TARGET_SPEEDUP else 'MISSED'} "
-          f"({T / w_default:.0f}x), dopri5 {'met' if T / w_fast >= TARGET_SPEEDUP else 'MISSED'}"
-          f" ({T / w_fast:.0f}x)")
+          f"RK45 (default) {'met' if T / w_default >= TARGET_SPEEDUP else 'MISSED'} "
+          f"({T / w_default:.0f}x); the same steps through solve_ivp: {T / w_ivp:.0f}x")
 
     # ------------------------------------------------------------------ table 2: pieces
     q = np.array(PAPER_Q0)
@@ -128,9 +129,10 @@ def main() -> None:
         "  bare pin.rnea": lambda: pin.rnea(model, data, q, v, a),
         "  Robot.forward_dynamics": lambda: robot.forward_dynamics(q, v, a),
         "  bare pin.aba": lambda: pin.aba(model, data, q, v, a),
-        "one interval, solve_ivp RK45": lambda: _integrate(plant, x, 0.0, 0.01, "RK45", 1e-4,
-                                                            1e-7),
-        "one interval, dopri5": lambda: _integrate(plant, x, 0.0, 0.01, "dopri5", 1e-4, 1e-7),
+        "one interval, solve_ivp RK45": lambda: _integrate(plant, x, 0.0, 0.01,
+                                                            "solve_ivp:RK45", 1e-4, 1e-7),
+        "one interval, RK45 (default driver)": lambda: _integrate(plant, x, 0.0, 0.01, "RK45",
+                                                                   1e-4, 1e-7),
         "EKF allocator step": lambda: alloc.step(q, np.array([0.3, 0.1])),
         "pinv allocator step": lambda: pinv.step(q, np.array([0.3, 0.1])),
     }

@@ -77,7 +77,7 @@ def predicted_ramp_error(speed: float, t: np.ndarray, kw: float, method: str) ->
 
 
 # ---------------------------------------------------------------------- the true dynamics
-@pytest.mark.parametrize("method", ["DOP853", "dopri5"])
+@pytest.mark.parametrize("method", ["DOP853", "RK45"])
 def test_free_dynamics_conserve_kinetic_energy(robot: Robot, method: str) -> None:
     # τ = 0 on the horizontal planar arm: no gravity work, so ½ q̇ᵀ M q̇ is constant
     np.testing.assert_array_equal(robot.gravity(np.array(PAPER_Q0)), np.zeros(3))
@@ -125,10 +125,10 @@ def test_gravity_is_compensated_on_panda(panda: Robot) -> None:
     np.testing.assert_allclose(rigid.q, lag.q, rtol=0, atol=1e-6)
 
 
-def test_dopri5_takes_the_same_steps_as_solve_ivp_rk45(robot: Robot) -> None:
+def test_default_rk45_takes_the_same_steps_as_solve_ivp_rk45(robot: Robot) -> None:
     ramp = Ramp.from_angle(2.0, slope=0.5)
     runs = [simulate_closed_loop(robot, "ekf", PAPER_PI, ramp, 0.5, model_error=0.2,
-                                 integrator=method) for method in ("RK45", "dopri5")]
+                                 integrator=method) for method in ("solve_ivp:RK45", "RK45")]
     assert runs[0].rhs_evaluations == runs[1].rhs_evaluations > 0
     np.testing.assert_allclose(runs[1].q, runs[0].q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(runs[1].qdot, runs[0].qdot, rtol=0, atol=1e-10)
@@ -348,7 +348,7 @@ def test_solver_failures_raise_solver_error_with_scipy_message(robot: Robot) -> 
     def nan_rhs(t, x):
         return np.full_like(x, np.nan)
 
-    for method in ("RK45", "dopri5"):
+    for method in ("solve_ivp:RK45", "RK45"):
         with pytest.raises(SolverError, match="Required step size is less than spacing"):
             _integrate(nan_rhs, np.zeros(2), 0.0, TS, method, 1e-4, 1e-7)
 

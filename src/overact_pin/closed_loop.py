@@ -35,10 +35,14 @@ The loop of paper Fig 3/10, with the true dynamics of paper §2 in place of the 
 Three models of the joint motion (``dynamics``):
 
 - ``"rigid"`` (default): the true rigid-body dynamics under the low-level controller, integrated
-  with scipy's ``solve_ivp`` (RK45) over each sampling interval: the right-hand side jumps at
-  every sample, where ``q̇_d`` changes, so each interval is its own initial-value problem (an
-  integrator stepping across samples would smear the jump). ``integrator="dopri5"`` takes the
-  same steps with less per-interval overhead;
+  with scipy's RK45 method (Dormand–Prince 5(4)) over each sampling interval: the right-hand
+  side jumps at every sample, where ``q̇_d`` changes, so each interval is its own initial-value
+  problem (an integrator stepping across samples would smear the jump). The default drives
+  scipy's RK45 tableau and step-size control directly, because building a ``solve_ivp`` solver
+  for each of the 100 intervals per simulated second costs more than the dynamics; it takes the
+  same steps as ``solve_ivp(method="RK45")`` to the last bit (tested), and
+  ``integrator="solve_ivp:RK45"`` (or any other ``solve_ivp`` method) goes through
+  ``solve_ivp`` itself;
 - ``"lag"``: the exact zero-order-hold solution of ``q̈ = k_w(q̇_d − q̇)`` (the closed form of the
   low-level loop with an exact model): ``q̇(t_k + s) = q̇_d + (q̇_k − q̇_d) e^{−k_w s}``;
 - ``"kinematic"``: the allocator's design model ``q_{k+1} = q_k + Ts q̇_d`` (spec §1).
@@ -86,8 +90,11 @@ if TYPE_CHECKING:
 
 #: The joint-motion models of :func:`simulate_closed_loop`.
 DYNAMICS: tuple[str, ...] = ("rigid", "lag", "kinematic")
-#: ``solve_ivp`` methods accepted for ``dynamics="rigid"``.
-INTEGRATORS: tuple[str, ...] = ("RK45", "dopri5", "DOP853", "RK23", "Radau", "BDF", "LSODA")
+#: Integrators accepted for ``dynamics="rigid"``: ``"RK45"`` (scipy's RK45 stepped by
+#: :func:`_dopri5`; ``"dopri5"`` is the same), ``"solve_ivp:RK45"`` and the other ``solve_ivp``
+#: methods (through ``solve_ivp``).
+INTEGRATORS: tuple[str, ...] = ("RK45", "dopri5", "solve_ivp:RK45", "DOP853", "RK23", "Radau",
+                                "BDF", "LSODA")
 #: :func:`control.c2d` methods accepted to discretise a continuous-time outer-loop controller.
 DISCRETIZATIONS: tuple[str, ...] = ("tustin", "zoh", "foh", "euler", "backward_diff")
 
@@ -300,8 +307,10 @@ class _RigidBody:
     def __init__(self, robot: Robot, model: Robot | None, kw: float) -> None:
         self.n = robot.n
         self.kw = kw
-        self._forward = robot.forward_dynamics
-        self._inverse = None if model is None else model.inverse_dynamics
+        # the integrator's own arrays: Pinocchio directly (the robot's checked methods cost
+        # more than the dynamics themselves at this size)
+        self._forward = robot.unchecked_dynamics()[1]
+        self._inverse = None if model is None else model.unchecked_dynamics()[0]
         self._zero = np.zeros(robot.n)
         self.qdot_d = np.zeros(robot.n)
         self.noise: tuple[FloatArray, FloatArray] | None = None  # held (n_q, n_q̇)
@@ -382,15 +391,16 @@ def _integrate(rhs: Callable[[float, FloatArray], FloatArray], x: FloatArray, t0
                t1: float, method: str, rtol: float, atol: float) -> tuple[FloatArray, int]:
     """Integrate ``rhs`` from ``(t0, x)`` to ``t1``; return ``(x1, nfev)``.
 
-    ``method`` is a ``solve_ivp`` method or ``"dopri5"`` (:func:`_dopri5`). The first step
+    ``method`` is ``"RK45"``/``"dopri5"`` (:func:`_dopri5`), or a ``solve_ivp`` method,
+    optionally prefixed ``"solve_ivp:"``. The first step
     tried is the whole interval (the step-size control shortens it as needed), which saves the
     initial-step estimate on every interval.
     """
     try:
-        if method == "dopri5":
+        if method in ("RK45", "dopri5"):
             return _dopri5(rhs, x, t0, t1, rtol, atol)
-        sol = solve_ivp(rhs, (t0, t1), x, method=method, rtol=rtol, atol=atol,
-                        first_step=t1 - t0)
+        sol = solve_ivp(rhs, (t0, t1), x, method=method.removeprefix("solve_ivp:"), rtol=rtol,
+                        atol=atol, first_step=t1 - t0)
     except OveractError as e:
         if isinstance(e, SolverError):
             raise
@@ -589,12 +599,13 @@ def simulate_closed_loop(
         for all: the model is ``robot.with_inertia_scale(1 + model_error)``. ``None`` = exact.
         Only with ``dynamics="rigid"``.
     integrator
-        How ``dynamics="rigid"`` integrates each interval: ``"RK45"`` (default: scipy's
-        ``solve_ivp``, Dormand–Prince 5(4)); ``"dopri5"``, the same algorithm (scipy's RK45
-        tableau and step-size control, transcribed) stepped without building a ``solve_ivp``
-        solver per interval: the same steps and result (tested), ~20 % less time; or another
-        ``solve_ivp`` method: ``"DOP853"``, ``"RK23"``, ``"Radau"``, ``"BDF"``, ``"LSODA"``.
-        The first step tried is the whole interval.
+        How ``dynamics="rigid"`` integrates each interval: ``"RK45"`` (default): scipy's RK45
+        method (Dormand–Prince 5(4), scipy's tableau and step-size control) stepped without
+        building a ``solve_ivp`` solver per interval — the same steps and result as
+        ``solve_ivp(method="RK45")`` (tested bit for bit), ~25 % less time (``"dopri5"`` is an
+        alias); ``"solve_ivp:RK45"``: the same through ``solve_ivp``; or another ``solve_ivp``
+        method: ``"DOP853"``, ``"RK23"``, ``"Radau"``, ``"BDF"``, ``"LSODA"``. The first step
+        tried is the whole interval; failures raise :class:`SolverError` with scipy's message.
     rtol, atol
         Integration tolerances (state: q [rad] and q̇ [rad/s]); the defaults keep the output
         within ~3e-7 m of a tight reference on the planar arm.

@@ -17,9 +17,18 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 
+#: Backends that need a display (matplotlib's GUI backends).
+_GUI_BACKENDS = ("tk", "qt", "gtk", "wx", "macosx")
+
+
 def _pyplot() -> Any:
-    """Import pyplot lazily, on a non-interactive backend when there is no display."""
-    if not os.environ.get("DISPLAY") and matplotlib.get_backend().lower() not in ("agg", "pdf"):
+    """Import pyplot lazily; switch a GUI backend to Agg only when there is no display.
+
+    Jupyter's inline backend (``module://...``) and every non-GUI backend are left alone, so
+    ``result.plot()`` shows in a headless notebook server.
+    """
+    backend = matplotlib.get_backend().lower()
+    if not os.environ.get("DISPLAY") and backend.startswith(_GUI_BACKENDS):
         try:
             matplotlib.use("Agg")
         except Exception:  # noqa: BLE001 - a backend already in use stays

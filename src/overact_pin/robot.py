@@ -47,7 +47,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -943,6 +943,38 @@ class Robot:
             return _rnea(self.model, self.data, q, v, a)
         qp, v = self._state(q, v)
         return _rnea(self.model, self.data, qp, v, self._vec(a, "a"))
+
+    def unchecked_dynamics(
+        self,
+    ) -> tuple[Callable[[FloatArray, FloatArray, FloatArray], FloatArray],
+               Callable[[FloatArray, FloatArray, FloatArray], FloatArray]]:
+        """Return ``(inverse_dynamics, forward_dynamics)`` without input checks.
+
+        For ODE right-hand sides, called thousands of times per simulation with arrays the
+        integrator made (float64, shape (n,), finite unless the integration diverged): the
+        calls go straight to Pinocchio's RNEA and ABA. The caller guarantees the inputs; a
+        non-finite state gives non-finite outputs instead of an error. Robots with continuous
+        joints get the checked methods (their configuration needs converting).
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> rnea, aba = Robot.planar_3r().unchecked_dynamics()
+        >>> q, v, a = np.zeros(3), np.ones(3), np.ones(3)
+        >>> bool(np.allclose(aba(q, v, rnea(q, v, a)), a))
+        True
+        """
+        if not self._identity_q:
+            return self.inverse_dynamics, self.forward_dynamics
+        model, data = self.model, self.data
+
+        def inverse(q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+            return _rnea(model, data, q, v, a)
+
+        def forward(q: FloatArray, v: FloatArray, tau: FloatArray) -> FloatArray:
+            return _aba(model, data, q, v, tau)
+
+        return inverse, forward
 
     # ------------------------------------------------------------------ helpers
     def manipulability(self, q: Any) -> float:
