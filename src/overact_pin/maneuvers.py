@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 from ._validation import FloatArray, as_array, positive, positive_int
 from .exceptions import InvalidInput
 from .robot import Robot
-from .robot_spec import PAPER_Q0, default_q0
+from .robot_spec import PAPER_Q0, default_q0, workspace_radius
 
 #: The golden angle [rad] of the Fibonacci sphere.
 _GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
@@ -99,8 +99,10 @@ class ManeuverSuite:
         Time to saturation [s] given to a manoeuvre that never saturates (stuck at a
         singularity, or failed) (spec §3: 10 s); must be ≥ ``t_max``.
     reach
-        Distance [m] from the base to the workspace boundary; ``None`` = ``robot.reach`` (the
-        chain's total length, spec §3).
+        Distance [m] from the base to the workspace boundary; ``None`` = the robot's reachable
+        radius (:func:`~overact_pin.robot_spec.workspace_radius`: the chain's total length, as
+        spec §3 says, when the chain can stretch straight; less for a chain with lateral
+        offsets such as the Panda's, whose manoeuvres would otherwise never saturate).
 
     Example
     -------
@@ -206,8 +208,14 @@ class ManeuverSuite:
         return np.asarray(self.q0, dtype=np.float64)
 
     def saturation_radius(self, robot: Robot) -> float:
-        """Saturation distance [m] from ``robot.base_output``: fraction × reach."""
-        reach = robot.reach if self.reach is None else self.reach
+        """Saturation distance [m] from ``robot.base_output``: fraction × reach.
+
+        With ``reach=None`` the reach is :func:`~overact_pin.robot_spec.workspace_radius`: the
+        chain length for a chain that can stretch straight (the planar arm: 1.2 m), the largest
+        reachable distance otherwise (the Panda: 0.947 m against a 1.09 m chain length, which no
+        manoeuvre would ever reach).
+        """
+        reach = workspace_radius(robot) if self.reach is None else self.reach
         return float(self.saturation_fraction * reach)
 
     def to_dict(self) -> dict[str, Any]:

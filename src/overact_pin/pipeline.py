@@ -49,7 +49,7 @@ from .maneuvers import ManeuverSuite
 from .open_loop import OpenLoopResult, evaluate_open_loop
 from .references import Ramp
 from .robot import Robot
-from .robot_spec import RobotSpec, workspace_radius
+from .robot_spec import RobotSpec
 from .tuning import SearchSpace, TuningResult, tune_allocator
 
 #: The paper's published values (Evain et al. 2017), for the report.
@@ -250,11 +250,7 @@ def reproduce(
     report = progress or (lambda stage, info: None)
     robot = cfg.robot.build()
     q0 = cfg.robot.initial_configuration(robot)
-    suite_cfg = cfg.suite
-    if suite_cfg.reach is None and not cfg.robot.is_builtin:
-        # the chain length over-estimates the workspace of a chain with lateral offsets
-        suite_cfg = dataclasses.replace(suite_cfg, reach=round(workspace_radius(robot), 9))
-    suite = suite_cfg.build(robot, q0)
+    suite = cfg.suite.build(robot, q0)
     space = _search_space(cfg.search, robot)
     n_workers = cfg.ga.workers if workers is None else workers
     folder = _prepare(out, cfg, resume) if out is not None else None

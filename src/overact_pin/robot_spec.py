@@ -181,4 +181,5 @@ def workspace_radius(robot: Robot, *, starts: int = 64, rng: int = 0) -> float:
     for q in Q[order]:
         res = minimize(cost, q, jac=True, method="L-BFGS-B")
         best = max(best, float(np.sqrt(-res.fun)))
-    return min(best, robot.reach)
+    # a chain that can stretch collinear (the planar arm) reaches its length: return it exactly
+    return robot.reach if best >= robot.reach * (1.0 - 1e-9) else best
