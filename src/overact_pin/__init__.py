@@ -13,10 +13,10 @@ and all of them in one call: :func:`reproduce` (``overact-pin reproduce``).
 
 from __future__ import annotations
 
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from ._version import __version__
-from .allocators import available_allocators, make_allocator
-from .allocators.ekf import EKFParams
-from .closed_loop import ClosedLoopResult, MeasurementNoise, simulate_closed_loop
 from .exceptions import (
     CheckpointError,
     ConfigError,
@@ -29,16 +29,70 @@ from .exceptions import (
     SolverError,
     UnknownName,
 )
-from .hinf import PIDesign, synthesize_pi
-from .identification import Identification, identify
-from .kinematic import KinematicResult, simulate_kinematic
-from .maneuvers import ManeuverSuite
-from .open_loop import OpenLoopResult, evaluate_open_loop
-from .pipeline import ReproduceConfig, ReproduceResult, reproduce
-from .references import Ramp, Step, Trajectory
-from .robot import Robot
-from .robot_spec import RobotSpec
-from .tuning import SearchSpace, TuningResult, tune_allocator
+
+#: Public names imported on first use (``import overact_pin`` stays fast: worker processes
+#: and the CLI do not pay for python-control or pymoo unless they use them).
+_LAZY: dict[str, str] = {
+    "ClosedLoopResult": "closed_loop",
+    "EKFParams": "allocators.ekf",
+    "Identification": "identification",
+    "KinematicResult": "kinematic",
+    "ManeuverSuite": "maneuvers",
+    "MeasurementNoise": "closed_loop",
+    "OpenLoopResult": "open_loop",
+    "PIDesign": "hinf",
+    "Ramp": "references",
+    "ReproduceConfig": "pipeline",
+    "ReproduceResult": "pipeline",
+    "Robot": "robot",
+    "RobotSpec": "robot_spec",
+    "SearchSpace": "tuning",
+    "Step": "references",
+    "Trajectory": "references",
+    "TuningResult": "tuning",
+    "available_allocators": "allocators",
+    "evaluate_design": "hinf",
+    "evaluate_open_loop": "open_loop",
+    "identify": "identification",
+    "make_allocator": "allocators",
+    "reproduce": "pipeline",
+    "show": "viewer",
+    "simulate_closed_loop": "closed_loop",
+    "simulate_kinematic": "kinematic",
+    "synthesize_pi": "hinf",
+    "tune_allocator": "tuning",
+    "workspace_radius": "robot_spec",
+}
+
+if TYPE_CHECKING:  # static analysers see the real imports
+    from .allocators import available_allocators, make_allocator
+    from .allocators.ekf import EKFParams
+    from .closed_loop import ClosedLoopResult, MeasurementNoise, simulate_closed_loop
+    from .hinf import PIDesign, evaluate_design, synthesize_pi
+    from .identification import Identification, identify
+    from .kinematic import KinematicResult, simulate_kinematic
+    from .maneuvers import ManeuverSuite
+    from .open_loop import OpenLoopResult, evaluate_open_loop
+    from .pipeline import ReproduceConfig, ReproduceResult, reproduce
+    from .references import Ramp, Step, Trajectory
+    from .robot import Robot
+    from .robot_spec import RobotSpec, workspace_radius
+    from .tuning import SearchSpace, TuningResult, tune_allocator
+    from .viewer import show
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name from its module on first access (PEP 562)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
 
 __all__ = [
     "CheckpointError",
@@ -70,12 +124,15 @@ __all__ = [
     "UnknownName",
     "__version__",
     "available_allocators",
+    "evaluate_design",
     "evaluate_open_loop",
     "identify",
     "make_allocator",
     "reproduce",
+    "show",
     "simulate_closed_loop",
     "simulate_kinematic",
     "synthesize_pi",
     "tune_allocator",
+    "workspace_radius",
 ]
