@@ -81,7 +81,8 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
 def atomic_write_npz(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarray]) -> Path:
     """Write a mapping of arrays as a compressed ``.npz`` atomically."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    payload: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
+    np.savez_compressed(buf, **payload)
     return atomic_write_bytes(path, buf.getvalue())
 
 

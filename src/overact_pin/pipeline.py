@@ -267,7 +267,7 @@ def reproduce(
         start = time.perf_counter()
         value = compute()
         timings[name] = time.perf_counter() - start
-        if path is not None:
+        if folder is not None and path is not None:
             save(value, path)
             _mark_done(folder, name, cfg)
         report(name, {"event": "done", "seconds": timings[name]})

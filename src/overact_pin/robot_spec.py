@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from ._validation import FloatArray, as_vector
 from .exceptions import ConfigError
-from .robot import Robot, shipped_urdf
+from .robot import OutputSpec, Robot, shipped_urdf
 
 #: The paper's initial configuration (paper §3.1, spec §0): an equilateral triangle, y0 = (0, 0).
 PAPER_Q0 = (5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3)
@@ -108,14 +108,15 @@ class RobotSpec:
 
     def build(self) -> Robot:
         """Construct the :class:`Robot`."""
+        output = cast(OutputSpec, self.output or "position")
         if self.urdf is not None:
-            return Robot.from_urdf(self.urdf, str(self.ee_frame), output=self.output or "position")
+            return Robot.from_urdf(self.urdf, str(self.ee_frame), output=output)
         if self.example_robot_data is not None:
             return Robot.from_example_robot_data(self.example_robot_data, str(self.ee_frame),
-                                                 output=self.output or "position")
+                                                 output=output)
         if self.output is None or self.output == "xy":
             return Robot.planar_3r()
-        robot = Robot.from_urdf(shipped_urdf(self.builtin), "ee", output=self.output)
+        robot = Robot.from_urdf(shipped_urdf(self.builtin), "ee", output=output)
         robot.name = self.builtin
         return robot
 

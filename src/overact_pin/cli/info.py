@@ -7,7 +7,7 @@ import argparse
 import numpy as np
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``info`` sub-command."""
     p = sub.add_parser("info", help="print a robot's summary (joints, reach, Jacobian at q0)",
                        description="Print a robot's summary.")
