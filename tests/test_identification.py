@@ -460,4 +460,4 @@ def test_cli_identify_tuning_folder(tmp_path, capsys):
     # a tuning run on another robot needs the robot options
     assert main(["identify", str(tmp_path / "tuning.json"), "--out", str(tmp_path / "o"),
                  "--example-robot", "panda", "--ee-frame", "panda_hand_tcp"]) == 2
-    assert "was run on robot 'planar_3r'" in capsys.readouterr().err
+    assert "computed on robot 'planar_3r'" in capsys.readouterr().err

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import CheckpointError, InvalidInput
+from ._robot import add_robot_options, robot_options
 
 #: File names written by the command.
 OUTPUT_JSON = "identification"
@@ -47,12 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--window", default=None, type=parse_window,
                    help="fit window: a fraction of the peak along-track speed in (0, 1] "
                         "(default 0.9) or a time span T0:T1 [s]")
-    g = p.add_argument_group("robot of a tuning folder (default: its tuning.toml, or the "
+    add_robot_options(p, "robot of a tuning folder (default: its tuning.toml, or the "
                              "planar arm)")
-    g.add_argument("--urdf", help="URDF file")
-    g.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
-    g.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
-    g.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
     p.set_defaults(func=run)
 
 
@@ -81,8 +78,7 @@ def run(args: argparse.Namespace) -> int:
 
     source = Path(args.source)
     out = Path(args.out) if args.out else (source if source.is_dir() else source.parent)
-    robot_options = (args.urdf, args.example_robot, args.ee_frame, args.output)
-    result, evaluated = load_open_loop_source(source, robot_options)
+    result, evaluated = load_open_loop_source(source, robot_options(args))
     ident = identify(result, window=DEFAULT_WINDOW if args.window is None else args.window)
     ensure_dir(out)
     if evaluated:
@@ -163,24 +159,6 @@ def _from_tuning(base: Path, robot_options: tuple[str | None, ...]) -> Any:
 
 
 def _tuning_robot(folder: Path, name: str, robot_options: tuple[str | None, ...]) -> Any:
-    from ..config import load_tuning_config
-    from ..robot_spec import RobotSpec
+    from ._robot import run_robot
 
-    if any(o is not None for o in robot_options):
-        spec = RobotSpec.from_cli(*robot_options)
-        origin = "the command-line options"
-    elif (folder / "tuning.toml").exists():
-        spec = load_tuning_config(folder / "tuning.toml").robot
-        origin = str(folder / "tuning.toml")
-    elif name == RobotSpec().label:
-        spec, origin = RobotSpec(), "the built-in planar arm"
-    else:
-        raise CheckpointError(
-            f"the tuning in {str(folder)!r} was run on robot {name!r}: give it with --urdf or "
-            "--example-robot and --ee-frame (no tuning.toml in the folder)", path=folder,
-        )
-    robot = spec.build()
-    if robot.name != name:
-        raise InvalidInput(f"the tuning was run on robot {name!r}, but {origin} give robot "
-                           f"{robot.name!r}", name="robot", value=robot.name)
-    return robot
+    return run_robot(folder, name, robot_options, "the tuning")  # type: ignore[arg-type]

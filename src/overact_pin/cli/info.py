@@ -6,15 +6,14 @@ import argparse
 
 import numpy as np
 
+from ._robot import add_robot_options, robot_options
+
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``info`` sub-command."""
     p = sub.add_parser("info", help="print a robot's summary (joints, reach, Jacobian at q0)",
                        description="Print a robot's summary.")
-    p.add_argument("--urdf", help="URDF file (default: the built-in planar arm)")
-    p.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
-    p.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
-    p.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
+    add_robot_options(p)
     p.set_defaults(func=run)
 
 
@@ -22,7 +21,7 @@ def run(args: argparse.Namespace) -> int:
     """Print the robot summary."""
     from ..robot_spec import RobotSpec
 
-    spec = RobotSpec.from_cli(args.urdf, args.example_robot, args.ee_frame, args.output)
+    spec = RobotSpec.from_cli(*robot_options(args))
     robot = spec.build()
     print(robot.summary())
     q0 = spec.initial_configuration(robot)

@@ -24,6 +24,8 @@ import argparse
 import dataclasses
 from typing import Any
 
+from ._robot import add_robot_options, robot_options
+
 #: File names written by the command.
 RESULT = "tuning"
 PARETO_FIG = "pareto.png"
@@ -54,11 +56,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--population", type=int, default=None, help="individuals per generation")
     p.add_argument("--seed", type=int, default=None, help="seed of the genetic algorithm")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    g = p.add_argument_group("robot (overrides the config's [robot])")
-    g.add_argument("--urdf", help="URDF file")
-    g.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
-    g.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
-    g.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
+    add_robot_options(p, "robot (overrides the config's [robot])")
     p.set_defaults(func=run)
 
 
@@ -73,8 +71,8 @@ def effective_config(args: argparse.Namespace) -> Any:
                  "seed": args.seed, "workers": args.workers, "dask": args.dask}
     ga = dataclasses.replace(ga, **{k: v for k, v in overrides.items() if v is not None})
     robot = cfg.robot
-    if any(o is not None for o in (args.urdf, args.example_robot, args.ee_frame, args.output)):
-        robot = RobotSpec.from_cli(args.urdf, args.example_robot, args.ee_frame, args.output)
+    if any(o is not None for o in robot_options(args)):
+        robot = RobotSpec.from_cli(*robot_options(args))
     return dataclasses.replace(cfg, ga=ga, robot=robot)
 
 

@@ -22,6 +22,8 @@ import urllib.parse
 from pathlib import Path
 from typing import Any
 
+from ._robot import add_robot_options, robot_options
+
 #: Seconds between two checks that the server is still alive while serving.
 POLL_PERIOD = 0.5
 
@@ -44,11 +46,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="web port of the viewer (default: the first free one from 7000)")
     p.add_argument("--no-wait", action="store_true",
                    help="exit once the scene is loaded instead of serving until Ctrl-C")
-    g = p.add_argument_group("robot (default: the [robot] of DIR/tuning.toml, or the planar arm)")
-    g.add_argument("--urdf", help="URDF file")
-    g.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
-    g.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
-    g.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
+    add_robot_options(p, "robot (default: the [robot] of DIR/tuning.toml, or the planar arm)")
     p.set_defaults(func=run)
 
 
@@ -60,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     name, result = load_run(args.run_dir, args.result)
     run_dir = Path(args.run_dir)
     robot = _robot(run_dir if run_dir.is_dir() else run_dir.parent, result, name,
-                   (args.urdf, args.example_robot, args.ee_frame, args.output))
+                   robot_options(args))
     try:
         handle = show(robot, result, direction=args.direction, open=not args.no_open,
                       port=args.port)
@@ -90,31 +88,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _robot(folder: Path, result: Any, name: str, options: tuple[str | None, ...]) -> Any:
-    """Build the run's robot, checked against the robot name the result records (if any).
-
-    From the command-line options, else the ``[robot]`` of the folder's ``tuning.toml``
-    (written by ``tune``), else the built-in planar arm.
-    """
-    from ..config import load_tuning_config
-    from ..exceptions import InvalidInput
-    from ..robot_spec import RobotSpec
+    """Build the run's robot, checked against the robot name the result records (if any)."""
+    from ._robot import run_robot
 
     saved = getattr(result, "robot", None)
     saved = saved if isinstance(saved, str) and saved else None
-    if any(o is not None for o in options):
-        spec, origin = RobotSpec.from_cli(*options), "the command-line options"
-    elif (folder / "tuning.toml").is_file():
-        spec, origin = load_tuning_config(folder / "tuning.toml").robot, str(
-            folder / "tuning.toml")
-    elif saved is None or saved == RobotSpec().label:
-        spec, origin = RobotSpec(), "the built-in planar arm"
-    else:
-        raise InvalidInput(
-            f"{name} was computed on robot {saved!r}: give it with --urdf FILE or "
-            "--example-robot NAME, and --ee-frame (no tuning.toml in the folder)",
-            name="robot", value=saved)
-    robot = spec.build()
-    if saved is not None and robot.name != saved:
-        raise InvalidInput(f"{name} was computed on robot {saved!r}, but {origin} give robot "
-                           f"{robot.name!r}", name="robot", value=robot.name)
-    return robot
+    return run_robot(folder, saved, options, name)  # type: ignore[arg-type]
