@@ -356,3 +356,32 @@ def test_manoeuvres_starting_saturated(planar):
         np.testing.assert_array_equal(res.n_steps, 0)
         np.testing.assert_array_equal(res.deviation_deg, 0.0)
         assert np.isnan(res.p_eig_min).all() and np.isnan(res.q[:, 1:]).all()
+
+
+def test_evaluate_batch_screened_monitor_gives_the_eigenvalue_verdict(planar, monkeypatch):
+    """evaluate_batch's screened monitor (eigenvalues only for the rows a sufficient test does
+    not clear) gives the numbers of the exact eigenvalue monitor, bit for bit, also for
+    settings far outside the search space whose covariance fails the monitor."""
+    from overact_pin.allocators import ekf
+
+    rng = np.random.default_rng(5)
+    params = [EKFParams(qd=10.0 ** rng.uniform(-13, 1, 8), rd=10.0 ** rng.uniform(-15, 1, 8))
+              for _ in range(12)]
+    suite = ManeuverSuite(n_directions=6)
+    calls = []
+    real = ekf.BatchEKF.screened_monitor
+
+    def counted(self, bound, cond_limit):
+        out = real(self, bound, cond_limit)
+        calls.append(int(out["certified"].sum()))
+        return out
+
+    monkeypatch.setattr(ekf.BatchEKF, "screened_monitor", counted)
+    fast = evaluate_batch(planar, params, suite)
+    monkeypatch.delattr(ekf.BatchEKF, "screened_monitor")
+    exact = evaluate_batch(planar, params, suite)
+    assert sum(calls) > 0  # the screen was used and cleared rows
+    assert 0 < fast.feasible.sum() < len(params)  # both verdicts occur
+    for f in dataclasses.fields(fast):
+        np.testing.assert_array_equal(getattr(fast, f.name), getattr(exact, f.name),
+                                      err_msg=f.name)

@@ -365,7 +365,10 @@ def evaluate_batch(
     dirs = suite.directions(robot.m)
     N, P = len(dirs), len(params_list)
     rows = [p for p in params_list for _ in range(N)]
-    batch = proto.batched(P * N, params=rows)
+    # only the verdict of the monitor is needed: no eigenvalues at every step (EKF)
+    options = ({"eigenvalues_every_step": False}
+               if "eigenvalues_every_step" in proto.batch_options else {})
+    batch = proto.batched(P * N, params=rows, **options)
     runs = _simulate_batch(robot, batch, q0, np.tile(dirs, (P, 1)), suite, record=False)
     dev = runs.deviation_deg.reshape(P, N)
     time = runs.time.reshape(P, N)
@@ -478,7 +481,9 @@ def _monitor_ok(
     """``(p_eig_min, p_eig_max, ok)`` of one step from a monitor dict (``None`` if absent).
 
     ``ok``: P finite, λ_min(P) > λ_max(P) / ``P_COND_LIMIT`` (numerically positive definite)
-    and λ_max(P) ≤ ``P_GROWTH_LIMIT × scale`` (bounded) (spec §2).
+    and λ_max(P) ≤ ``P_GROWTH_LIMIT × scale`` (bounded) (spec §2). A row the monitor marks
+    ``certified`` (``BatchEKF.screened_monitor``: a sufficient test proved that its eigenvalues
+    pass, so they were not computed) passes that eigenvalue rule; ``finite`` still applies.
     """
     if not mon:
         return None, None, None
@@ -493,6 +498,9 @@ def _monitor_ok(
             ok = (lo > hi / P_COND_LIMIT) & (hi > 0.0)
             ok &= ~(hi > P_GROWTH_LIMIT * scale)  # NaN scale: no upper bound
             ok &= np.isfinite(lo) & np.isfinite(hi)
+        cert = mon.get("certified")
+        if cert is not None:
+            ok |= np.asarray(cert, dtype=bool)
     if fin is not None:
         fin = np.asarray(fin, dtype=bool)
         ok = fin if ok is None else ok & fin
@@ -508,7 +516,12 @@ def _simulate_batch(
     *,
     record: bool,
 ) -> _Runs:
-    """Lock-step simulation of ``len(directions)`` manoeuvres from ``q0`` (the hot loop)."""
+    """Lock-step simulation of ``len(directions)`` manoeuvres from ``q0`` (the hot loop).
+
+    Without ``record`` only the monitor's verdict is needed: a batch offering
+    ``screened_monitor`` (the EKF) computes eigenvalues of P only for the rows its sufficient
+    test does not clear (same verdict), and ``p_eig_min``/``p_eig_max`` stay NaN.
+    """
     R, n, m = len(directions), robot.n, robot.m
     K, ts = suite.n_steps_max, suite.ts
     radius = suite.saturation_radius(robot)
@@ -518,6 +531,7 @@ def _simulate_batch(
     Q = np.repeat(q0[None, :], R, axis=0)
     batch.reset(Q)
     scale = _covariance_scale(batch.params)
+    screened = None if record else getattr(batch, "screened_monitor", None)
     kin = robot.kinematics_batch(Q)
     Y = kin[0]
     if record:
@@ -543,7 +557,11 @@ def _simulate_batch(
             break
         with np.errstate(all="ignore"):
             Qn = Q + ts * batch.step(Q, cmd, kin)
-        lo, hi, mon_ok = _monitor_ok(batch.monitor(), scale)
+        if screened is None:
+            lo, hi, mon_ok = _monitor_ok(batch.monitor(), scale)
+        else:
+            _, _, mon_ok = _monitor_ok(screened(P_GROWTH_LIMIT * scale, P_COND_LIMIT), scale)
+            lo = hi = None  # eigenvalues not recorded
         if lo is not None and hi is not None:
             have_monitor = True
             p_lo[idx] = np.fmin(p_lo[idx], lo)

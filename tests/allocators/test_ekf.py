@@ -323,3 +323,114 @@ def test_batch_without_per_step_eigenvalues(planar, q0):
     m1, m2 = lazy.monitor(), eager.monitor()
     np.testing.assert_array_equal(m1["p_eig_min"], m2["p_eig_min"])
     assert "worst_p_eig_min" not in m1 and "worst_p_eig_min" in m2
+
+
+# ---------------------------------------------------------------- certified stability verdict
+def _rule(P, bound):
+    """The monitor's eigenvalue verdict (open_loop._monitor_ok) per row of P (B, N, N)."""
+    from overact_pin.allocators.ekf import _eig_extremes
+    from overact_pin.open_loop import P_GROWTH_LIMIT, _monitor_ok
+
+    lo, hi, fin = _eig_extremes(P)
+    return _monitor_ok({"p_eig_min": lo, "p_eig_max": hi, "finite": fin},
+                       bound / P_GROWTH_LIMIT)[2]
+
+
+def _spd(rng, eigenvalues):
+    """Q diag(λ) Qᵀ for a random orthogonal Q (rows of λ: (B, N))."""
+    lam = np.asarray(eigenvalues, dtype=float)
+    Q, _ = np.linalg.qr(rng.standard_normal((*lam.shape, lam.shape[-1])))
+    return (Q * lam[:, None, :]) @ np.swapaxes(Q, -1, -2)
+
+
+@pytest.mark.parametrize("N", [8, 17])  # the planar arm's and the Panda's 2n + m
+def test_certified_rows_pass_the_eigenvalue_rule(N):
+    """certify_covariances is sufficient: a certified row always passes the eigenvalue rule,
+    on random, borderline (condition number and growth), non-PD, NaN, inf, huge and tiny P."""
+    from overact_pin.allocators.ekf import certify_covariances
+    from overact_pin.open_loop import P_COND_LIMIT
+
+    rng = np.random.default_rng(N)
+    B = 400
+    blocks, bounds = [], []
+    # random well-conditioned to nearly singular, eigenvalues spread over 0 … 16 decades
+    for top in (2.0, 8.0, 11.0, 11.5, 12.0, 12.5, 16.0):
+        lam = 10.0 ** -rng.uniform(0.0, top, (B, N))
+        lam[:, 0] = 1.0
+        blocks.append(_spd(rng, lam * 10.0 ** rng.uniform(-8, 2, (B, 1))))
+    # condition number right at the limit: λ_min = λ_max / cond · (1 ± small)
+    lam = np.ones((B, N))
+    lam[:, -1] = (1.0 + rng.uniform(-1e-3, 1e-3, B)) / P_COND_LIMIT
+    blocks.append(_spd(rng, lam))
+    # rank one (trace = λ_max) slightly shifted, and exactly diagonal with a tiny entry
+    u = rng.standard_normal((B, N, 1))
+    blocks.append(u @ np.swapaxes(u, 1, 2) + (10.0 ** rng.uniform(-14, -9, (B, 1, 1)))
+                  * np.sum(u * u, axis=(1, 2))[:, None, None] * np.eye(N))
+    d = np.ones((B, N))
+    d[:, 3] = 10.0 ** rng.uniform(-13, -10, B)
+    blocks.append(d[:, :, None] * np.eye(N))
+    # indefinite, and a negative eigenvalue hidden under round-off
+    lam = rng.uniform(0.1, 1.0, (B, N))
+    lam[:, 0] = -10.0 ** rng.uniform(-17, 0, B)
+    blocks.append(_spd(rng, lam))
+    stack = np.concatenate(blocks)
+    bound = np.full(len(stack), np.inf)
+    # growth at the boundary: bound ∈ [λ_max, trace] ± round-off
+    tr = np.einsum("bii->b", stack)
+    bounds = tr * 10.0 ** rng.uniform(-1.5, 1e-6, len(stack))
+    bound = np.where(rng.random(len(stack)) < 0.5, bounds, 1e300)
+    bad = stack[:8].copy()
+    bad[0, 1, 0] = bad[0, 0, 1] = np.nan
+    bad[1, 2, 2] = np.inf
+    bad[2, N - 1, 0] = np.inf  # only in the lower triangle
+    bad[3] = 1e308 * np.eye(N)  # the trace overflows
+    bad[4] *= 1e-305  # subnormal
+    bad[5] = 0.0
+    bad[6, 0, N - 1] = np.nan  # only in the upper triangle (eigvalsh reads the lower one)
+    bad[7] *= -1.0
+    stack = np.concatenate([stack, bad])
+    bound = np.concatenate([bound, np.full(8, 1e300)])
+    with np.errstate(all="ignore"):
+        rule = _rule(stack, bound)
+    cert = certify_covariances(stack, bound, P_COND_LIMIT)
+    assert not (cert & ~rule).any(), np.flatnonzero(cert & ~rule)
+    # the test is not vacuous: it clears every well-conditioned row without a tight bound
+    easy = np.zeros(len(stack), dtype=bool)
+    easy[:B] = bound[:B] == 1e300
+    assert easy.any() and cert[easy].all()
+    assert cert.sum() > 0.3 * rule.sum()
+    assert rule.any() and (~rule).sum() > B
+    assert not cert[-8:].any()
+    # a condition limit beyond the round-off margin certifies nothing
+    assert not certify_covariances(stack, bound, 1e14).any()
+
+
+def test_screened_monitor_matches_monitor(planar, q0):
+    """Rows the screen does not clear get the exact eigenvalues of monitor(), bit for bit."""
+    from overact_pin.open_loop import P_COND_LIMIT
+
+    ekf = make_allocator("ekf", planar)
+    params = [EKFParams.tied(1e-4, 1e-6, 1e-6, 1e-8, 1e-8, 2.5e-3, n=3, m=2),
+              EKFParams.tied(1e2, 1e-12, 1e-6, 1e-14, 1e-8, 2.5e-3, n=3, m=2)] * 2
+    lazy = ekf.batched(4, params=params, eigenvalues_every_step=False)
+    eager = ekf.batched(4, params=params)
+    Q = np.tile(q0, (4, 1))
+    for b in (lazy, eager):
+        b.reset(Q)
+    U = np.tile([0.3, 0.1], (4, 1))
+    for _ in range(3):
+        kin = planar.kinematics_batch(Q)
+        lazy.step(Q, U, kin)
+        eager.step(Q, U, kin)
+    bound = np.array([1e-1, 1e-1, 1e-9, 1e-1])
+    got = lazy.screened_monitor(bound, P_COND_LIMIT)
+    ref = eager.monitor()
+    assert got["certified"].tolist() == [True, False, False, False]
+    for key in ("p_eig_min", "p_eig_max"):
+        np.testing.assert_array_equal(got[key][1:], ref[key][1:])
+        assert np.isnan(got[key][0])
+    np.testing.assert_array_equal(got["finite"], ref["finite"])
+    # with eigenvalues at every step: those, nothing certified
+    full = eager.screened_monitor(bound, P_COND_LIMIT)
+    assert not full["certified"].any()
+    np.testing.assert_array_equal(full["p_eig_min"], ref["p_eig_min"])

@@ -394,6 +394,99 @@ def _eig_extremes(P: FloatArray) -> tuple[FloatArray, FloatArray, BoolArray]:
     return lo, hi, finite
 
 
+#: Shift of the certification test relative to ``trace(P) / cond_limit``
+#: (:func:`certify_covariances`): 4 leaves a margin of 3·10⁻¹² trace(P) at the default
+#: condition limit 10¹², ~75 times the worst-case round-off of the Cholesky factorisation and
+#: of the eigenvalue solver (≲ 4·10⁻¹⁴ trace(P) for N ≤ 17, the Panda's N).
+CERTIFY_SHIFT = 4.0
+#: Relative margin of the trace test against the growth bound (covers the round-off of the
+#: computed trace and eigenvalues, ≲ N·10⁻¹⁶).
+CERTIFY_TRACE_MARGIN = 1e-6
+# The certification is trusted only when its shift stays ≥ 10⁻¹² trace(P) (a larger condition
+# limit certifies nothing) and trace(P) is far from underflow.
+_CERTIFY_MIN_SHIFT = 1e-12
+_CERTIFY_MIN_TRACE = 1e-200
+
+
+def certify_covariances(P: FloatArray, bound: FloatArray, cond_limit: float) -> BoolArray:
+    """Rows of P that certainly pass the stability monitor's eigenvalue rule (a sufficient test).
+
+    The rule (``open_loop``, spec §2) computes ``lo, hi`` = λ_min, λ_max of each P with
+    ``numpy.linalg.eigvalsh`` and accepts ``lo > hi / cond_limit``, ``0 < hi ≤ bound``, both
+    finite. This test clears a row without eigenvalues when P is finite and
+
+    - the Cholesky factorisation of ``P − s I`` succeeds, ``s = CERTIFY_SHIFT · trace(P) /
+      cond_limit``: then λ_min(P) ≥ s − ε₁ ≥ 10 λ_max(P) / cond_limit − ε₁, and
+    - ``trace(P) (1 + CERTIFY_TRACE_MARGIN) ≤ bound``: then λ_max(P) ≤ trace(P) ≤ bound
+      (P is positive definite),
+
+    where the round-off ε₁ of the factorisation and that of the computed eigenvalues are
+    ≲ 10⁻¹³ trace(P) (backward stability of Cholesky and of the symmetric eigensolver), far
+    inside the margins: a cleared row gets the same verdict as from its eigenvalues. A row
+    that is not cleared is undecided (it may still pass): evaluate the rule on it.
+
+    The factorisation runs on the whole batch in one LAPACK call (:func:`_cholesky_flags`).
+    Like ``eigvalsh``, it reads only the lower triangle of P.
+
+    Parameters
+    ----------
+    P
+        Symmetric matrices (B, N, N).
+    bound
+        Upper bound on λ_max per row (B,) (NaN: the row is not cleared).
+    cond_limit
+        Largest accepted condition number λ_max/λ_min, > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        (B,) bool: True where the row certainly passes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.stack([np.diag([1.0, 2.0]), np.diag([1.0, 1e-13]), np.diag([1.0, 2e3])])
+    >>> certify_covariances(P, np.full(3, 1e3), 1e12).tolist()
+    [True, False, False]
+    """
+    B = P.shape[0]
+    out = np.zeros(B, dtype=bool)
+    rel = CERTIFY_SHIFT / cond_limit
+    if not rel >= _CERTIFY_MIN_SHIFT or B == 0:
+        return out
+    with np.errstate(all="ignore"):
+        tr = np.einsum("bii->b", P)
+        cand = (np.isfinite(P).all(axis=(-2, -1)) & (tr > _CERTIFY_MIN_TRACE)
+                & (tr * (1.0 + CERTIFY_TRACE_MARGIN) <= bound))
+        if not cand.any():
+            return out
+        every = bool(cand.all())
+        M = P.copy() if every else P[cand]
+        np.einsum("bii->bi", M)[...] -= (rel * tr if every else rel * tr[cand])[:, None]
+        out[cand] = _cholesky_flags(M)
+    return out
+
+
+def _cholesky_flags(M: FloatArray) -> BoolArray:
+    """Per-row success (B,) of the LAPACK Cholesky factorisation of symmetric (B, N, N).
+
+    ``numpy.linalg.cholesky`` raises for the whole stack if one matrix fails; then numpy's
+    underlying gufunc, which fills a failed matrix with NaN, gives the rows (if this numpy does
+    not expose it, no row is reported as factorised: the test is only ever sufficient).
+    """
+    try:
+        np.linalg.cholesky(M)
+        return np.ones(M.shape[0], dtype=bool)
+    except np.linalg.LinAlgError:
+        pass
+    gufunc = getattr(getattr(np.linalg, "_umath_linalg", None), "cholesky_lo", None)
+    if gufunc is None:
+        return np.zeros(M.shape[0], dtype=bool)
+    with np.errstate(all="ignore"):
+        L = gufunc(M, signature="d->d")
+    return cast(BoolArray, np.isfinite(np.einsum("bii->b", L)))
+
+
 class EKF(Allocator):
     """The paper's EKF allocator (spec §2) for one simulation.
 
@@ -670,3 +763,45 @@ class BatchEKF(BatchAllocator):
             out["worst_p_eig_min"] = self._worst_lo.copy()
             out["worst_p_eig_max"] = self._worst_hi.copy()
         return out
+
+    def screened_monitor(self, bound: FloatArray, cond_limit: float) -> dict[str, FloatArray]:
+        """:meth:`monitor` at the last step, with eigenvalues only where a verdict needs them.
+
+        For a caller that needs only the verdict of the eigenvalue rule (λ_min > λ_max /
+        ``cond_limit``, λ_max ≤ ``bound``; the tuner's feasibility, spec §2): the rows that
+        :func:`certify_covariances` clears get ``certified`` True and NaN eigenvalues; the
+        others get their exact ``p_eig_min``/``p_eig_max`` (bit for bit those of
+        :meth:`monitor`). With ``eigenvalues_every_step`` the step has computed every row's
+        eigenvalues already: they are returned and no row is marked certified.
+
+        Parameters
+        ----------
+        bound
+            Upper bound on λ_max(P) per row (B,).
+        cond_limit
+            Largest accepted condition number of P.
+
+        Returns
+        -------
+        dict
+            ``p_eig_min``, ``p_eig_max`` (B,) (NaN where certified or not finite),
+            ``finite`` (B,) bool (state and P finite), ``certified`` (B,) bool, ``kappa`` (B,)
+            and ``always_finite`` (B,) bool.
+        """
+        if self._last is not None or self._every:
+            certified = np.zeros(self.size, dtype=bool)
+            lo, hi, fin = self._extremes()
+            lo, hi = lo.copy(), hi.copy()
+        else:
+            certified = certify_covariances(self._P, bound, cond_limit)
+            rest = ~certified
+            if rest.all():
+                lo, hi, fin = _eig_extremes(self._P)
+            else:
+                lo, hi = np.full(self.size, np.nan), np.full(self.size, np.nan)
+                fin = certified.copy()  # certified rows are finite
+                if rest.any():
+                    lo[rest], hi[rest], fin[rest] = _eig_extremes(self._P[rest])
+        fin = fin & np.isfinite(self._v).all(axis=1)
+        return {"p_eig_min": lo, "p_eig_max": hi, "finite": fin, "certified": certified,
+                "kappa": self._kap.copy(), "always_finite": self._always.copy()}
