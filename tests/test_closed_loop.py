@@ -344,13 +344,27 @@ def test_duration_is_rounded_up_to_whole_samples(robot: Robot) -> None:
 
 
 # ---------------------------------------------------------------------- failures and bad input
-def test_solver_failures_raise_solver_error_with_scipy_message(robot: Robot) -> None:
+def test_solver_failures_raise_solver_error_with_scipy_message(robot: Robot,
+                                                                monkeypatch) -> None:
     def nan_rhs(t, x):
         return np.full_like(x, np.nan)
 
-    for method in ("solve_ivp:RK45", "RK45"):
-        with pytest.raises(SolverError, match="Required step size is less than spacing"):
+    # a non-finite derivative is a divergence, reported at once (the step-size control would
+    # otherwise shrink the step towards zero)
+    for method in ("solve_ivp:RK45", "RK45", "DOP853"):
+        with pytest.raises(SolverError, match="diverged"):
             _integrate(nan_rhs, np.zeros(2), 0.0, TS, method, 1e-4, 1e-7)
+
+    # a failure reported by scipy carries scipy's message
+    import overact_pin.closed_loop as cl
+
+    class Failed:
+        status, message, nfev = -1, "Required step size is less than spacing between numbers.", 3
+
+    monkeypatch.setattr(cl, "solve_ivp", lambda *a, **k: Failed())
+    with pytest.raises(SolverError, match="solve_ivp .RK45. failed.*Required step size is less"):
+        _integrate(lambda t, x: -x, np.ones(2), 0.0, TS, "solve_ivp:RK45", 1e-4, 1e-7)
+    monkeypatch.undo()
 
     class Exploding:
         ts, n, m, name = TS, 3, 2, "exploding"

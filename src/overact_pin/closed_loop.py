@@ -376,6 +376,9 @@ def _dopri5(rhs: Callable[[float, FloatArray], FloatArray], y: FloatArray, t0: f
             nfev += 6
             scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
             error_norm = float(np.linalg.norm(np.dot(K.T, E) * h / scale)) / root_size
+            if not math.isfinite(error_norm):  # a stage derivative or the state overflowed
+                raise SolverError(f"the RK45 integration diverged at t = {t:.9g} s (non-finite "
+                                  "state or derivative)", t=t, method="RK45")
             if error_norm < 1:
                 factor = (_MAX_FACTOR if error_norm == 0
                           else min(_MAX_FACTOR, _SAFETY * error_norm ** _DP_EXPONENT))
@@ -387,20 +390,37 @@ def _dopri5(rhs: Callable[[float, FloatArray], FloatArray], y: FloatArray, t0: f
     return y, nfev
 
 
+def _finite(rhs: Callable[[float, FloatArray], FloatArray]
+            ) -> Callable[[float, FloatArray], FloatArray]:
+    """Wrap ``rhs`` to raise :class:`SolverError` on a non-finite derivative.
+
+    The dynamics are called without input checks; an overflowing state would otherwise make
+    the step-size control shrink the step forever instead of failing.
+    """
+    def checked(t: float, x: FloatArray) -> FloatArray:
+        dx = rhs(t, x)
+        if not math.isfinite(float(dx.sum())):
+            raise SolverError(f"the integration diverged at t = {t:.9g} s (non-finite "
+                              "derivative)", t=t)
+        return dx
+
+    return checked
+
+
 def _integrate(rhs: Callable[[float, FloatArray], FloatArray], x: FloatArray, t0: float,
                t1: float, method: str, rtol: float, atol: float) -> tuple[FloatArray, int]:
     """Integrate ``rhs`` from ``(t0, x)`` to ``t1``; return ``(x1, nfev)``.
 
     ``method`` is ``"RK45"``/``"dopri5"`` (:func:`_dopri5`), or a ``solve_ivp`` method,
-    optionally prefixed ``"solve_ivp:"``. The first step
-    tried is the whole interval (the step-size control shortens it as needed), which saves the
-    initial-step estimate on every interval.
+    optionally prefixed ``"solve_ivp:"``. The first step tried is the whole interval (the
+    step-size control shortens it as needed), which saves the initial-step estimate on every
+    interval. A non-finite derivative raises :class:`SolverError` ("diverged") at once.
     """
     try:
         if method in ("RK45", "dopri5"):
             return _dopri5(rhs, x, t0, t1, rtol, atol)
-        sol = solve_ivp(rhs, (t0, t1), x, method=method.removeprefix("solve_ivp:"), rtol=rtol,
-                        atol=atol, first_step=t1 - t0)
+        sol = solve_ivp(_finite(rhs), (t0, t1), x, method=method.removeprefix("solve_ivp:"),
+                        rtol=rtol, atol=atol, first_step=t1 - t0)
     except OveractError as e:
         if isinstance(e, SolverError):
             raise
@@ -409,7 +429,8 @@ def _integrate(rhs: Callable[[float, FloatArray], FloatArray], x: FloatArray, t0
                           t=t0, method=method) from e
     if sol.status != 0:
         raise SolverError(
-            f"scipy solve_ivp ({method}) failed in [{t0:.6g}, {t1:.6g}] s: {sol.message}",
+            f"scipy solve_ivp ({method.removeprefix('solve_ivp:')}) failed in "
+            f"[{t0:.6g}, {t1:.6g}] s: {sol.message}",
             t=t0, method=method, message_scipy=sol.message,
         )
     return sol.y[:, -1], int(sol.nfev)
