@@ -178,7 +178,7 @@ def test_fast_on_the_panda_position_output(tmp_path):
     s = result.summary()
     assert result.open_loop.directions.shape == (12, 3)
     assert s["design"]["feasible"]
-    assert s["open_loop"]["chosen"]["directions_reaching_saturation"] >= 0.5 * 12
+    assert s["open_loop"]["chosen"]["directions_reaching_saturation"] >= 0.75 * 12
     assert np.all(np.isfinite(result.closed_loop.y))
 
 
