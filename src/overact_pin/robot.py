@@ -920,26 +920,25 @@ class Robot:
         return pin.computeGeneralizedGravity(self.model, self.data,
                                              self._pin_q(self._vec(q, "q")))
 
+    def _plain_triple(self, q: Any, v: Any, w: Any) -> bool:
+        """Tell whether ``q, v, w`` can go straight to Pinocchio: finite float64 (n,) arrays."""
+        shape = self._shape
+        return (q.__class__ is np.ndarray and v.__class__ is np.ndarray
+                and w.__class__ is np.ndarray and q.shape == shape and v.shape == shape
+                and w.shape == shape and q.dtype is _F64 and v.dtype is _F64
+                and w.dtype is _F64 and self._identity_q
+                and _isfinite(sum(q.tolist()) + sum(v.tolist()) + sum(w.tolist())))
+
     def forward_dynamics(self, q: Any, v: Any, tau: Any) -> FloatArray:
         """Joint accelerations q̈ = M⁻¹(τ − C v − g) (n,) [rad/s²] (Pinocchio's ABA)."""
-        shape = self._shape
-        if (q.__class__ is np.ndarray and v.__class__ is np.ndarray
-                and tau.__class__ is np.ndarray and q.shape == shape and v.shape == shape
-                and tau.shape == shape and q.dtype is _F64 and v.dtype is _F64
-                and tau.dtype is _F64 and self._identity_q
-                and _isfinite(sum(q.tolist()) + sum(v.tolist()) + sum(tau.tolist()))):
+        if self._plain_triple(q, v, tau):
             return _aba(self.model, self.data, q, v, tau)
         qp, v = self._state(q, v)
         return _aba(self.model, self.data, qp, v, self._vec(tau, "tau"))
 
     def inverse_dynamics(self, q: Any, v: Any, a: Any) -> FloatArray:
         """Joint torques τ = M a + C v + g (n,) [N m] (Pinocchio's RNEA)."""
-        shape = self._shape
-        if (q.__class__ is np.ndarray and v.__class__ is np.ndarray
-                and a.__class__ is np.ndarray and q.shape == shape and v.shape == shape
-                and a.shape == shape and q.dtype is _F64 and v.dtype is _F64
-                and a.dtype is _F64 and self._identity_q
-                and _isfinite(sum(q.tolist()) + sum(v.tolist()) + sum(a.tolist()))):
+        if self._plain_triple(q, v, a):
             return _rnea(self.model, self.data, q, v, a)
         qp, v = self._state(q, v)
         return _rnea(self.model, self.data, qp, v, self._vec(a, "a"))
