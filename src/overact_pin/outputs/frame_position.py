@@ -27,15 +27,16 @@ from .base import Output, frame_hessian, frame_jacobian
 
 def position_rows(rows: Sequence[int]) -> tuple[int, ...]:
     """Validate rows: distinct entries of {0, 1, 2}, at least one."""
-    try:
-        out = tuple(int(r) for r in rows)
-    except (TypeError, ValueError) as e:
+    if isinstance(rows, str):
         raise InvalidInput(f"rows = {rows!r}, expected a sequence of indices in {{0, 1, 2}}",
-                           name="rows", value=rows) from e
-    if (not out or len(set(out)) != len(out) or any(r not in (0, 1, 2) for r in out)
-            or any(isinstance(r, bool) for r in rows)):
+                           name="rows", value=rows)
+    items = list(rows)
+    if (not items or any(isinstance(r, bool) or not isinstance(r, (int, np.integer))
+                         for r in items)
+            or len(set(items)) != len(items) or any(r not in (0, 1, 2) for r in items)):
         raise InvalidInput(f"rows = {rows!r}, expected distinct indices in {{0, 1, 2}}",
                            name="rows", value=rows)
+    out = tuple(int(r) for r in items)
     return out
 
 

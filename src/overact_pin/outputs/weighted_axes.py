@@ -20,7 +20,7 @@ Example
 >>> out = WeightedFrameAxes(model, cmg.ROTOR_FRAMES, [(0, 1, 0)] * 4, [1.0] * 4)
 >>> q = cmg.configuration(model, [-np.pi / 2, 0, np.pi / 2, 0])
 >>> (out.value(model.createData(), q).round(4) + 0.0).tolist()
-[1.1548, 0.0, 0.0]
+[1.1549, 0.0, 0.0]
 """
 
 from __future__ import annotations
@@ -34,6 +34,10 @@ import pinocchio as pin
 from .._validation import FloatArray, as_array
 from ..exceptions import InvalidInput
 from .base import Output, frame_hessian, frame_jacobian
+
+
+def _skew(v: FloatArray) -> FloatArray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class WeightedFrameAxes(Output):
@@ -68,27 +72,31 @@ class WeightedFrameAxes(Output):
 
     def _from_data(self, data: pin.Data, order: int) -> tuple[FloatArray, ...]:
         model, nv = self.model, self.nv
-        h = np.zeros(3)
-        J = np.zeros((3, nv)) if order else None
-        H = np.zeros((3, nv, nv)) if order == 2 else None
-        for fid, a, w in zip(self.frame_ids, self.axes, self.weights, strict=True):
-            v = np.asarray(data.oMf[fid].rotation) @ a
-            h += w * v
-            if J is None:
-                continue
-            Jw = frame_jacobian(model, data, fid)[3:]  # (3, nv)
-            Jv = np.cross(Jw.T, v).T  # ω_j × v
-            J += w * Jv
-            if H is None:
-                continue
-            dJw = frame_hessian(model, data, fid)[3:]  # (3, nv, nv)
-            t1 = np.cross(np.moveaxis(dJw, 0, -1), v)  # (j, k, 3)
-            t2 = np.cross(Jw.T[:, None, :], Jv.T[None, :, :])  # ω_j × (ω_k × v)
-            H += w * np.moveaxis(t1 + t2, -1, 0)
-        if J is None:
+        k = len(self.frame_ids)
+        V = np.stack([np.asarray(data.oMf[f].rotation) @ a
+                      for f, a in zip(self.frame_ids, self.axes, strict=True)])  # (k, 3)
+        h = self.weights @ V
+        if order == 0:
             return (h,)
-        if H is None:
+        Jw = np.empty((k, 3, nv))  # world angular Jacobian of each frame
+        Jv = np.empty((k, 3, nv))  # w_i ω_j × v_i
+        minus_vx = []
+        for i, (fid, w, v) in enumerate(zip(self.frame_ids, self.weights, V, strict=True)):
+            Jw[i] = frame_jacobian(model, data, fid)[3:]
+            minus_vx.append(_skew(-w * v))  # w ω × v = −w [v]× ω
+            Jv[i] = minus_vx[-1] @ Jw[i]
+        J = Jv.sum(axis=0)
+        if order == 1:
             return h, J
+        flat = np.zeros((3, nv * nv))
+        for i, fid in enumerate(self.frame_ids):  # w ∂ω_j/∂q_k × v
+            flat += minus_vx[i] @ frame_hessian(model, data, fid)[3:].reshape(3, nv * nv)
+        H = flat.reshape(3, nv, nv)
+        # Σ_i w_i ω_j × (ω_k × v_i): cross products of Jw's columns j with Jv's columns k
+        A, B = Jw.transpose(1, 2, 0), Jv.transpose(1, 0, 2)  # (3, nv, k), (3, k, nv)
+        H[0] += A[1] @ B[2] - A[2] @ B[1]
+        H[1] += A[2] @ B[0] - A[0] @ B[2]
+        H[2] += A[0] @ B[1] - A[1] @ B[0]
         return h, J, H
 
     def __repr__(self) -> str:

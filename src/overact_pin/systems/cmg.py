@@ -44,7 +44,7 @@ Example
 >>> import numpy as np
 >>> delta = np.array([-np.pi / 2, 0.0, np.pi / 2, 0.0])
 >>> (momentum(delta).round(4) + 0.0).tolist()   # the classic internal singularity, h = 2 cβ h0 x
-[1.1548, 0.0, 0.0]
+[1.1549, 0.0, 0.0]
 """
 
 from __future__ import annotations
@@ -59,6 +59,7 @@ from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, positive
 from ..exceptions import InvalidInput, RobotModelError
+from ..outputs import WeightedFrameAxes
 
 #: Wie's skew angle [rad] for a nearly spherical momentum envelope (54.73° ≈ arctan √2).
 DEFAULT_BETA = float(np.deg2rad(54.73))
@@ -300,6 +301,27 @@ def configuration(model: pin.Model, delta: ArrayLike,
     return q
 
 
+def momentum_output(model: pin.Model, *, rotor_speed: float = ROTOR_SPEED) -> WeightedFrameAxes:
+    """Return the rotors' momentum h(q) (3,) [N·m·s] of a model of this URDF as an output.
+
+    The weights are w_i = I_s,i Ω with I_s,i read from the model (rotor i's inertia about its
+    spin axis) and Ω = ``rotor_speed`` [rad/s] (> 0).
+
+    Example
+    -------
+    >>> model = build_model()
+    >>> momentum_output(model).weights.round(12).tolist()   # I_s Ω = 1.6e-3 × 625
+    [1.0, 1.0, 1.0, 1.0]
+    """
+    omega = positive(rotor_speed, "rotor_speed")
+    axis = np.array(SPIN_AXIS_LOCAL)
+    weights = []
+    for name in _joint_ids(model, ROTOR_JOINTS):
+        inertia = model.inertias[model.getJointId(name)]
+        weights.append(float(axis @ np.asarray(inertia.inertia) @ axis) * omega)
+    return WeightedFrameAxes(model, ROTOR_FRAMES, [SPIN_AXIS_LOCAL] * 4, weights)
+
+
 def _delta(delta: ArrayLike) -> FloatArray:
     d = as_array(delta, "delta")
     if d.ndim < 1 or d.shape[-1] != 4:
@@ -387,9 +409,9 @@ def envelope(u: ArrayLike, *, beta: float = DEFAULT_BETA, h0: float = 1.0) -> En
     Example
     -------
     >>> round(envelope([0, 0, 1]).support, 6)   # 4 h0 sin β
-    3.265986
+    3.26576
     >>> round(envelope([1, 0, 0]).support, 6)   # 2 h0 (1 + cos β)
-    3.154701
+    3.15486
     """
     uu = as_array(u, "u", (3,))
     norm = float(np.linalg.norm(uu))
@@ -527,6 +549,7 @@ __all__ = [
     "momentum",
     "momentum_hessian",
     "momentum_jacobian",
+    "momentum_output",
     "pyramid_urdf",
     "singular_gimbal_angles",
     "spin_axes_at_zero",
