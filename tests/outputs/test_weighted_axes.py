@@ -56,3 +56,55 @@ def test_bad_input(kwargs, error, match):
     args.update(kwargs)
     with pytest.raises(error, match=match):
         WeightedFrameAxes(model, args["frames"], args["axes"], args["weights"])
+
+
+def test_vectorised_batch_equals_the_pinocchio_hessian_path(panda_model, random_configurations):
+    """The batch (ancestor formula, vectorised) against the single pass (Pinocchio's Hessian)."""
+    from overact_pin.outputs import Output
+
+    model = cmg.build_model()
+    cases = [(cmg.momentum_output(model), model,
+              np.stack([cmg.configuration(model, d, r) for d, r in
+                        np.random.default_rng(2).uniform(-3, 3, (50, 2, 4))]))]
+    out = WeightedFrameAxes(panda_model, ["panda_link3", "panda_link5", "panda_hand_tcp"],
+                            [(1, 0, 0), (0.3, -0.4, 0.5), (0, 0, 2)], [0.7, -1.3, 2.0])
+    cases.append((out, panda_model, random_configurations(panda_model,
+                                                          np.random.default_rng(3), 20)))
+    for out, model, Q in cases:
+        assert out._one_dof
+        fast = out.kinematics_batch(model.createData(), Q)
+        generic = Output.kinematics_batch(out, model.createData(), Q)
+        for a, b in zip(fast, generic, strict=True):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-14)
+        y, J, H = out.kinematics(model.createData(), Q[3])
+        np.testing.assert_allclose(fast[2][3], H, atol=1e-14)
+
+
+def _ball_model():
+    """A revolute joint then a spherical joint, frame "tip" on the ball (not URDF-expressible)."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    j1 = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "yaw")
+    model.appendBodyToJoint(j1, pin.Inertia.FromBox(1.0, 0.1, 0.1, 0.1), pin.SE3.Identity())
+    j2 = model.addJoint(j1, pin.JointModelSpherical(), pin.SE3(np.eye(3), np.array([0.3, 0, 0])),
+                        "ball")
+    model.appendBodyToJoint(j2, pin.Inertia.FromBox(1.0, 0.1, 0.1, 0.1), pin.SE3.Identity())
+    placement = pin.SE3(pin.exp3(np.array([0.2, 0.1, 0.0])), np.array([0.2, 0.1, 0.05]))
+    model.addFrame(pin.Frame("tip", j2, 0, placement, pin.FrameType.OP_FRAME))
+    return model
+
+
+def test_multi_dof_joint_uses_the_generic_path(fd_check):
+    """Spherical joint: exact tangent-space derivatives of J, H not symmetric (documented)."""
+    model = _ball_model()
+    out = WeightedFrameAxes(model, ["tip"], [(0, 1, 0)], [2.0])
+    assert not out._one_dof
+    rng = np.random.default_rng(4)
+    quats = rng.normal(size=(3, 4))
+    qs = [np.concatenate([[rng.uniform(-3, 3)], qu / np.linalg.norm(qu)]) for qu in quats]
+    wj, wh, ws = fd_check(out, model, qs)
+    assert wj < 1e-7 and wh < 1e-7
+    assert ws > 0.1  # the tangent directions of SO(3) do not commute
+    Y, J, H = out.kinematics_batch(model.createData(), np.stack(qs))
+    np.testing.assert_array_equal(H[1], out.kinematics(model.createData(), qs[1])[2])

@@ -20,9 +20,13 @@ the CMG momentum, m⁴ for the planar arm's position; μ has the inverse units a
 units squared. The defaults are the paper's, tuned for momentum normalised by h0 = 1 N·m·s.
 
 Defaults (Wie, Bailey & Heiberg, "Singularity robust steering logic for redundant
-single-gimbal control moment gyros", JGCD 24(5), 2001, and Wie, *Space Vehicle Dynamics and
-Control*, 2nd ed., 2008, §7.3): λ0 = 0.01, μ = 10, ε0 = 0.01, ω = π/2 rad/s,
-φ = (0, π/2, π) for m = 3.
+single-gimbal control moment gyros", JGCD 24(5), 2001; repeated in Wie, "Singularity
+escape/avoidance steering logic for control moment gyro systems", JGCD 28(5), 2005):
+λ0 = 0.01, μ = 10, ε0 = 0.01, ω = π/2 rad/s, φ = (0, π/2, π) for m = 3, with A the Jacobian of
+the momentum normalised by h0. The same values and the same placement of ε1, ε2, ε3 in E are
+in Valk, Berry & Vallery's public implementation of Wie (2005) (JGCD 41(10), 2018, code at
+github.com/laurensvalk/directional-singularity-escape-avoidance-for-gyroscopes,
+``configuration_smallsat_FIG5_ODSR.m``).
 
 Example
 -------

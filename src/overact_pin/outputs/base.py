@@ -8,9 +8,12 @@ differences.
 
 Conventions
 -----------
-- Derivatives are taken along Pinocchio's tangent space: ``J[:, j] = ∂y/∂v_j`` and
-  ``H[i, j, k] = ∂²y_i/∂v_j∂v_k`` (symmetric in (j, k)) at v = 0 of ``q ⊕ v``; for revolute and
-  prismatic joints v_j is the plain coordinate.
+- Derivatives are taken along Pinocchio's tangent space, at v = 0 of ``q ⊕ v``
+  (``pin.integrate``): ``J[:, j] = ∂y/∂v_j`` and ``H[:, j, k] = ∂J[:, j]/∂v_k``. With 1-DoF
+  joints only (revolute, continuous, prismatic: every robot :class:`~overact_pin.Robot`
+  accepts), v_j is the plain coordinate and ``H[i, j, k] = ∂²y_i/∂q_j∂q_k``, symmetric in
+  (j, k). With a multi-DoF joint (spherical, free-flyer) the tangent directions do not commute
+  and H is not symmetric (still exact: tested against finite differences of J).
 - Pinocchio's ``getFrameKinematicHessian`` returns a (6, nv, nv) tensor whose buffer is
   column-major: :func:`frame_hessian` reads it as ``H6[:, j, k] = ∂J6[:, j]/∂q_k``
   (LOCAL_WORLD_ALIGNED; checked against finite differences in the tests).

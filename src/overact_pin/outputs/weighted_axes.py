@@ -33,7 +33,37 @@ import pinocchio as pin
 
 from .._validation import FloatArray, as_array
 from ..exceptions import InvalidInput
-from .base import Output, frame_hessian, frame_jacobian
+from .base import Kinematics, Output, frame_hessian, frame_jacobian
+
+
+def weighted_axes_batch(R: FloatArray, Jw: FloatArray, axes: FloatArray,
+                        weights: FloatArray) -> Kinematics:
+    """h, J, H of Σ_i w_i R_i a_i from rotations and angular Jacobians, vectorised over rows.
+
+    ``R`` (B, k, 3, 3) frame rotations, ``Jw`` (B, k, 3, nv) their world angular Jacobians on a
+    model whose frames are moved by 1-DoF joints numbered ancestors first; ``axes`` (k, 3),
+    ``weights`` (k,). Returns ``(Y (B, 3), J (B, 3, nv), H (B, 3, nv, nv))`` (see
+    :meth:`WeightedFrameAxes.kinematics_batch`).
+    """
+    V = np.einsum("bixy,iy->bix", R, axes)  # (B, k, 3) world axes
+    Y = np.einsum("i,bix->bx", weights, V)
+    Wv = weights[None, :, None] * V  # w_i v_i
+    # Jv[b, i, :, j] = w_i ω_ij × v_i
+    Jv = np.empty_like(Jw)
+    Jv[:, :, 0] = Jw[:, :, 1] * Wv[:, :, 2, None] - Jw[:, :, 2] * Wv[:, :, 1, None]
+    Jv[:, :, 1] = Jw[:, :, 2] * Wv[:, :, 0, None] - Jw[:, :, 0] * Wv[:, :, 2, None]
+    Jv[:, :, 2] = Jw[:, :, 0] * Wv[:, :, 1, None] - Jw[:, :, 1] * Wv[:, :, 0, None]
+    J = Jv.sum(axis=1)
+    # T[b, :, j, l] = Σ_i ω_ij × (w_i ω_il × v_i); H takes T at (min, max) of (j, l)
+    A = np.swapaxes(Jw, 1, 3)  # (B, nv, 3, k)
+    C = np.swapaxes(Jv, 1, 2)  # (B, 3, k, nv)
+    T = np.empty((Jw.shape[0], 3, Jw.shape[3], Jw.shape[3]))
+    T[:, 0] = A[:, :, 1] @ C[:, 2] - A[:, :, 2] @ C[:, 1]
+    T[:, 1] = A[:, :, 2] @ C[:, 0] - A[:, :, 0] @ C[:, 2]
+    T[:, 2] = A[:, :, 0] @ C[:, 1] - A[:, :, 1] @ C[:, 0]
+    upper = np.triu(np.ones(T.shape[-2:], dtype=bool))
+    H = np.where(upper, T, np.swapaxes(T, -1, -2))
+    return Y, J, H
 
 
 def _skew(v: FloatArray) -> FloatArray:
@@ -69,6 +99,11 @@ class WeightedFrameAxes(Output):
             raise InvalidInput(f"axes = {self.axes.tolist()} has a zero axis, expected "
                                "non-zero vectors", name="axes", value=self.axes)
         self.weights = as_array(weights, "weights", (k,))
+        # the vectorised batch needs 1-DoF joints only on the frames' supports (see
+        # :meth:`kinematics_batch`); Pinocchio numbers every ancestor before its descendants
+        support = {j for fid in self.frame_ids
+                   for j in model.supports[model.frames[fid].parentJoint] if j > 0}
+        self._one_dof = all(model.joints[j].nv == 1 for j in support)
 
     def _from_data(self, data: pin.Data, order: int) -> tuple[FloatArray, ...]:
         model, nv = self.model, self.nv
@@ -98,6 +133,32 @@ class WeightedFrameAxes(Output):
         H[1] += A[2] @ B[0] - A[0] @ B[2]
         H[2] += A[0] @ B[1] - A[1] @ B[0]
         return h, J, H
+
+    def kinematics_batch(self, data: pin.Data, Q: Any) -> Kinematics:
+        """Return ``(Y (B, 3), J (B, 3, nv), H (B, 3, nv, nv))`` for configurations ``Q`` (B, nq).
+
+        When every joint moving the frames has one degree of freedom (revolute, continuous,
+        prismatic), one Pinocchio pass per row gives the rotations and the world angular
+        Jacobians only, and the rest is vectorised over the rows: for such a chain
+        ∂ω_j/∂q_k = ω_k × ω_j when joint k precedes joint j (Pinocchio numbers ancestors first),
+        else 0, so by the Jacobi identity H[:, j, k] = Σ_i w_i ω_a × (ω_b × v_i) with
+        a = min(j, k), b = max(j, k) — the same tensor as Pinocchio's kinematic Hessian (the
+        tests check both paths agree to round-off). Otherwise, the generic per-row pass.
+        """
+        if not self._one_dof:
+            return super().kinematics_batch(data, Q)
+        self._check_data(data)
+        Q = as_array(Q, "Q", (None, self.nq))
+        model, nv, k = self.model, self.nv, len(self.frame_ids)
+        B = Q.shape[0]
+        R = np.empty((B, k, 3, 3))
+        Jw = np.empty((B, k, 3, nv))
+        for b in range(B):
+            pin.computeJointJacobians(model, data, Q[b])
+            for i, fid in enumerate(self.frame_ids):
+                R[b, i] = pin.updateFramePlacement(model, data, fid).rotation
+                Jw[b, i] = frame_jacobian(model, data, fid)[3:]
+        return weighted_axes_batch(R, Jw, self.axes, self.weights)
 
     def __repr__(self) -> str:
         return f"WeightedFrameAxes(frames={list(self.frames)}, weights={self.weights.tolist()})"
