@@ -85,12 +85,13 @@ def test_docstring_examples():
     from overact_pin import outputs
     from overact_pin.outputs import (
         base,
+        batch_rotations,
         frame_orientation,
         frame_pose,
         frame_position,
         weighted_axes,
     )
 
-    for module in (outputs, base, frame_orientation, frame_pose, frame_position, weighted_axes):
+    for module in (outputs, base, batch_rotations, frame_orientation, frame_pose, frame_position, weighted_axes):
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0 and result.attempted > 0, module.__name__

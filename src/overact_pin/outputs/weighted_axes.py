@@ -34,6 +34,7 @@ import pinocchio as pin
 from .._validation import FloatArray, as_array
 from ..exceptions import InvalidInput
 from .base import Kinematics, Output, frame_hessian, frame_jacobian
+from .batch_rotations import BatchRotations, supported
 
 
 def weighted_axes_batch(R: FloatArray, Jw: FloatArray, axes: FloatArray,
@@ -99,11 +100,9 @@ class WeightedFrameAxes(Output):
             raise InvalidInput(f"axes = {self.axes.tolist()} has a zero axis, expected "
                                "non-zero vectors", name="axes", value=self.axes)
         self.weights = as_array(weights, "weights", (k,))
-        # the vectorised batch needs 1-DoF joints only on the frames' supports (see
-        # :meth:`kinematics_batch`); Pinocchio numbers every ancestor before its descendants
-        support = {j for fid in self.frame_ids
-                   for j in model.supports[model.frames[fid].parentJoint] if j > 0}
-        self._one_dof = all(model.joints[j].nv == 1 for j in support)
+        # the vectorised batch needs 1-DoF joints only (see :meth:`kinematics_batch`)
+        self._tree = BatchRotations(model) if supported(model) else None
+        self._one_dof = self._tree is not None
 
     def _from_data(self, data: pin.Data, order: int) -> tuple[FloatArray, ...]:
         model, nv = self.model, self.nv
@@ -137,27 +136,20 @@ class WeightedFrameAxes(Output):
     def kinematics_batch(self, data: pin.Data, Q: Any) -> Kinematics:
         """Return ``(Y (B, 3), J (B, 3, nv), H (B, 3, nv, nv))`` for configurations ``Q`` (B, nq).
 
-        When every joint moving the frames has one degree of freedom (revolute, continuous,
-        prismatic), one Pinocchio pass per row gives the rotations and the world angular
-        Jacobians only, and the rest is vectorised over the rows: for such a chain
-        ∂ω_j/∂q_k = ω_k × ω_j when joint k precedes joint j (Pinocchio numbers ancestors first),
-        else 0, so by the Jacobi identity H[:, j, k] = Σ_i w_i ω_a × (ω_b × v_i) with
-        a = min(j, k), b = max(j, k) — the same tensor as Pinocchio's kinematic Hessian (the
-        tests check both paths agree to round-off). Otherwise, the generic per-row pass.
+        When every joint of the model has one degree of freedom (revolute, continuous,
+        prismatic), the rotations and world angular Jacobians of every row come from one
+        vectorised numpy pass (:class:`~overact_pin.outputs.batch_rotations.BatchRotations`),
+        and so does the Hessian: on such a chain ∂ω_j/∂q_k = ω_k × ω_j when joint k precedes
+        joint j (Pinocchio numbers ancestors first), else 0, so by the Jacobi identity
+        H[:, j, k] = Σ_i w_i ω_a × (ω_b × v_i) with a = min(j, k), b = max(j, k) — the same
+        tensor as Pinocchio's kinematic Hessian (the tests check both paths agree to round-off).
+        Otherwise, the generic per-row Pinocchio pass.
         """
-        if not self._one_dof:
+        if self._tree is None:
             return super().kinematics_batch(data, Q)
         self._check_data(data)
         Q = as_array(Q, "Q", (None, self.nq))
-        model, nv, k = self.model, self.nv, len(self.frame_ids)
-        B = Q.shape[0]
-        R = np.empty((B, k, 3, 3))
-        Jw = np.empty((B, k, 3, nv))
-        for b in range(B):
-            pin.computeJointJacobians(model, data, Q[b])
-            for i, fid in enumerate(self.frame_ids):
-                R[b, i] = pin.updateFramePlacement(model, data, fid).rotation
-                Jw[b, i] = frame_jacobian(model, data, fid)[3:]
+        R, Jw = self._tree.frames(Q, self.frame_ids)
         return weighted_axes_batch(R, Jw, self.axes, self.weights)
 
     def __repr__(self) -> str:
