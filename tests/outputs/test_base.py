@@ -92,6 +92,8 @@ def test_docstring_examples():
         weighted_axes,
     )
 
-    for module in (outputs, base, batch_rotations, frame_orientation, frame_pose, frame_position, weighted_axes):
+    modules = (outputs, base, batch_rotations, frame_orientation, frame_pose, frame_position,
+               weighted_axes)
+    for module in modules:
         result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
         assert result.failed == 0 and result.attempted > 0, module.__name__
