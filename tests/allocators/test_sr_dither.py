@@ -25,13 +25,13 @@ def test_dither_matrix_structure():
     ph = np.array(default_phases(3))
     np.testing.assert_allclose(ph, [0.0, math.pi / 2, math.pi])
     e1, e2, e3 = eps0 * np.sin(omega * t + ph)
-    np.testing.assert_allclose(dither_matrix(t, 3, eps0, omega, ph),
+    np.testing.assert_allclose(dither_matrix(t, 3, eps0=eps0, omega=omega, phases=ph),
                                [[1, e3, e2], [e3, 1, e1], [e2, e1, 1]], atol=1e-16)
     # m = 2: one off-diagonal; m = 1: E = 1
-    E2 = dither_matrix(t, 2, eps0, omega, np.array([0.3]))
+    E2 = dither_matrix(t, 2, eps0=eps0, omega=omega, phases=np.array([0.3]))
     np.testing.assert_allclose(E2, [[1, eps0 * np.sin(omega * t + 0.3)]] * 1 +
                                [[eps0 * np.sin(omega * t + 0.3), 1]], atol=1e-16)
-    assert dither_matrix(t, 1, eps0, omega, np.zeros(0)).tolist() == [[1.0]]
+    assert dither_matrix(t, 1, eps0=eps0, omega=omega, phases=np.zeros(0)).tolist() == [[1.0]]
     assert offdiagonal_pairs(2) == [(0, 1)]
     assert len(offdiagonal_pairs(4)) == 6 and len(set(offdiagonal_pairs(4))) == 6
     for m in (2, 3, 4, 5):  # distinct phases mod 2π
@@ -156,10 +156,10 @@ def test_rates_function_broadcasts():
     J = np.random.default_rng(1).normal(size=(5, 3, 4))
     u = np.ones((5, 3))
     ph = np.array(default_phases(3))
-    one = np.stack([sr_dither_rates(J[b], u[b], 0.3, 0.01, 10.0, 0.01, 1.0, ph)
-                    for b in range(5)])
-    many = sr_dither_rates(J, u, 0.3, np.full(5, 0.01), np.full(5, 10.0), np.full(5, 0.01),
-                           np.ones(5), np.tile(ph, (5, 1)))
+    one = np.stack([sr_dither_rates(J[b], u[b], 0.3, lambda0=0.01, mu=10.0, eps0=0.01,
+                                    omega=1.0, phases=ph) for b in range(5)])
+    many = sr_dither_rates(J, u, 0.3, lambda0=np.full(5, 0.01), mu=np.full(5, 10.0),
+                           eps0=np.full(5, 0.01), omega=np.ones(5), phases=np.tile(ph, (5, 1)))
     np.testing.assert_allclose(one, many, rtol=1e-12)
 
 

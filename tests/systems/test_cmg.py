@@ -197,8 +197,8 @@ def _run(law, d0, cmd, *, ts=0.01, steps=100, eps0=0.01):
         if law == "pinv":
             rate = pinv_rates(A, cmd, 1e-12)
         else:
-            rate = sr_dither_rates(A, cmd, k * ts, 0.01, 10.0, eps0, math.pi / 2,
-                                   np.array(default_phases(3)))
+            rate = sr_dither_rates(A, cmd, k * ts, lambda0=0.01, mu=10.0, eps0=eps0,
+                                   omega=math.pi / 2, phases=np.array(default_phases(3)))
         d = d + ts * rate
     return d
 

@@ -144,7 +144,7 @@ class SRDitherParams(AllocatorParams):
         return self
 
 
-def dither_matrix(t: float, m: int, eps0: Any, omega: Any, phases: Any) -> FloatArray:
+def dither_matrix(t: float, m: int, *, eps0: Any, omega: Any, phases: Any) -> FloatArray:
     """E(t) (..., m, m): ones on the diagonal, ε_i = ε0 sin(ω t + φ_i) at :func:`offdiagonal_pairs`.
 
     ``eps0``, ``omega`` scalars or (B,), ``phases`` (p,) or (B, p).
@@ -160,7 +160,7 @@ def dither_matrix(t: float, m: int, eps0: Any, omega: Any, phases: Any) -> Float
     return E
 
 
-def sr_dither_rates(J: FloatArray, ydot: FloatArray, t: float, lambda0: Any, mu: Any,
+def sr_dither_rates(J: FloatArray, ydot: FloatArray, t: float, *, lambda0: Any, mu: Any,
                     eps0: Any, omega: Any, phases: Any) -> FloatArray:
     """q̇ = Jᵀ(J Jᵀ + λ E(t))⁻¹ ẏ for J (..., m, n), ẏ (..., m) → (..., n).
 
@@ -170,7 +170,8 @@ def sr_dither_rates(J: FloatArray, ydot: FloatArray, t: float, lambda0: Any, mu:
     M = J @ Jt
     m = J.shape[-2]
     lam = np.asarray(lambda0) * np.exp(-np.asarray(mu) * det_small(M))
-    A = M + np.asarray(lam)[..., None, None] * dither_matrix(t, m, eps0, omega, phases)
+    E = dither_matrix(t, m, eps0=eps0, omega=omega, phases=phases)
+    A = M + np.asarray(lam)[..., None, None] * E
     return (Jt @ solve_spd(A, ydot)[..., None])[..., 0]
 
 
@@ -202,7 +203,8 @@ class SRDither(Allocator):
     def _setup(self) -> None:
         p = self.params
         self._jac = self.robot.jacobian
-        self._args = (p.lambda0, p.mu, p.eps0, p.omega, np.array(p.phases, dtype=float))
+        self._args = {"lambda0": p.lambda0, "mu": p.mu, "eps0": p.eps0, "omega": p.omega,
+                      "phases": np.array(p.phases, dtype=float)}
 
     def _reset(self, q0: FloatArray) -> None:
         self._k = 0
@@ -210,7 +212,7 @@ class SRDither(Allocator):
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
         t = self._k * self.ts
         self._k += 1
-        return sr_dither_rates(self._jac(q), ydot_d, t, *self._args)
+        return sr_dither_rates(self._jac(q), ydot_d, t, **self._args)
 
     def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchAllocator:
         return BatchSRDither(self.robot, self.ts, params)
@@ -240,8 +242,8 @@ class BatchSRDither(BatchAllocator):
         """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
         t = self._k * self.ts
         self._k += 1
-        return sr_dither_rates(kin[1], Ydot_d, t, self._lambda0, self._mu, self._eps0,
-                               self._omega, self._phases)
+        return sr_dither_rates(kin[1], Ydot_d, t, lambda0=self._lambda0, mu=self._mu,
+                               eps0=self._eps0, omega=self._omega, phases=self._phases)
 
     def _keep(self, mask: FloatArray) -> None:
         self._arrays()

@@ -37,7 +37,7 @@ from .base import Kinematics, Output, frame_hessian, frame_jacobian
 from .batch_rotations import BatchRotations, supported
 
 
-def weighted_axes_batch(R: FloatArray, Jw: FloatArray, axes: FloatArray,
+def weighted_axes_batch(R: FloatArray, Jw: FloatArray, *, axes: FloatArray,
                         weights: FloatArray) -> Kinematics:
     """h, J, H of Σ_i w_i R_i a_i from rotations and angular Jacobians, vectorised over rows.
 
@@ -150,7 +150,7 @@ class WeightedFrameAxes(Output):
         self._check_data(data)
         Q = as_array(Q, "Q", (None, self.nq))
         R, Jw = self._tree.frames(Q, self.frame_ids)
-        return weighted_axes_batch(R, Jw, self.axes, self.weights)
+        return weighted_axes_batch(R, Jw, axes=self.axes, weights=self.weights)
 
     def __repr__(self) -> str:
         return f"WeightedFrameAxes(frames={list(self.frames)}, weights={self.weights.tolist()})"

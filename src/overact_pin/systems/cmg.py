@@ -28,13 +28,15 @@ gimbal2, …; the rotor joints' Pinocchio coordinates are (cos, sin) pairs.
 
 Physical values (default; a representative small-satellite cluster, chosen, not a datasheet)
 ---------------------------------------------------------------------------------------------
-- rotor: a steel disc of 1.0 kg, radius 0.0566 m, thickness 0.03 m: spin inertia
-  I_s = m r²/2 = 1.6e-3 kg·m² (1.6017e-3 for that disc, rounded), transverse
+- rotor: a 1.0 kg flywheel modelled as a uniform disc of radius 0.0566 m and thickness
+  0.03 m: spin inertia I_s = m r²/2 = 1.6e-3 kg·m² (1.6017e-3, rounded), transverse
   I_t = m (3 r² + t²)/12 = 8.76e-4 kg·m²; rotor speed Ω = 625 rad/s (5968 rpm), hence
-  h0 = I_s Ω = 1.0 N·m·s, the order of the "mini-CMGs" of 50–100 kg agile small satellites
-  (momentum 0.1–10 N·m·s, rotor speeds 5 000–10 000 rpm);
+  h0 = I_s Ω = 1.0 N·m·s — our choice, of the order of the small CMGs of 50–100 kg agile
+  satellites, and the unit momentum for which the SR-dither defaults (λ0 = 0.01, μ = 10)
+  were tuned (spec/cmg.md: det AAᵀ in h0⁶);
 - gimbal (frame, motor, bearings, slip ring): 0.6 kg, inertia 1.2e-3 kg·m² about each axis;
-  gimbal rate limit 2 rad/s, torque limit 0.5 N·m; gimbal angles unlimited in practice
+  gimbal rate limit 2 rad/s (output torque h0 δ̇ ≤ 2 N·m per CMG), gimbal motor torque limit
+  0.5 N·m; gimbal angles unlimited in practice
   (slip rings), written as a revolute joint limited to ±4π so that q is the plain angle;
 - bus: a 0.5 m cube of 50 kg, I = m a²/6 = 2.083 kg·m² about each axis;
 - the CMGs sit 0.15 m from the bus centre, on the ±x, ±y sides (positions do not change h).
