@@ -48,6 +48,21 @@ def test_model_structure(model):
                                rtol=1e-15)
 
 
+def test_allocation_model_with_locked_rotors(model):
+    """Rotors locked: q = δ (n = nv = 4), h, A, Hessian equal the closed form (h0 = 2.5)."""
+    reduced = cmg.lock_rotors(model)
+    assert (reduced.nq, reduced.nv) == (4, 4)
+    out = cmg.momentum_output(reduced, h0=2.5)
+    D = np.random.default_rng(7).uniform(-np.pi, np.pi, (200, 4))
+    for batch in (type(out).kinematics_batch, Output.kinematics_batch):
+        Y, J, H = batch(out, reduced.createData(), D)
+        assert np.abs(Y - cmg.momentum(D, h0=2.5)).max() < 1e-12
+        assert np.abs(J - cmg.momentum_jacobian(D, h0=2.5)).max() < 1e-12
+        assert np.abs(H - cmg.momentum_hessian(D, h0=2.5)).max() < 1e-12
+    with pytest.raises(RobotModelError, match="rotor1"):
+        cmg.momentum_output(reduced)  # its rotor inertias are merged: give h0
+
+
 def test_axes_geometry():
     g, s = cmg.gimbal_axes(BETA), cmg.spin_axes_at_zero(BETA)
     np.testing.assert_allclose(g[0], [math.sin(BETA), 0.0, math.cos(BETA)], atol=0)

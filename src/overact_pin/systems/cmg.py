@@ -303,25 +303,49 @@ def configuration(model: pin.Model, delta: ArrayLike,
     return q
 
 
-def momentum_output(model: pin.Model, *, rotor_speed: float = ROTOR_SPEED) -> WeightedFrameAxes:
+def momentum_output(model: pin.Model, *, rotor_speed: float = ROTOR_SPEED,
+                    h0: float | None = None) -> WeightedFrameAxes:
     """Return the rotors' momentum h(q) (3,) [N·m·s] of a model of this URDF as an output.
 
     The weights are w_i = I_s,i Ω with I_s,i read from the model (rotor i's inertia about its
-    spin axis) and Ω = ``rotor_speed`` [rad/s] (> 0).
+    spin axis) and Ω = ``rotor_speed`` [rad/s] (> 0); or, given ``h0`` [N·m·s] (> 0), w_i = h0
+    (needed on :func:`lock_rotors`' model, whose rotor joints are gone: their inertia is merged
+    into the gimbals, their frames remain).
 
     Example
     -------
     >>> model = build_model()
     >>> momentum_output(model).weights.round(12).tolist()   # I_s Ω = 1.6e-3 × 625
     [1.0, 1.0, 1.0, 1.0]
+    >>> momentum_output(lock_rotors(model), h0=2.0).nv
+    4
     """
+    axes = [SPIN_AXIS_LOCAL] * 4
+    if h0 is not None:
+        return WeightedFrameAxes(model, ROTOR_FRAMES, axes, [positive(h0, "h0")] * 4)
     omega = positive(rotor_speed, "rotor_speed")
     axis = np.array(SPIN_AXIS_LOCAL)
     weights = []
     for name in _joint_ids(model, ROTOR_JOINTS):
         inertia = model.inertias[model.getJointId(name)]
         weights.append(float(axis @ np.asarray(inertia.inertia) @ axis) * omega)
-    return WeightedFrameAxes(model, ROTOR_FRAMES, [SPIN_AXIS_LOCAL] * 4, weights)
+    return WeightedFrameAxes(model, ROTOR_FRAMES, axes, weights)
+
+
+def lock_rotors(model: pin.Model) -> pin.Model:
+    """Return ``model`` with the rotor joints locked (the allocation model: q = δ, n = nv = 4).
+
+    The rotor angle does not change h; Pinocchio's ``buildReducedModel`` merges each rotor's
+    inertia into its gimbal and keeps the ``rotor{i}_link`` frames.
+
+    Example
+    -------
+    >>> reduced = lock_rotors(build_model())
+    >>> [reduced.names[j] for j in range(1, reduced.njoints)]
+    ['gimbal1', 'gimbal2', 'gimbal3', 'gimbal4']
+    """
+    ids = [int(model.getJointId(n)) for n in _joint_ids(model, ROTOR_JOINTS)]
+    return pin.buildReducedModel(model, ids, pin.neutral(model))
 
 
 def _delta(delta: ArrayLike) -> FloatArray:
@@ -548,6 +572,7 @@ __all__ = [
     "envelope_axes",
     "gimbal_axes",
     "gimbal_v_indices",
+    "lock_rotors",
     "momentum",
     "momentum_hessian",
     "momentum_jacobian",
