@@ -5,7 +5,7 @@ Per axis, the identified model of subsystem A (spec §5) seen by the outer loop 
     G(s) = t1 / (s (s + t2))          from the velocity command u_d [m/s] to the position y [m],
 
 with (t1, t2) anywhere in a box [t1_lo, t1_hi] x [t2_lo, t2_hi] (t1 and t2 in [1/s]). The same
-controller K(s) is used on both axes, u_d = K (y_d - y). The design problem is
+controller K(s) is used on both axes, u_d = K (y_d - y). The design problem is::
 
     minimise    gamma = max_box || S / S_des ||_inf
     subject to  max_box || T_c ||_inf < 1 / c_max      (small gain on the cross-coupling c)
@@ -27,7 +27,7 @@ for every c_max < 1 the constraint alone can be met, at the price of performance
 Method (a nonsmooth, sampled-uncertainty, multi-start local method):
 
 1. *Models*: the vertices of the box plus an interior grid (``grid``, default 3 x 3).
-2. *Frequency evaluation*: |S/S_des|^2 and |T_c|^2 are ratios of polynomials in omega^2 (the
+2. *Frequency evaluation*: ``|S/S_des|^2`` and ``|T_c|^2`` are ratios of polynomials in omega^2 (the
    squared magnitudes of the polynomials on j omega), so each is one matrix product of their
    coefficients (candidates x models, order + 1) with the powers of omega^2 (order + 1,
    frequencies), vectorised with numpy. The largest peaks of every response are then refined
@@ -734,7 +734,7 @@ class PIDesign:
     def frequency_response(
         self, omega: ArrayLike | None = None, models: ArrayLike | None = None
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """|S/S_des| and |T_c| of a family of realisations.
+        """``|S/S_des|`` and ``|T_c|`` of a family of realisations.
 
         Parameters
         ----------

@@ -8,12 +8,12 @@ i.e. per axis t1/(s + t2) from ẏ_d to ẏ, coupled through c; the 2×2 transfe
 
     ẏ(s) = t1 / (s² + 2 t2 s + t2²(1 − c²)) · [[s + t2(1 − c²), c s], [c s, s + t2(1 − c²)]] ẏ_d(s)
 
-with DC gain (t1/t2)·I, stable iff |c| < 1. Units: t1, t2 [1/s], c dimensionless.
+with DC gain (t1/t2)·I, stable iff ``|c|`` < 1. Units: t1, t2 [1/s], c dimensionless.
 
 **m outputs** (documented choice): ``C_c = I + c/(m − 1)·(11ᵀ − I)`` (:func:`coupling_matrix`).
 It is the spec's matrix for m = 2 and keeps ``‖C_c − I‖₂ = |c|`` for every m, so the small-gain
 constraint of the H∞ design (spec §6: ‖T_c‖∞ < 1/c_max, c entering as w2 = c·z2) keeps its
-meaning; it is stable for |c| < 1 (eigenvalues 1 + c and 1 − c/(m − 1)). For m = 1 there is no
+meaning; it is stable for ``|c|`` < 1 (eigenvalues 1 + c and 1 − c/(m − 1)). For m = 1 there is no
 coupling (c = 0).
 
 **Per-direction fit.** Manoeuvre i is a step command ẏ_d = V d_i from t = 0 (spec §3). In the
@@ -46,7 +46,7 @@ cross-track rate decays to 0 (zero DC gain). For m = 2 the cross-track axis is e
 +90° and c is signed; for m ≥ 3 the cross-track rate is a vector in the (m − 1)-dimensional
 complement of d_i, projected on its principal axis (first right singular vector over the fit
 window, oriented so that c ≥ 0); the remaining component is unexplained by the model and counted
-in the residual. c_max = |c| of the worst-deviation manoeuvre (paper §4, Fig 9);
+in the residual. c_max = ``|c|`` of the worst-deviation manoeuvre (paper §4, Fig 9);
 :attr:`Identification.c_max_all` is the maximum over all directions.
 
 **Fit window** (the part of the manoeuvre before the speed collapses near saturation, spec §5):
@@ -125,7 +125,7 @@ def coupling_matrix(c: float, m: int = 2) -> FloatArray:
     Parameters
     ----------
     c
-        Coupling coefficient, |c| < 1 [-].
+        Coupling coefficient, ``|c|`` < 1 [-].
     m
         Number of outputs.
 
@@ -154,7 +154,7 @@ def coupled_model(t1: float, t2: float, c: float = 0.0, m: int = 2) -> control.S
     t1, t2
         Model parameters [1/s] (> 0).
     c
-        Coupling coefficient [-], |c| < 1.
+        Coupling coefficient [-], ``|c|`` < 1.
     m
         Number of outputs.
 
@@ -285,7 +285,7 @@ class Identification:
     t1_bounds, t2_bounds
         ``(lo, hi)`` [1/s]: min and max over directions (paper §4).
     c_max
-        |c| of the worst-deviation manoeuvre [-] (paper §4, Fig 9).
+        ``|c|`` of the worst-deviation manoeuvre [-] (paper §4, Fig 9).
     worst_direction
         Index of the worst-deviation manoeuvre.
     worst_t
@@ -298,6 +298,8 @@ class Identification:
     allocator_params
         Its parameters as plain data (``{}`` if unknown).
 
+    Notes
+    -----
     Built by :func:`identify`; the H∞ design (spec §6) takes ``t1_bounds``, ``t2_bounds`` and
     ``c_max``. Variants (e.g. another nominal) with :func:`dataclasses.replace`.
 
@@ -402,15 +404,15 @@ class Identification:
 
     @property
     def c_max_all(self) -> float:
-        """Maximum |c| over all directions [-] (≥ :attr:`c_max`)."""
+        """Maximum ``|c|`` over all directions [-] (≥ :attr:`c_max`)."""
         return float(np.max(np.abs(self.c)))
 
     @property
     def worst_cross_peak(self) -> float:
-        """Peak |cross-track rate| / V over the whole worst manoeuvre [-] (diagnostic).
+        """Peak ``|cross-track rate| / V`` over the whole worst manoeuvre [-] (diagnostic).
 
         Unlike :attr:`c_max` it includes what happens beyond the fit window (e.g. a singular
-        crossing mid-course); for the model's own step response it is below (t1/t2)·|c|/2.
+        crossing mid-course); for the model's own step response it is below (t1/t2)·``|c|``/2.
         """
         return float(np.max(np.abs(self.worst_cross))) / self.speed
 

@@ -230,7 +230,7 @@ def _identification_direction_axis(directions: Any) -> tuple[Any, str]:
 
 
 def plot_identification_params(ident: Any, fig: Figure | None = None) -> Figure:
-    """Paper Fig 8: identified t1 and t2 (and |c|) per direction, with nominal and bounds.
+    """Paper Fig 8: identified t1 and t2 (and ``|c|``) per direction, with nominal and bounds.
 
     ``ident`` is an :class:`~overact_pin.identification.Identification`.
     """
@@ -310,7 +310,7 @@ def plot_identification_worst(ident: Any, fig: Figure | None = None) -> Figure:
 
 def plot_hinf_design(design: Any, fig: Figure | None = None, *, omega: Any = None,
                      models: Any = None) -> Figure:
-    """Paper Fig 11: |S/S_des| and |T_c| of a family of realisations against their bounds.
+    """Paper Fig 11: ``|S/S_des|`` and ``|T_c|`` of a family of realisations against their bounds.
 
     ``design`` is a :class:`~overact_pin.hinf.PIDesign`; ``omega`` [rad/s] and ``models``
     ((m, 2) rows of (t1, t2)) default to the design's own grid. The top panel shows the

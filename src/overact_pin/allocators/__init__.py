@@ -1,16 +1,16 @@
 """Allocators: desired output rate ẏ_d (m,) → desired joint rates q̇_d (n,), one file each.
 
-=======================  ==========================================================  ===========
-name                     law                                                         parameters
-=======================  ==========================================================  ===========
-``"ekf"``                the paper's extended Kalman filter (spec §2, eqs 7–9)       EKFParams
-``"pinv"``               Moore–Penrose pseudo-inverse q̇ = J⁺ẏ_d                      PinvParams
-``"dls"``                damped least squares q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẏ_d (eq 6),          DLSParams
-                         constant λ or Nakamura–Hanafusa (λ grows as det JJᵀ → 0)
-``"gradient_projection"`` q̇ = J⁺ẏ_d + (I − J⁺J) k ∇w, w = √det(JJᵀ) (Yoshikawa)       GPParams
-``"qp"``                 joint-rate-limited least squares (qpsolvers + daqp,         QPParams
-                         optional extra ``pip install overact_pin[qp]``)
-=======================  ==========================================================  ===========
+=========================  ==========================================================  ===========
+name                       law                                                         parameters
+=========================  ==========================================================  ===========
+``"ekf"``                  the paper's extended Kalman filter (spec §2, eqs 7–9)       EKFParams
+``"pinv"``                 Moore–Penrose pseudo-inverse q̇ = J⁺ẏ_d                      PinvParams
+``"dls"``                  damped least squares q̇ = Jᵀ(JJᵀ + λ²I)⁻¹ẏ_d (eq 6),          DLSParams
+                           constant λ or Nakamura–Hanafusa (λ grows as det JJᵀ → 0)
+``"gradient_projection"``  q̇ = J⁺ẏ_d + (I − J⁺J) k ∇w, w = √det(JJᵀ) (Yoshikawa)       GPParams
+``"qp"``                   joint-rate-limited least squares (qpsolvers + daqp,         QPParams
+                           optional extra ``pip install overact_pin[qp]``)
+=========================  ==========================================================  ===========
 
 Every allocator follows :class:`~overact_pin.allocators.base.Allocator`: ``reset(q0)``,
 ``step(q, ydot_d) -> qdot_d``, ``ts``, ``params``, ``monitor()`` and ``batched(size, params)``.

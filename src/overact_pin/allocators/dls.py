@@ -7,7 +7,7 @@ Two variants of the damping W = λ² I (``DLSParams.variant``):
   λ²/(σ_min² + λ²)·‖ẏ_d‖, small away from singularities, and the rates stay bounded by
   ‖ẏ_d‖/(2λ) at and near them.
 - ``"nakamura"`` (Nakamura & Hanafusa 1986): the damping is switched on as the manipulability
-  w = √det(J Jᵀ) falls below a threshold w0: λ² = ``damping``² (1 − w/w0)² for w < w0, else 0
+  w = √det(J Jᵀ) falls below a threshold w0: λ = ``damping`` · (1 − w/w0) for w < w0, else 0
   (the exact pseudo-inverse away from singularities, full damping at one).
 
 Example

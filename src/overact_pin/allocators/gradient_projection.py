@@ -10,7 +10,7 @@ J = U diag(s) Vᵀ, w = Π_i s_i and M⁻¹J = U diag(1/s) Vᵀ, so
 
     ∂w/∂q_k = Σ_i (Π_{j≠i} s_j) · u_iᵀ J_k v_i,
 
-which has no division and stays finite at w = 0. There w (≥ 0, like |s|) is not
+which has no division and stays finite at w = 0. There w (≥ 0, like ``|s|``) is not
 differentiable; the formula returns the one-sided derivative along the SVD's (deterministic)
 choice of sign of the vanishing singular pair, a direction along which w increases
 — a valid ascent direction out of the singularity. With two or more vanishing singular values
