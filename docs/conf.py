@@ -84,7 +84,9 @@ myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
 
 # -- Doctests --------------------------------------------------------------------------------
-doctest_global_setup = "import numpy as np"
+# Only the ``.. doctest::`` blocks of the pages run here (the getting-started examples); the
+# ``>>>`` examples of the docstrings assume their module's namespace and are not collected.
+doctest_test_doctest_blocks = ""
 
 # -- HTML ------------------------------------------------------------------------------------
 html_theme = "pydata_sphinx_theme"

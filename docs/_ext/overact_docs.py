@@ -287,9 +287,23 @@ def _generate(app: Any, config: Any) -> None:
     cache = Path(config.nb_execution_cache_path)
     stamp = GENERATED / "notebook-cache-source-hash"
     current = source_hash()
+    _STALE_NOTEBOOKS.clear()
     if not stamp.exists() or stamp.read_text(encoding="utf-8") != current:
         shutil.rmtree(cache, ignore_errors=True)
         write_if_changed(stamp, current)
+        _STALE_NOTEBOOKS.append(True)
+
+
+#: Set by :func:`_generate` when the package changed since the notebooks were last executed.
+_STALE_NOTEBOOKS: list[bool] = []
+
+
+def _outdated_notebooks(app: Any, env: Any, added: Any, changed: Any,
+                        removed: Any) -> list[str]:
+    """Re-read (so re-execute) every notebook page when the package's sources changed."""
+    if not _STALE_NOTEBOOKS:
+        return []
+    return sorted(d for d in env.found_docs if d.startswith(f"{NOTEBOOKS_DST.name}/"))
 
 
 def missing_names(documented: Iterable[str], package: str = PACKAGE) -> list[str]:
@@ -328,5 +342,6 @@ def _check_public_names(app: Any, env: Any) -> None:
 def setup(app: Any) -> dict[str, Any]:
     """Register the generation step and the public-name check."""
     app.connect("config-inited", _generate)  # before Sphinx lists the sources
+    app.connect("env-get-outdated", _outdated_notebooks)
     app.connect("env-check-consistency", _check_public_names)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
