@@ -98,3 +98,4 @@ html_theme_options = {
 }
 html_static_path: list[str] = []
 html_show_sourcelink = False
+smartquotes_action = "qe"  # quotes and ellipses only: "--out" in the CLI help stays "--out"

@@ -149,6 +149,36 @@ def test_getting_started_doctests_run():
     assert runner.failures == 0 and runner.tries > 5
 
 
+def test_missing_run_files_names_what_a_run_did_not_write(tmp_path):
+    page = tmp_path / "page.rst"
+    page.write_text("writes ``report.md``, ``results.json`` and ``fig5_pareto.png``; not_this.md\n")
+    (tmp_path / "report.md").write_text("")
+    assert gen.missing_run_files(page, tmp_path) == ["fig5_pareto.png", "results.json"]
+
+
+def test_procedure_page_states_the_package_defaults():
+    from overact_pin import ManeuverSuite, ReproduceConfig, Robot, SearchSpace
+    from overact_pin.allocators.base import DEFAULT_TS
+
+    text = (DOCS / "procedure.md").read_text()
+    suite, config = ManeuverSuite(), ReproduceConfig()
+    robot = Robot.planar_3r()
+    stated = {
+        "$T_s$ = 0.01 s": DEFAULT_TS == suite.ts == 0.01,
+        "$k_w$ (100 rad/s by default": config.closed_loop.kw == 100.0,
+        "16 numbers for the planar arm": SearchSpace.default(robot).size == 16,
+        "at speed $V$ (1 m/s)": suite.speed == 1.0,
+        "directions (36\nby default)": suite.n_directions == 36,
+        "10\ngenerations of 40 individuals": (config.ga.generations, config.ga.population)
+        == (10, 40),
+        "damping $\\xi$ = 0.7 and bandwidth $\\omega_d$ = 3 rad/s": (config.design.xi,
+                                                                config.design.wd) == (0.7, 3.0),
+    }
+    for phrase, holds in stated.items():
+        assert phrase in text, phrase
+        assert holds, phrase
+
+
 # ---------------------------------------------------------------------- configuration
 def test_intersphinx_reads_only_vendored_inventories():
     conf = runpy.run_path(str(DOCS / "conf.py"))

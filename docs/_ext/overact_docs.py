@@ -20,6 +20,7 @@ import hashlib
 import importlib
 import os
 import pkgutil
+import re
 import shutil
 import subprocess
 import sys
@@ -329,6 +330,35 @@ def missing_names(documented: Iterable[str], package: str = PACKAGE) -> list[str
             and f"{documenting_module(name, package)}.{name}" not in have]
 
 
+def missing_run_files(page: Path, run_dir: Path) -> list[str]:
+    """Return the output files a page names (````name.ext```` in its text) absent from a run.
+
+    Parameters
+    ----------
+    page : pathlib.Path
+        A reST page describing ``overact-pin reproduce``'s output folder.
+    run_dir : pathlib.Path
+        A folder written by that command.
+
+    Returns
+    -------
+    list of str
+        Names of ``.json``, ``.md``, ``.toml``, ``.png`` files the page mentions that the run
+        did not write, sorted.
+    """
+    named = set(re.findall(r"``([\w-]+\.(?:json|md|toml|png))``", page.read_text("utf-8")))
+    return sorted(name for name in named if not (run_dir / name).is_file())
+
+
+def _check_getting_started(app: Any, env: Any) -> None:
+    """Warn when the getting-started page names a file the reproduce run did not write."""
+    from sphinx.util import logging
+
+    for name in missing_run_files(DOCS / "getting_started.rst", RUN_DIR):
+        logging.getLogger(__name__).warning(
+            "getting_started.rst names %s, which overact-pin reproduce did not write", name)
+
+
 def _check_public_names(app: Any, env: Any) -> None:
     """Warn (an error with ``-W``) for a public name without a page (``env-check-consistency``)."""
     from sphinx.util import logging
@@ -344,4 +374,5 @@ def setup(app: Any) -> dict[str, Any]:
     app.connect("config-inited", _generate)  # before Sphinx lists the sources
     app.connect("env-get-outdated", _outdated_notebooks)
     app.connect("env-check-consistency", _check_public_names)
+    app.connect("env-check-consistency", _check_getting_started)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
