@@ -83,12 +83,13 @@ def documenting_module(name: str, package: str = PACKAGE) -> str:
     Returns
     -------
     str
-        The object's ``__module__``, or ``package`` itself for data such as ``__version__``.
+        The object's ``__module__`` (a class or function), else ``package`` itself (data such
+        as ``__version__``).
     """
     if name in DATA_NAMES:
         return package
-    obj = getattr(importlib.import_module(package), name)
-    return str(obj.__module__)
+    module = getattr(getattr(importlib.import_module(package), name), "__module__", None)
+    return module if isinstance(module, str) else package
 
 
 def api_index(package: str = PACKAGE) -> str:
@@ -364,9 +365,13 @@ def _check_public_names(app: Any, env: Any) -> None:
     from sphinx.util import logging
 
     documented = env.get_domain("py").objects
+    modules = set(public_modules())
     for name in missing_names(documented):
+        where = documenting_module(name)
+        why = ("it has no docstring, or it is not a class, function or exception" if
+               where in modules or where == PACKAGE else f"{where} is private (no page)")
         logging.getLogger(__name__).warning(
-            "%s.%s is in %s.__all__ but no page documents it", PACKAGE, name, PACKAGE)
+            "%s.%s is in %s.__all__ but no page documents it: %s", PACKAGE, name, PACKAGE, why)
 
 
 def setup(app: Any) -> dict[str, Any]:
