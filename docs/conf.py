@@ -11,7 +11,6 @@ The API pages, the notebook copies and the paper comparison are generated at eve
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -72,7 +71,6 @@ intersphinx_mapping = {
 
 # -- Notebooks: myst-nb, executed at build time (cached between local builds) ------------------
 nb_execution_mode = "cache"
-os.environ.pop("OVERACT_PIN_VIEWER", None)  # the notebooks' browser-viewer cells stay off
 nb_execution_cache_path = str(DOCS / "_generated" / "jupyter_cache")
 nb_execution_timeout = 180  # [s] per cell, as tests/test_notebooks.py
 nb_execution_raise_on_error = True

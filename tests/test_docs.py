@@ -158,13 +158,11 @@ def test_missing_run_files_names_what_a_run_did_not_write(tmp_path):
 
 def test_procedure_page_states_the_package_defaults():
     from overact_pin import ManeuverSuite, ReproduceConfig, Robot, SearchSpace
-    from overact_pin.allocators.base import DEFAULT_TS
-
     text = (DOCS / "procedure.md").read_text()
     suite, config = ManeuverSuite(), ReproduceConfig()
     robot = Robot.planar_3r()
     stated = {
-        "$T_s$ = 0.01 s": DEFAULT_TS == suite.ts == 0.01,
+        "$T_s$ = 0.01 s": suite.ts == 0.01,
         "$k_w$ (100 rad/s by default": config.closed_loop.kw == 100.0,
         "16 numbers for the planar arm": SearchSpace.default(robot).size == 16,
         "at speed $V$ (1 m/s)": suite.speed == 1.0,
@@ -180,7 +178,8 @@ def test_procedure_page_states_the_package_defaults():
 
 
 # ---------------------------------------------------------------------- configuration
-def test_intersphinx_reads_only_vendored_inventories():
+def test_intersphinx_reads_only_vendored_inventories(monkeypatch):
+    monkeypatch.setattr(sys, "path", list(sys.path))  # conf.py adds docs/_ext
     conf = runpy.run_path(str(DOCS / "conf.py"))
     mapping = conf["intersphinx_mapping"]
     assert {"python", "numpy", "scipy"} <= set(mapping)

@@ -282,6 +282,7 @@ def run_reproduce(out: Path = RUN_DIR) -> Path:
 
 def _generate(app: Any, config: Any) -> None:
     """Write every generated source before Sphinx looks for sources (``config-inited``)."""
+    os.environ.pop("OVERACT_PIN_VIEWER", None)  # the notebooks' browser-viewer cells stay off
     write_if_changed(API_DIR / "index.rst", api_index())
     copy_notebooks()
     run_reproduce()
