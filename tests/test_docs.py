@@ -106,6 +106,20 @@ def test_a_new_module_gets_a_page_without_a_hand_edit(tmp_path, monkeypatch):
         del sys.modules[name]
 
 
+def test_attribute_prose_survives_napoleon():
+    lines = ["Template damping [rad/s] (paper §5: xi = 0.7)."]
+    gen._keep_prose(None, "data", "m.X", None, None, lines)
+    lines[:] = ["(paper §5: xi = 0.7).", "", ":type: Template damping [rad/s]"]  # napoleon
+    gen._restore_prose(None, "data", "m.X", None, None, lines)
+    assert lines == ["Template damping [rad/s] (paper §5: xi = 0.7)."]
+    sections = ["Summary.", "", "Returns", "-------", "float"]
+    gen._keep_prose(None, "property", "m.p", None, None, sections)
+    assert "m.p" not in gen._PROSE  # a property with numpy sections is napoleon's
+    function = ["Summary: a colon."]
+    gen._keep_prose(None, "function", "m.f", None, None, function)
+    assert "m.f" not in gen._PROSE
+
+
 def test_module_template_documents_members_and_lists_them():
     template = (DOCS / "_templates" / "autosummary" / "module.rst").read_text()
     assert ".. automodule:: {{ fullname }}" in template and ":members:" in template

@@ -375,9 +375,35 @@ def _check_public_names(app: Any, env: Any) -> None:
             "%s.%s is in %s.__all__ but no page documents it: %s", PACKAGE, name, PACKAGE, why)
 
 
+#: Docstrings of attributes, data and properties as written, kept from napoleon (see below).
+_PROSE: dict[str, list[str]] = {}
+_PROSE_KINDS = ("attribute", "data", "property")
+
+
+def _keep_prose(app: Any, what: str, name: str, obj: Any, options: Any,
+                lines: list[str]) -> None:
+    """Remember a section-less attribute docstring before napoleon reads it.
+
+    Napoleon reads the first line of an attribute's docstring as ``type: description`` and so
+    turns ``Template damping [rad/s] (paper §5: xi = 0.7)`` into a type field; the package
+    writes these docstrings as plain prose.
+    """
+    if what in _PROSE_KINDS and not any(re.fullmatch(r"-{3,}", line.strip()) for line in lines):
+        _PROSE[name] = list(lines)
+
+
+def _restore_prose(app: Any, what: str, name: str, obj: Any, options: Any,
+                   lines: list[str]) -> None:
+    """Put back the docstring :func:`_keep_prose` kept, after napoleon ran."""
+    if name in _PROSE:
+        lines[:] = _PROSE.pop(name)
+
+
 def setup(app: Any) -> dict[str, Any]:
     """Register the generation step and the public-name check."""
     app.connect("config-inited", _generate)  # before Sphinx lists the sources
+    app.connect("autodoc-process-docstring", _keep_prose, priority=400)  # napoleon: 500
+    app.connect("autodoc-process-docstring", _restore_prose, priority=600)
     app.connect("env-get-outdated", _outdated_notebooks)
     app.connect("env-check-consistency", _check_public_names)
     app.connect("env-check-consistency", _check_getting_started)
