@@ -9,7 +9,7 @@
   α_j = φ_m^−j, φ_m the real root > 1 of x^(m+1) = x + 1, mapped to the sphere through the
   inverse normal CDF and normalised (a Gaussian direction is uniform on the sphere), then
   spread by :data:`REPULSION_STEPS` deterministic steps of Riesz-energy repulsion (each point
-  moves along the tangent of Σ_j (x_i − x_j)/|x_i − x_j|^m by half its nearest-neighbour
+  moves along the tangent of Σ_j (x_i − x_j)/‖x_i − x_j‖^m by half its nearest-neighbour
   distance, halved every 30 steps): the inverse-CDF map alone leaves near-coincident pairs.
 
 Example

@@ -1,13 +1,13 @@
 """Outputs y = h(q): value (m,), Jacobian (m, nv) and kinematic Hessian (m, nv, nv).
 
-=========================  ====================================================  ===
-class                      output                                                m
-=========================  ====================================================  ===
-:class:`FramePosition`     rows of a frame's world position [m]                  1–3
-:class:`FrameOrientation`  log3(R_refᵀ R) of a frame [rad]                       3
-:class:`FramePose`         position and orientation error of a frame             6
-:class:`WeightedFrameAxes` Σ_i w_i R_i a_i (rotors' angular momentum [N·m·s])    3
-=========================  ====================================================  ===
+===========================  ====================================================  ===
+class                        output                                                m
+===========================  ====================================================  ===
+:class:`FramePosition`       rows of a frame's world position [m]                  1–3
+:class:`FrameOrientation`    log3(R_refᵀ R) of a frame [rad]                       3
+:class:`FramePose`           position and orientation error of a frame             6
+:class:`WeightedFrameAxes`   Σ_i w_i R_i a_i (rotors' angular momentum [N·m·s])    3
+===========================  ====================================================  ===
 
 Every output follows :class:`~overact_pin.outputs.base.Output`: built on a ``pin.Model``,
 evaluated with a ``pin.Data`` and a Pinocchio configuration (``value``, ``jacobian``,

@@ -1,6 +1,6 @@
 """A frame's orientation error e = log3(R_refᵀ R(q)) ∈ R³ [rad], with exact J and Hessian.
 
-Choice of error: the rotation vector of E = R_refᵀ R (axis × angle, θ = |e| < π), the standard
+Choice of error: the rotation vector of E = R_refᵀ R (axis × angle, θ = ‖e‖ < π), the standard
 of Pinocchio-based task solvers (pink, mink). With ω the frame's angular velocity in the world
 axes (rows 3–5 of the LOCAL_WORLD_ALIGNED frame Jacobian, J_ω), Ė Eᵀ = [R_refᵀ ω]×, so
 

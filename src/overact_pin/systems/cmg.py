@@ -1,7 +1,7 @@
 """The four-CMG pyramid cluster: its URDF (generated for any skew angle) and its closed forms.
 
 Geometry (Wie, *Space Vehicle Dynamics and Control*, 2nd ed., AIAA 2008, §7.3; spec/cmg.md)
-------------------------------------------------------------------------------------------
+-------------------------------------------------------------------------------------------
 Four single-gimbal control moment gyros sit on the faces of a pyramid of skew angle β. CMG i
 (i = 1…4) has
 
@@ -430,7 +430,7 @@ def envelope(u: ArrayLike, *, beta: float = DEFAULT_BETA, h0: float = 1.0) -> En
     """Return the maximal momentum along the unit direction ``u`` (3,) (closed form).
 
     Each rotor's momentum h_i turns in the plane ⟂ g_i; u·h_i is maximal when h_i points along
-    u's projection on that plane: δ_i = atan2(u·(g_i × s_i), u·s_i), u·h_i = h0 |u − (u·g_i)g_i|.
+    u's projection on that plane: δ_i = atan2(u·(g_i × s_i), u·s_i), u·h_i = h0 ‖u − (u·g_i)g_i‖.
 
     Example
     -------
@@ -508,7 +508,7 @@ class Singularity(NamedTuple):
         null-space basis N is definite), ``"hyperbolic"`` (indefinite), ``"degenerate"``
         (semi-definite), or ``"nonsingular"`` when rank A = 3 (σ_min > ``tol`` h0).
     h_norm
-        |h| [N·m·s].
+        ‖h‖ [N·m·s].
     """
 
     det: float
