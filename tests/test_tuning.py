@@ -1,4 +1,6 @@
 import dataclasses
+import io
+import json
 import pickle
 
 import numpy as np
@@ -15,9 +17,11 @@ from overact_pin.exceptions import (
 from overact_pin.maneuvers import ManeuverSuite
 from overact_pin.open_loop import evaluate_open_loop
 from overact_pin.tuning import (
+    FORMAT_VERSION,
     Individuals,
     SearchSpace,
     TuningResult,
+    TuningState,
     gene_names,
     pareto_front,
     read_checkpoint,
@@ -213,42 +217,81 @@ def test_checkpoint_of_another_run_is_rejected(planar, small_suite, tmp_path):
                        checkpoint=ckpt, resume=True)
 
 
-class _Tripwire:
-    """Unpickling this sets a flag: a checkpoint payload must never be loaded unverified."""
-
-    loaded = False
-
-    def __reduce__(self):
-        return (_trip, ())
-
-
-def _trip():
-    _Tripwire.loaded = True
-    return None
+def _state(generation=1):
+    s = TuningState.empty(genes=3, seed=5)
+    for g in range(generation):
+        s = s.append(np.full((2, 3), -2.0 - g), np.ones((2, 2)), np.array([True, False]),
+                     {"bit_generator": "PCG64", "g": g})
+    return s
 
 
-def test_corrupted_checkpoints_are_detected_not_loaded(tmp_path):
+def test_checkpoint_round_trip_holds_typed_arrays_not_pickles(tmp_path):
     path = tmp_path / "c.ckpt"
-    write_checkpoint(path, "abc", {"generation": 1, "x": _Tripwire()})
+    state = _state(2)
+    write_checkpoint(path, "abc", state)
+    data = path.read_bytes()
+    assert data.startswith(b"overact_pin tuning checkpoint v2\n")
+    header = json.loads(data.split(b"\n", 2)[1])
+    assert header["format"] == FORMAT_VERSION == 2 and header["generation"] == 2
+    assert header["seed"] == 5 and header["rng_state"] == {"bit_generator": "PCG64", "g": 1}
+    # the payload is a plain NPZ: readable by numpy alone, with pickles refused
+    payload = data.split(b"\n", 2)[2]
+    with np.load(io.BytesIO(payload), allow_pickle=False) as npz:
+        assert sorted(npz.files) == ["criteria", "feasible", "generation", "genes"]
+        assert npz["generation"].tolist() == [1, 1, 2, 2]
+    back = read_checkpoint(path, "abc")
+    assert back.generation == 2 and back.seed == 5 and back.rng_state == state.rng_state
+    for name in ("genes", "criteria", "feasible", "born"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(state, name))
+        assert getattr(back, name).dtype == getattr(state, name).dtype
+
+
+def test_corrupted_checkpoints_are_detected(tmp_path):
+    path = tmp_path / "c.ckpt"
+    write_checkpoint(path, "abc", _state())
     data = bytearray(path.read_bytes())
-    data[-3] ^= 0xFF  # flip a byte inside the pickled payload
+    data[-3] ^= 0xFF  # flip a byte inside the payload
     path.write_bytes(bytes(data))
     with pytest.raises(CheckpointError, match=r"corrupted \(checksum mismatch\)"):
         read_checkpoint(path, "abc")
-    assert not _Tripwire.loaded
     path.write_bytes(bytes(data[:60]))  # truncated inside the header
     with pytest.raises(CheckpointError, match=r"corrupted \(unreadable header\)"):
         read_checkpoint(path, "abc")
     path.write_bytes(pickle.dumps({"generation": 1}))
     with pytest.raises(CheckpointError, match=r"is not an overact_pin tuning checkpoint"):
         read_checkpoint(path, "abc")
+    path.write_bytes(b"overact_pin tuning checkpoint v1\n{}\n" + pickle.dumps({}))
+    with pytest.raises(CheckpointError, match=r"has format 1 .*reads format 2"):
+        read_checkpoint(path, "abc")
     with pytest.raises(CheckpointError, match=r"cannot read checkpoint"):
         read_checkpoint(tmp_path / "missing.ckpt", "abc")
-    write_checkpoint(path, "abc", {"generation": 1, "x": _Tripwire()})
+    write_checkpoint(path, "abc", _state())
     with pytest.raises(CheckpointError, match=r"belongs to another run"):
         read_checkpoint(path, "xyz")
-    assert not _Tripwire.loaded
-    assert read_checkpoint(path, "abc")["generation"] == 1 and _Tripwire.loaded
+    with pytest.raises(CheckpointError, match=r"expected a TuningState"):
+        write_checkpoint(path, "abc", {"generation": 1})
+
+
+def test_a_checkpoint_the_algorithm_does_not_replay_is_rejected(planar, small_suite, tmp_path):
+    ckpt = tmp_path / "run.ckpt"
+    kw = {"generations": 2, "population": 4, "rng": 1}
+    space = SearchSpace.default(planar)
+    seed = int(np.random.default_rng(1).integers(0, 2**31 - 1))
+    settings = settings_hash(planar, small_suite, space, 2, 4, seed)
+    # same settings hash but other genes: not what NSGA-II asks for when replayed
+    forged = TuningState.empty(genes=space.size, seed=seed).append(
+        np.zeros((4, space.size)), np.ones((4, 2)), np.ones(4, dtype=bool), {})
+    write_checkpoint(ckpt, settings, forged)
+    with pytest.raises(CheckpointError, match=r"does not ask for the stored genes"):
+        tune_allocator(planar, small_suite, space, **kw, checkpoint=ckpt, resume=True)
+    tune_allocator(planar, small_suite, space, **kw, checkpoint=tmp_path / "b")
+    honest = read_checkpoint(tmp_path / "b", settings)
+    first = honest.rows(1)
+    state1 = TuningState.empty(genes=space.size, seed=seed).append(
+        honest.genes[first], honest.criteria[first], honest.feasible[first], {"x": 1})
+    write_checkpoint(ckpt, settings, state1)
+    with pytest.raises(CheckpointError, match=r"does not end in the stored generator state"):
+        tune_allocator(planar, small_suite, space, **kw, checkpoint=ckpt, resume=True)
 
 
 def test_corrupted_checkpoint_stops_a_resume(planar, small_suite, tmp_path):
@@ -336,7 +379,7 @@ def test_cli_tune(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "chosen design point: max deviation" in text and "untuned default" in text
     for name in ("tuning.json", "tuning.npz", "pareto.png", "chosen_directions.png",
-                 "open_loop.json", "open_loop.npz", "tuning.toml", "checkpoint.pkl"):
+                 "open_loop.json", "open_loop.npz", "tuning.toml", "checkpoint.ckpt"):
         assert (out / name).exists(), name
     res = TuningResult.load(out / "tuning")
     assert (res.generations, res.population, res.space.form, res.suite.n_directions) == (

@@ -274,7 +274,7 @@ def reproduce(
         return value
 
     def run_tuning() -> TuningResult:
-        ckpt = folder / "stages" / "tuning_checkpoint.pkl" if folder is not None else None
+        ckpt = folder / "stages" / "tuning_checkpoint.ckpt" if folder is not None else None
         return tune_allocator(
             robot, suite, space, generations=cfg.ga.generations, population=cfg.ga.population,
             rng=cfg.ga.seed, workers=n_workers, dask=cfg.ga.dask, checkpoint=ckpt,
@@ -401,7 +401,7 @@ def _prepare(out: str | os.PathLike[str], cfg: ReproduceConfig, resume: bool) ->
         state = {}
     if not resume:
         state = {}
-        ckpt = folder / "stages" / "tuning_checkpoint.pkl"
+        ckpt = folder / "stages" / "tuning_checkpoint.ckpt"
         if ckpt.exists():
             ckpt.unlink()
     atomic_write_json(_state_path(folder), {"settings": settings, "done": state.get("done", [])})

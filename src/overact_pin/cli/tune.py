@@ -11,7 +11,7 @@ keys); command-line options override it. Writes into ``--out``:
   point (paper Fig 6), which ``overact-pin identify OUT`` reads;
 - ``tuning.toml``: the effective configuration (with the overrides), so the folder describes
   its run;
-- ``checkpoint.pkl``: the state after the last generation (``--resume`` continues from it).
+- ``checkpoint.ckpt``: the state after the last generation (``--resume`` continues from it).
 
 Example
 -------
@@ -32,7 +32,7 @@ PARETO_FIG = "pareto.png"
 DIRECTIONS_FIG = "chosen_directions.png"
 OPEN_LOOP = "open_loop"
 CONFIG_COPY = "tuning.toml"
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = "checkpoint.ckpt"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -51,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="evaluate on a dask.distributed scheduler at ADDRESS instead")
     p.add_argument("--resume", action="store_true",
-                   help="continue an interrupted run from OUT/checkpoint.pkl")
+                   help="continue an interrupted run from OUT/checkpoint.ckpt")
     p.add_argument("--generations", type=int, default=None, help="NSGA-II generations")
     p.add_argument("--population", type=int, default=None, help="individuals per generation")
     p.add_argument("--seed", type=int, default=None, help="seed of the genetic algorithm")

@@ -1,0 +1,25 @@
+"""Evaluate a generation in this process, as one batch."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..._validation import FloatArray
+from ...maneuvers import ManeuverSuite
+from ...robot import Robot
+from ..space import SearchSpace
+from .base import evaluate_genes
+
+
+class SerialEvaluator:
+    """Evaluates a generation in this process (one batch)."""
+
+    def __init__(self, robot: Robot, suite: ManeuverSuite, space: SearchSpace) -> None:
+        self.args = (robot, suite, space)
+
+    def __call__(self, genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
+        """Criteria (P, 2) and feasibility (P,) of the gene vectors (P, G)."""
+        return evaluate_genes(*self.args, genes)
+
+    def close(self) -> None:
+        """Nothing to release."""

@@ -1,0 +1,251 @@
+"""The NSGA-II search loop of the EKF tuning (paper §3.2).
+
+pymoo's NSGA-II is the open counterpart of the paper's MOGA-II.
+The two objectives of the manoeuvre suite (:mod:`overact_pin.open_loop`) — the largest
+direction deviation [deg] and the mean time to saturation [s] — are minimised over the genes of
+a :class:`~overact_pin.tuning.SearchSpace`, 10 generations of 40 individuals by default.
+
+- Infeasible settings (stability monitor failure or non-finite values, spec §2) get a pymoo
+  inequality constraint ``g = 1`` (feasible ones ``g = 0``): NSGA-II's constraint domination
+  ranks every feasible individual before every infeasible one. Their criteria are recorded.
+- NSGA-II is driven generation by generation through pymoo's public ask/tell interface; each
+  generation is evaluated in one lock-step batch by an evaluator of
+  :mod:`overact_pin.tuning.evaluators`, so the result is identical whatever the evaluator.
+- After every generation the run's own state (:class:`~overact_pin.tuning.TuningState`) is
+  written to a checkpoint; a resume rebuilds NSGA-II from the seed and replays the stored
+  generations (the algorithm asks for the stored genes and is told the stored criteria), so it
+  ends with exactly the result of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._validation import FloatArray, positive_int
+from ..exceptions import CheckpointError, InvalidInput
+from ..maneuvers import ManeuverSuite
+from ..paper import GA_GENERATIONS, GA_POPULATION
+from ..robot import Robot
+from .checkpoint import TuningState, read_checkpoint, settings_hash, write_checkpoint
+from .evaluators import Evaluator, make_evaluator
+from .result import Individuals, TuningResult, pareto_front
+from .space import SearchSpace
+
+#: ``progress(generation, generations, info)`` after each generation (and its checkpoint).
+ProgressCallback = Callable[[int, int, dict[str, Any]], Any]
+
+
+def _seed(rng: int | np.random.Generator | None) -> int:
+    """Draw the integer seed of pymoo's generator from ``rng``."""
+    return int(np.random.default_rng(rng).integers(0, 2**31 - 1))
+
+
+class _NSGA2:
+    """pymoo's NSGA-II behind two calls: ``ask() -> genes`` and ``tell(criteria, feasible)``."""
+
+    def __init__(self, space: SearchSpace, *, population: int, generations: int,
+                 seed: int) -> None:
+        from pymoo.algorithms.moo.nsga2 import NSGA2
+        from pymoo.core.evaluator import Evaluator as PymooEvaluator
+        from pymoo.core.problem import Problem
+        from pymoo.problems.static import StaticProblem
+
+        self._static, self._evaluator = StaticProblem, PymooEvaluator()
+        problem = Problem(n_var=space.size, n_obj=2, n_ieq_constr=1,
+                          xl=np.array(space.lower), xu=np.array(space.upper))
+        self._algorithm = NSGA2(pop_size=population, seed=seed)
+        self._algorithm.setup(problem, termination=("n_gen", generations), verbose=False)
+        self._pop: Any = None
+
+    def ask(self) -> FloatArray:
+        self._pop = self._algorithm.ask()
+        return np.asarray(self._pop.get("X"), dtype=np.float64)
+
+    def tell(self, criteria: FloatArray, feasible: np.ndarray) -> None:
+        G = np.where(feasible, 0.0, 1.0)[:, None]
+        problem = self._static(self._algorithm.problem, F=criteria, G=G)
+        self._evaluator.eval(problem, self._pop)
+        self._algorithm.tell(infills=self._pop)
+        self._pop = None
+
+    def rng_state(self) -> dict[str, Any]:
+        """Return the numpy bit-generator state of the algorithm's random generator (JSON-able)."""
+        return dict(self._algorithm.random_state.bit_generator.state)
+
+
+def _replay(nsga: _NSGA2, state: TuningState, path: Path) -> None:
+    """Drive a fresh NSGA-II through the generations stored in ``state``."""
+    for g in range(1, state.generation + 1):
+        rows = state.rows(g)
+        X = nsga.ask()
+        if X.shape != state.genes[rows].shape or not np.array_equal(X, state.genes[rows]):
+            raise CheckpointError(
+                f"checkpoint {str(path)!r}: NSGA-II does not ask for the stored genes of "
+                f"generation {g} (another pymoo version?); delete it or run without resume",
+                path=path)
+        nsga.tell(state.criteria[rows], state.feasible[rows])
+    if state.generation and nsga.rng_state() != state.rng_state:
+        raise CheckpointError(
+            f"checkpoint {str(path)!r}: replaying its {state.generation} generations does not "
+            "end in the stored generator state (another pymoo version?); delete it or run "
+            "without resume", path=path)
+
+
+def tune_allocator(
+    robot: Robot,
+    suite: ManeuverSuite | None = None,
+    space: SearchSpace | None = None,
+    *,
+    generations: int = GA_GENERATIONS,
+    population: int = GA_POPULATION,
+    rng: int | np.random.Generator | None = 0,
+    workers: int = 1,
+    dask: Any = None,
+    checkpoint: str | os.PathLike[str] | None = None,
+    resume: bool = False,
+    progress: ProgressCallback | None = None,
+) -> TuningResult:
+    """Tune the EKF allocator's Qd and Rd with NSGA-II on the manoeuvre suite (paper §3).
+
+    Parameters
+    ----------
+    robot
+        The robot.
+    suite
+        The manoeuvres; ``None`` = ``ManeuverSuite.for_robot(robot)`` (paper §3.1).
+    space
+        The search space; ``None`` = the full space, ±2 decades around the untuned default
+        (:meth:`SearchSpace.default`).
+    generations, population
+        NSGA-II budget (paper §3.2: 10 generations of 40 individuals).
+    rng
+        Seed of the genetic algorithm (an int gives a reproducible run; ``resume`` needs one).
+    workers
+        Local worker processes evaluating each generation (1 = in this process).
+    dask
+        A dask.distributed scheduler address or ``Client``: evaluate on that cluster instead.
+    checkpoint
+        File written atomically after every generation (a run without ``resume`` overwrites
+        it); its format is described in :mod:`overact_pin.tuning.checkpoint`.
+    resume
+        Continue from ``checkpoint`` if it exists (else start afresh). The run's settings
+        (robot, suite, space, budget, seed — not the evaluator) must be those of the
+        checkpoint; ``workers``/``dask`` may differ.
+    progress
+        ``progress(generation, generations, info)`` after each generation, ``info`` a dict
+        with ``evaluated``, ``feasible``, ``best_deviation_deg``, ``front_size``,
+        ``elapsed_s``. An exception it raises stops the run (the checkpoint stays).
+
+    Returns
+    -------
+    TuningResult
+        Every individual, the Pareto front and the chosen design point.
+
+    Raises
+    ------
+    InvalidInput
+        Bad budget, workers, or a space/suite that does not fit the robot.
+    CheckpointError
+        ``resume`` with a checkpoint of another run, a corrupted one, or one that the
+        installed NSGA-II does not replay.
+
+    Example
+    -------
+    >>> from overact_pin import Robot
+    >>> from overact_pin.maneuvers import ManeuverSuite
+    >>> robot = Robot.planar_3r()
+    >>> res = tune_allocator(robot, ManeuverSuite(n_directions=4), generations=2, population=4)
+    >>> len(res.individuals), bool(res.individuals.feasible[res.chosen_index])
+    (8, True)
+    """
+    if not isinstance(robot, Robot):
+        raise InvalidInput(f"robot is a {type(robot).__name__}, expected an overact_pin Robot",
+                           name="robot", value=robot)
+    suite = ManeuverSuite.for_robot(robot) if suite is None else suite
+    suite.check_robot(robot)
+    space = SearchSpace.default(robot) if space is None else space
+    space.check_robot(robot)
+    generations = positive_int(generations, "generations")
+    population = positive_int(population, "population", minimum=2)
+    workers = positive_int(workers, "workers")
+    if dask is not None and workers > 1:
+        raise InvalidInput(f"give either workers = {workers} (local processes) or dask (a "
+                           "cluster), not both", name="workers", value=workers)
+    if resume and checkpoint is None:
+        raise InvalidInput("resume=True needs the checkpoint file to resume from",
+                           name="resume", value=resume)
+    if progress is not None and not callable(progress):
+        raise InvalidInput(f"progress = {progress!r}, expected a callable or None",
+                           name="progress", value=progress)
+    seed = _seed(rng)
+    settings = settings_hash(robot, suite, space, generations, population, seed)
+
+    state = TuningState.empty(genes=space.size, seed=seed)
+    if resume and checkpoint is not None and Path(checkpoint).exists():
+        state = read_checkpoint(checkpoint, settings)
+    if state.generation < generations:
+        nsga = _NSGA2(space, population=population, generations=generations, seed=seed)
+        if state.generation:
+            _replay(nsga, state, Path(str(checkpoint)))
+        state = _search(nsga, state, robot, suite, space, generations=generations,
+                        workers=workers, dask=dask, checkpoint=checkpoint, settings=settings,
+                        progress=progress)
+    return _result(state, space, suite, robot, generations, population, seed)
+
+
+def _search(nsga: _NSGA2, state: TuningState, robot: Robot, suite: ManeuverSuite,
+            space: SearchSpace, *, generations: int, workers: int, dask: Any,
+            checkpoint: str | os.PathLike[str] | None, settings: str,
+            progress: ProgressCallback | None) -> TuningState:
+    """Run the generations after ``state.generation`` up to ``generations``."""
+    start = time.perf_counter()
+    evaluator: Evaluator | None = None
+    try:
+        for g in range(state.generation + 1, generations + 1):
+            if evaluator is None:
+                evaluator = make_evaluator(robot, suite, space, workers=workers, dask=dask)
+            X = nsga.ask()
+            F, ok = evaluator(X)
+            nsga.tell(F, ok)
+            state = state.append(X, F, ok, nsga.rng_state())
+            if checkpoint is not None:
+                write_checkpoint(checkpoint, settings, state)
+            if progress is not None:
+                progress(g, generations, _progress_info(state, start))
+    finally:
+        if evaluator is not None:
+            evaluator.close()
+    return state
+
+
+def _archive(state: TuningState) -> Individuals:
+    return Individuals(genes=state.genes, criteria=state.criteria, feasible=state.feasible,
+                       generation=state.born, index=np.arange(len(state.genes)))
+
+
+def _progress_info(state: TuningState, start: float) -> dict[str, Any]:
+    ind = _archive(state)
+    front = pareto_front(ind.criteria, ind.feasible)
+    best = float(ind.criteria[front[0], 0]) if front.size else float("nan")
+    return {"evaluated": len(ind), "feasible": int(ind.feasible.sum()),
+            "best_deviation_deg": best, "front_size": int(front.size),
+            "elapsed_s": time.perf_counter() - start}
+
+
+def _result(state: TuningState, space: SearchSpace, suite: ManeuverSuite, robot: Robot,
+            generations: int, population: int, seed: int) -> TuningResult:
+    ind = _archive(state)
+    front = pareto_front(ind.criteria, ind.feasible)
+    chosen = int(front[0]) if front.size else -1
+    return TuningResult(individuals=ind, front_index=front, chosen_index=chosen, space=space,
+                        suite=suite, robot=robot.name, generations=generations,
+                        population=population, seed=seed)
+
+
+__all__ = ["ProgressCallback", "tune_allocator"]
