@@ -3,18 +3,16 @@ from typing import Literal
 
 import pytest
 
-from overact_pin.config import (
+from overact_pin.config import dump_toml, from_mapping, load_toml
+from overact_pin.exceptions import ConfigError, InvalidInput
+from overact_pin.maneuvers import ManeuverSuite
+from overact_pin.pipeline.schema import (
     GAConfig,
     SearchConfig,
     SuiteConfig,
     TuningConfig,
-    dump_toml,
-    from_mapping,
-    load_toml,
     load_tuning_config,
 )
-from overact_pin.exceptions import ConfigError, InvalidInput
-from overact_pin.maneuvers import ManeuverSuite
 from overact_pin.robot_spec import RobotSpec
 
 
@@ -170,3 +168,16 @@ def test_dump_roundtrip(tmp_path):
     assert load_toml(_write(tmp_path, text), TuningConfig) == cfg
     weird = _Schema(table={'a "b"': (1.0,)}, inner=_Inner(names=["x\\y"]))
     assert load_toml(_write(tmp_path, dump_toml(weird)), _Schema) == weird
+
+
+@pytest.mark.parametrize("name", ["GAConfig", "SearchConfig", "SuiteConfig", "TuningConfig",
+                                  "load_tuning_config"])
+def test_moved_schema_names_still_import_from_config_with_a_warning(name):
+    import overact_pin.config as config
+    import overact_pin.pipeline.schema as schema
+
+    with pytest.warns(DeprecationWarning, match=rf"config\.{name} moved to overact_pin\.pipel"):
+        value = getattr(config, name)
+    assert value is getattr(schema, name)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        config.nope  # noqa: B018

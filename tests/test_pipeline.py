@@ -12,9 +12,8 @@ import pytest
 
 from overact_pin import ReproduceConfig, RobotSpec, reproduce
 from overact_pin.cli import main
-from overact_pin.config import GAConfig, SuiteConfig
 from overact_pin.exceptions import CheckpointError, ConfigError, OutputError, UnknownName
-from overact_pin.pipeline import FIGURES, STAGES
+from overact_pin.pipeline import FIGURES, STAGES, GAConfig, SuiteConfig
 
 EXPECTED_FILES = [
     "results.json", "report.md", "reproduce.toml", "tuning.toml",

@@ -726,7 +726,8 @@ def test_cli_view_refuses_the_planar_arm_for_another_robot(robot, tmp_path, caps
 
 
 def test_cli_view_takes_the_robot_from_the_runs_tuning_toml(robot, tmp_path, capsys):
-    from overact_pin.config import TuningConfig, dump_toml
+    from overact_pin.config import dump_toml
+    from overact_pin.pipeline.schema import TuningConfig
     from overact_pin.robot_spec import RobotSpec
 
     open_loop_result(robot, 3).save(tmp_path / "open_loop")

@@ -9,8 +9,10 @@ integer is accepted), ``str``, ``bool``, ``X | None``, ``Literal[...]``, ``list[
 defaults; the schema's own ``__post_init__`` validation errors are reported as ``ConfigError``
 naming the table.
 
-This module also holds the schema of the ``tune`` command (:class:`TuningConfig`); its
-``[robot]`` table is a :class:`~overact_pin.robot_spec.RobotSpec`.
+The schemas themselves (every command's tables) live in one place,
+:mod:`overact_pin.pipeline.schema`; their old names here (``SuiteConfig``, ``SearchConfig``,
+``GAConfig``, ``TuningConfig``, ``load_tuning_config``) still work, with a
+``DeprecationWarning``.
 
 Example
 -------
@@ -45,7 +47,6 @@ from pathlib import Path
 from typing import Any, Literal, TypeVar
 
 from .exceptions import ConfigError, OveractError
-from .robot_spec import RobotSpec
 
 T = TypeVar("T")
 
@@ -294,103 +295,21 @@ def _toml_value(value: Any) -> str:
     raise TypeError(f"cannot write a {type(value).__name__} to TOML: {value!r}")
 
 
-# ---------------------------------------------------------------------- shared schemas
-@dataclasses.dataclass(frozen=True)
-class SuiteConfig:
-    """The ``[suite]`` table: :class:`~overact_pin.maneuvers.ManeuverSuite` fields but ``q0``.
-
-    A key left out takes the :class:`ManeuverSuite` default (spec §3). The initial
-    configuration is the robot's (``[robot] q0``, see
-    :meth:`~overact_pin.robot_spec.RobotSpec.initial_configuration`).
-    """
-
-    n_directions: int | None = None
-    speed: float | None = None
-    ts: float | None = None
-    saturation_fraction: float | None = None
-    t_max: float | None = None
-    penalty_time: float | None = None
-    reach: float | None = None
-
-    def build(self, robot: Any, q0: Any) -> Any:
-        """Return the :class:`~overact_pin.maneuvers.ManeuverSuite` for ``robot`` from ``q0``."""
-        from .maneuvers import ManeuverSuite
-
-        kwargs = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-                  if getattr(self, f.name) is not None}
-        return ManeuverSuite.for_robot(robot, q0, **kwargs)
+#: Names that moved to :mod:`overact_pin.pipeline.schema` (kept here as deprecated aliases).
+_MOVED = ("GAConfig", "SearchConfig", "SuiteConfig", "TuningConfig", "load_tuning_config")
 
 
-@dataclasses.dataclass(frozen=True)
-class SearchConfig:
-    """The ``[search]`` table: the genetic search space (spec §4).
+def __getattr__(name: str) -> Any:
+    """Resolve the deprecated aliases of :data:`_MOVED` (with a ``DeprecationWarning``)."""
+    if name in _MOVED:
+        import importlib
+        import warnings
 
-    Parameters
-    ----------
-    form
-        ``"full"`` (one gene per diagonal entry of Qd and Rd: 2(2n + m)) or ``"tied"`` (one
-        gene per block: 6).
-    decades
-        Half-width of the default log10 bounds around the untuned default of spec §2.
-    bounds
-        Explicit log10 bounds per gene, e.g. ``"Qd_v1[0]" = [-6.0, -2.0]``.
-    """
-
-    form: Literal["full", "tied"] = "full"  # spec §2: the 2(2n + m) diagonal entries
-    decades: float = 2.0  # ±2 decades around the untuned default (Stage 3 issue)
-    bounds: dict[str, tuple[float, float]] = dataclasses.field(default_factory=dict)
+        warnings.warn(f"overact_pin.config.{name} moved to overact_pin.pipeline.schema; import "
+                      "it from there (or from overact_pin.pipeline)", DeprecationWarning,
+                      stacklevel=2)
+        return getattr(importlib.import_module("overact_pin.pipeline.schema"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-@dataclasses.dataclass(frozen=True)
-class GAConfig:
-    """The ``[ga]`` table: NSGA-II budget and evaluation (paper §3.2: 10 × 40)."""
-
-    generations: int = 10  # paper §3.2
-    population: int = 40  # paper §3.2
-    seed: int = 0
-    workers: int = 1
-    dask: str | None = None
-
-
-@dataclasses.dataclass(frozen=True)
-class TuningConfig:
-    """Schema of ``tuning.toml`` (the ``overact-pin tune`` command).
-
-    Example
-    -------
-    >>> cfg = from_mapping({"ga": {"generations": 3}, "suite": {"n_directions": 12}},
-    ...                    TuningConfig)
-    >>> cfg.ga.generations, cfg.ga.population, cfg.suite.n_directions
-    (3, 40, 12)
-    """
-
-    robot: RobotSpec = dataclasses.field(default_factory=RobotSpec)
-    suite: SuiteConfig = dataclasses.field(default_factory=SuiteConfig)
-    search: SearchConfig = dataclasses.field(default_factory=SearchConfig)
-    ga: GAConfig = dataclasses.field(default_factory=GAConfig)
-
-
-def load_tuning_config(path: str | os.PathLike[str] | None) -> TuningConfig:
-    """Read ``tuning.toml`` (``None`` = every default).
-
-    A relative ``[robot] urdf`` path is taken relative to the config file's folder.
-    """
-    if path is None:
-        return TuningConfig()
-    cfg = load_toml(path, TuningConfig)
-    if cfg.robot.urdf is not None and not Path(cfg.robot.urdf).is_absolute():
-        urdf = str(Path(path).resolve().parent / cfg.robot.urdf)
-        cfg = dataclasses.replace(cfg, robot=dataclasses.replace(cfg.robot, urdf=urdf))
-    return cfg
-
-
-__all__ = [
-    "GAConfig",
-    "dump_toml",
-    "SearchConfig",
-    "SuiteConfig",
-    "TuningConfig",
-    "from_mapping",
-    "load_toml",
-    "load_tuning_config",
-]
+__all__ = ["dump_toml", "from_mapping", "load_toml"]

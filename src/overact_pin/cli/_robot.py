@@ -36,8 +36,8 @@ def run_robot(folder: Path, saved: str | None, options: RobotOptions, what: str)
     InvalidInput
         The robot cannot be found, or is not the one the result was computed on.
     """
-    from ..config import load_tuning_config
     from ..exceptions import InvalidInput
+    from ..pipeline.schema import load_tuning_config
     from ..robot_spec import RobotSpec
 
     if any(o is not None for o in options):

@@ -1,6 +1,6 @@
 """``overact-pin tune``: tune the EKF allocator with NSGA-II on the manoeuvre suite (paper §3).
 
-Reads an optional ``tuning.toml`` (:class:`~overact_pin.config.TuningConfig`: tables
+Reads an optional ``tuning.toml`` (:class:`~overact_pin.pipeline.schema.TuningConfig`: tables
 ``[robot]``, ``[suite]``, ``[search]``, ``[ga]``; a typo in a key is an error naming the valid
 keys); command-line options override it. Writes into ``--out``:
 
@@ -61,8 +61,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def effective_config(args: argparse.Namespace) -> Any:
-    """Return the :class:`~overact_pin.config.TuningConfig` of the file with the CLI overrides."""
-    from ..config import load_tuning_config
+    """Return the :class:`~overact_pin.pipeline.TuningConfig` of the file with CLI overrides."""
+    from ..pipeline.schema import load_tuning_config
     from ..robot_spec import RobotSpec
 
     cfg = load_tuning_config(args.config)

@@ -26,6 +26,9 @@ Form = Literal["full", "tied"]
 #: Blocks of the EKF diagonals, in the order of ``EKFParams.qd`` then ``EKFParams.rd`` (spec §2).
 BLOCKS: tuple[str, ...] = ("Qd_v1", "Qd_v2", "Qd_v3", "Rd_m1", "Rd_m2", "Rd_m3")
 
+#: The allocator the genes parametrise: the EKF, whose Qd and Rd diagonals they are (spec §2).
+TUNED_ALLOCATOR = "ekf"
+
 #: Half-width [decades] of the default search space around the untuned default (Stage 3 issue).
 DEFAULT_DECADES = 2.0
 
@@ -163,6 +166,11 @@ class SearchSpace:
                    base=EKFParams() if base is None else base)
 
     # ------------------------------------------------------------------ derived values
+    @property
+    def allocator(self) -> str:
+        """Name of the allocator whose parameters the genes are (``make_allocator`` name)."""
+        return TUNED_ALLOCATOR
+
     @property
     def names(self) -> tuple[str, ...]:
         """Gene names (G,)."""

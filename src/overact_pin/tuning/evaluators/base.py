@@ -47,8 +47,7 @@ def evaluate_genes(robot: Robot, suite: ManeuverSuite, space: SearchSpace,
     """
     G = as_array(genes, "genes", (None, space.size))
     params = [space.to_params(g) for g in G]
-    # the search space's genes are the EKF's diagonals, so the allocator is the EKF by definition
-    ev = evaluate_batch(robot, params, suite, allocator="ekf")
+    ev = evaluate_batch(robot, params, suite, allocator=space.allocator)
     return ev.criteria, ev.feasible
 
 

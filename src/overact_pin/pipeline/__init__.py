@@ -1,0 +1,70 @@
+"""The whole procedure of the paper as one resumable pipeline (``overact-pin reproduce``).
+
+Stages, each saved to the output folder as soon as it is done (atomic writes), so that an
+interrupted run resumes from the last finished stage (and the genetic tuning from its last
+generation):
+
+1. ``tuning`` — NSGA-II over the EKF allocator's covariances (paper §3, spec §2–4);
+2. ``open_loop`` — the manoeuvre suite with the chosen allocator and with the untuned default
+   (paper Fig 6);
+3. ``identification`` — the coupled first-order model per direction (paper §4, Fig 8–9);
+4. ``design`` — the robust PI by structured H∞ (paper §5, Fig 10–11);
+5. ``closed_loop`` — the ramp along the worst direction on the full rigid-body dynamics, closed
+   loop vs open loop (paper Fig 12).
+
+Then ``results.json`` (every number, with units), the figures, and ``report.md`` (the paper's
+values beside ours) are written.
+
+One concept per module: :mod:`~overact_pin.pipeline.schema` (the configuration of every
+command, in one place), :mod:`~overact_pin.pipeline.stages` (the stage computations),
+:mod:`~overact_pin.pipeline.folder` (the run folder and its resume state),
+:mod:`~overact_pin.pipeline.run` (:func:`reproduce`), :mod:`~overact_pin.pipeline.result`
+and :mod:`~overact_pin.pipeline.report` (figures, ``results.json``, ``report.md``).
+
+Example
+-------
+>>> from overact_pin.pipeline import ReproduceConfig, reproduce
+>>> result = reproduce(ReproduceConfig.fast(), out=None)   # doctest: +SKIP
+>>> result.design.kp > 0                                      # doctest: +SKIP
+True
+"""
+
+from __future__ import annotations
+
+from .folder import TUNING_CHECKPOINT
+from .report import FIGURES, PAPER, render_report, summarize, write_outputs
+from .result import ReproduceResult
+from .run import STAGES, ProgressCallback, reproduce
+from .schema import (
+    ClosedLoopConfig,
+    DesignConfig,
+    GAConfig,
+    IdentificationConfig,
+    ReproduceConfig,
+    SearchConfig,
+    SuiteConfig,
+    TuningConfig,
+    load_tuning_config,
+)
+
+__all__ = [
+    "FIGURES",
+    "PAPER",
+    "STAGES",
+    "TUNING_CHECKPOINT",
+    "ClosedLoopConfig",
+    "DesignConfig",
+    "GAConfig",
+    "IdentificationConfig",
+    "ProgressCallback",
+    "ReproduceConfig",
+    "ReproduceResult",
+    "SearchConfig",
+    "SuiteConfig",
+    "TuningConfig",
+    "load_tuning_config",
+    "render_report",
+    "reproduce",
+    "summarize",
+    "write_outputs",
+]

@@ -1,0 +1,244 @@
+"""The pipeline's outputs: figures, ``results.json`` and ``report.md``.
+
+``results.json`` holds every number (units in the keys), ``report.md`` the paper's values
+beside ours and why they differ.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import paper as _paper
+from .._io import atomic_write_json, atomic_write_text
+from .._version import __version__
+from ..open_loop import OpenLoopResult
+from .result import ReproduceResult
+
+#: The paper's published values (Evain et al. 2017) written beside ours (see
+#: :mod:`overact_pin.paper` for the section of each).
+PAPER: dict[str, float | int] = {
+    "kp": _paper.PI_KP,
+    "ki": _paper.PI_KI,
+    "c_max": _paper.C_MAX,
+    "generations": _paper.GA_GENERATIONS,
+    "population": _paper.GA_POPULATION,
+    "xi": _paper.TEMPLATE_XI,
+    "wd": _paper.TEMPLATE_WD,
+}
+
+FIGURES = {
+    "fig5_pareto.png": "Fig 5: genetic tuning, every individual and the Pareto front",
+    "fig6_open_loop.png": "Fig 6: deviation and time to saturation per direction (chosen point)",
+    "fig8_identification.png": "Fig 8: identified t1, t2 (and c) per direction",
+    "fig9_worst_manoeuvre.png": "Fig 9: the worst-deviation manoeuvre against the model",
+    "fig11_hinf.png": "Fig 11: |S/S_des| and |T_c| over the (t1, t2) box against their bounds",
+    "fig12_closed_loop.png": "Fig 12: closed loop vs open loop on the worst direction",
+}
+
+
+def write_outputs(result: ReproduceResult, folder: Path) -> None:
+    """Write the figures, ``results.json`` and ``report.md`` into ``folder`` (atomically)."""
+    from .. import plots
+
+    figs = {
+        "fig5_pareto.png": lambda: result.tuning.plot(),
+        "fig6_open_loop.png": lambda: result.open_loop.plot(),
+        "fig8_identification.png": lambda: result.identification.plot("params"),
+        "fig9_worst_manoeuvre.png": lambda: result.identification.plot("worst"),
+        "fig11_hinf.png": lambda: result.design.plot(),
+        "fig12_closed_loop.png": lambda: result.closed_loop.plot(open_loop=result.closed_loop_open),
+    }
+    for name, make in figs.items():
+        plots.save_figure(make(), folder / name)
+    summary = summarize(result)
+    atomic_write_json(folder / "results.json", summary)
+    atomic_write_text(folder / "report.md", render_report(result, summary))
+
+
+def summarize(result: ReproduceResult) -> dict[str, Any]:
+    """Every headline number of a run, units in the key names."""
+    ol, old, ident, d = result.open_loop, result.open_loop_default, result.identification, \
+        result.design
+    cl, clo = result.closed_loop, result.closed_loop_open
+    chosen_genes = result.tuning.individuals.genes[result.tuning.chosen_index]
+    return {
+        "overact_pin_version": __version__,
+        "robot": result.config.robot.label,
+        "settings_hash": result.config.settings_hash(),
+        "config": dataclasses.asdict(result.config),
+        "tuning": {
+            "generations": result.tuning.generations,
+            "population": result.tuning.population,
+            "evaluated_individuals": int(len(result.tuning.individuals.criteria)),
+            "front_size": int(len(result.tuning.front_index)),
+            "feasible_individuals": int(np.sum(result.tuning.individuals.feasible)),
+            "chosen_index": int(result.tuning.chosen_index),
+            "chosen_genes_log10": dict(zip(result.tuning.space.names, chosen_genes.tolist(),
+                                           strict=True)),
+            "chosen_params": result.tuning.chosen.to_dict(),
+        },
+        "open_loop": {
+            "chosen": _ol_summary(ol),
+            "untuned_default": _ol_summary(old),
+        },
+        "identification": {
+            "t1_nominal_per_s": ident.t1_nominal,
+            "t2_nominal_per_s": ident.t2_nominal,
+            "t1_bounds_per_s": list(ident.t1_bounds),
+            "t2_bounds_per_s": list(ident.t2_bounds),
+            "static_gain_t1_over_t2": ident.static_gain,
+            "c_max": ident.c_max,
+            "c_max_all_directions": ident.c_max_all,
+            "worst_cross_peak_ratio": ident.worst_cross_peak,
+            "worst_direction": int(ident.worst_direction),
+            "max_residual_rel": float(np.max(ident.residual_rel)),
+            "window": ident.window,
+        },
+        "design": {
+            "structure": d.structure,
+            "kp": d.kp,
+            "ki_per_s": d.ki,
+            "kd_s": d.kd,
+            "c_max_used": d.c_max,
+            "gamma_perf": d.gamma_perf,
+            "gamma_coupling": d.gamma_coupling,
+            "coupling_bound": 1.0 / d.c_max if d.c_max > 0 else float("inf"),
+            "feasible": bool(d.feasible),
+            "worst_perf_model_t1_t2": list(d.worst_perf_model),
+            "worst_coupling_model_t1_t2": list(d.worst_coupling_model),
+            "xi": d.xi,
+            "wd_rad_per_s": d.wd,
+        },
+        "closed_loop": {
+            "direction_index": int(ol.worst_direction),
+            "direction": ol.directions[ol.worst_direction].tolist(),
+            "duration_s": float(cl.t[-1]),
+            "max_path_deviation_closed_m": cl.max_path_deviation,
+            "max_path_deviation_open_m": clo.max_path_deviation,
+            "max_direction_deviation_closed_deg": cl.max_direction_deviation_deg,
+            "max_direction_deviation_open_deg": clo.max_direction_deviation_deg,
+            "final_tracking_error_closed_m": float(np.linalg.norm(cl.y[-1] - cl.y_d[-1])),
+            "final_tracking_error_open_m": float(np.linalg.norm(clo.y[-1] - clo.y_d[-1])),
+            "kw_rad_per_s": cl.kw,
+        },
+        "paper": PAPER,
+        "timings_s": result.timings,
+    }
+
+
+def _ol_summary(ol: OpenLoopResult) -> dict[str, Any]:
+    return {
+        "max_deviation_deg": ol.max_deviation_deg,
+        "mean_time_to_saturation_s": ol.mean_time_to_saturation,
+        "directions_reaching_saturation": int(np.sum(ol.reached)),
+        "directions": int(len(ol.reached)),
+        "worst_direction": int(ol.worst_direction),
+        "worst_direction_angle_deg": float(np.degrees(np.arctan2(
+            ol.directions[ol.worst_direction][1], ol.directions[ol.worst_direction][0])))
+        if ol.directions.shape[1] == 2 else None,
+        "feasible": bool(ol.feasible),
+    }
+
+
+def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
+    """``report.md``: our numbers beside the paper's, with every figure, and the differences."""
+    t, o, i, d, c = s["tuning"], s["open_loop"], s["identification"], s["design"], \
+        s["closed_loop"]
+    oc, od = o["chosen"], o["untuned_default"]
+    paper_gamma = _paper_controller_norms(result)
+    lines = [
+        f"# overact_pin reproduce: {s['robot']}",
+        "",
+        f"overact_pin {s['overact_pin_version']}, settings {s['settings_hash']}. Every number "
+        "below is in `results.json`.",
+        "",
+        "## Paper vs this run",
+        "",
+        "| quantity | paper | this run |",
+        "|---|---|---|",
+        f"| GA budget (generations × individuals) | {PAPER['generations']} × "
+        f"{PAPER['population']} (MOGA-II) | {t['generations']} × {t['population']} (NSGA-II) |",
+        f"| max direction deviation, chosen point [deg] | not printed (Fig 6) | "
+        f"{oc['max_deviation_deg']:.3f} (untuned default: {od['max_deviation_deg']:.3f}) |",
+        f"| mean time to saturation, chosen point [s] | not printed (Fig 6) | "
+        f"{oc['mean_time_to_saturation_s']:.3f} (untuned default: "
+        f"{od['mean_time_to_saturation_s']:.3f}) |",
+        f"| t1 nominal [1/s] (min–max) | not printed (Fig 8) | {i['t1_nominal_per_s']:.3f} "
+        f"({i['t1_bounds_per_s'][0]:.3f}–{i['t1_bounds_per_s'][1]:.3f}) |",
+        f"| t2 nominal [1/s] (min–max) | not printed (Fig 8) | {i['t2_nominal_per_s']:.3f} "
+        f"({i['t2_bounds_per_s'][0]:.3f}–{i['t2_bounds_per_s'][1]:.3f}) |",
+        f"| c_max | {PAPER['c_max']} | {d['c_max_used']:.4f} |",
+        f"| PI K(s) = kp + ki/s | {PAPER['kp']} + {PAPER['ki']}/s | {d['kp']:.4g} + "
+        f"{d['ki_per_s']:.4g}/s |",
+        f"| worst-case ‖S/S_des‖∞ over the box | not printed | {d['gamma_perf']:.4f}"
+        f"{paper_gamma[0]} |",
+        f"| worst-case ‖T_c‖∞ (bound 1/c_max = {d['coupling_bound']:.3f}) | below bound (Fig 11)"
+        f" | {d['gamma_coupling']:.4f}{paper_gamma[1]} |",
+        f"| closed-loop max path deviation on the worst direction [m] | \"very limited\" (Fig 12)"
+        f" | {c['max_path_deviation_closed_m']:.4g} (open loop: "
+        f"{c['max_path_deviation_open_m']:.4g}) |",
+        "",
+        "## Why the numbers differ",
+        "",
+        "- **Allocator tuning.** The paper used MOGA-II (modeFRONTIER); we use NSGA-II (pymoo) "
+        "with the same budget. The paper prints neither its search bounds nor its chosen "
+        "covariances, N, V or the untuned starting point; ours are spec §2–4 (±2 decades "
+        "around the untuned default, N = "
+        f"{oc['directions']}, V = {result.open_loop.suite.speed} m/s).",
+        "- **Identification.** The paper gives t1, t2 only as a figure (Fig 8). Our allocator "
+        f"identifies with t1 ≈ {i['t1_nominal_per_s']:.3g} 1/s and t2 ≈ "
+        f"{i['t2_nominal_per_s']:.3g} 1/s (static gain {i['static_gain_t1_over_t2']:.3f}), "
+        "i.e. a time constant of a few sampling periods: the EKF follows a step of ẏ_d within "
+        "a few Ts. c_max here is the coupling the spec §5 model needs on the worst-deviation "
+        "manoeuvre's fit window (the start-up transient); that manoeuvre's peak cross-track "
+        f"ratio over the whole run is {i['worst_cross_peak_ratio']:.3f}. The paper's "
+        f"{PAPER['c_max']} "
+        "comes from its own allocator and its reading of Fig 9.",
+        "- **H∞ synthesis.** The paper used MATLAB's structured H∞ (hinfstruct/systune) on a box "
+        "it does not print; we minimise the same objective (spec §6: ‖S/S_des‖∞, corrected "
+        "from the paper's misprinted T/S_des) by multi-start nonsmooth optimisation on a "
+        "frequency grid, then exact slycot H∞ norms on a denser model grid. With a faster "
+        "identified allocator (larger t1, t2) the optimal PI differs from the paper's "
+        f"{PAPER['kp']} + {PAPER['ki']}/s.{paper_gamma[2]}",
+        "- **Closed loop.** The paper's masses, inertias and low-level gain are not given; we use "
+        f"uniform 1 kg rods and k_w = {c['kw_rad_per_s']} rad/s (spec §0–1). The ramp runs "
+        f"{c['duration_s']:.2f} s along direction {c['direction_index']} (the worst open-loop "
+        "direction), stopping short of the saturation radius.",
+        "",
+        "## Figures",
+        "",
+    ]
+    for name, caption in FIGURES.items():
+        lines += [f"### {caption}", "", f"![{caption}]({name})", ""]
+    lines += ["## Timings", "", "| stage | wall time [s] |", "|---|---|"]
+    lines += [f"| {k} | {v:.2f} |" for k, v in s["timings_s"].items()]
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _paper_controller_norms(result: ReproduceResult) -> tuple[str, str, str]:
+    """Evaluate the paper's K (``PAPER``, paper §5) on our identified box (for the report)."""
+    from ..hinf import evaluate_design
+
+    d = result.design
+    try:
+        paper = evaluate_design((PAPER["kp"], PAPER["ki"]), d.t1_bounds, d.t2_bounds, d.c_max,
+                                xi=d.xi, wd=d.wd, structure="pi")
+    except Exception:  # noqa: BLE001 - the comparison is informative only
+        return "", "", ""
+    stable = "stable" if paper.feasible or np.isfinite(paper.gamma_perf) else "unstable"
+    return (
+        f" (paper's K on our box: {paper.gamma_perf:.4f})",
+        f" (paper's K on our box: {paper.gamma_coupling:.4f})",
+        f" On our box the paper's K gives ‖S/S_des‖∞ = {paper.gamma_perf:.4f} and ‖T_c‖∞ = "
+        f"{paper.gamma_coupling:.4f} ({stable}, constraint "
+        f"{'met' if paper.feasible else 'not met'}), against {d.gamma_perf:.4f} and "
+        f"{d.gamma_coupling:.4f} for ours.",
+    )
+
+
+__all__ = ["FIGURES", "PAPER", "render_report", "summarize", "write_outputs"]

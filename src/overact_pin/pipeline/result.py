@@ -1,0 +1,61 @@
+"""What one run of the pipeline produced (:class:`ReproduceResult`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from ..closed_loop import ClosedLoopResult
+from ..hinf import PIDesign
+from ..identification import Identification
+from ..open_loop import OpenLoopResult
+from ..tuning import TuningResult
+from .schema import ReproduceConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class ReproduceResult:
+    """Everything the pipeline produced (also written to the output folder).
+
+    Attributes
+    ----------
+    config
+        The configuration used.
+    tuning
+        The genetic tuning (paper Fig 5).
+    open_loop, open_loop_default
+        The manoeuvre suite with the chosen allocator and with the untuned default (Fig 6).
+    identification
+        The identified model (Fig 8, 9).
+    design
+        The robust PI (Fig 11).
+    closed_loop, closed_loop_open
+        The ramp on the worst direction on the rigid-body dynamics, with the PI and without
+        (feed-forward only) (Fig 12).
+    timings
+        Wall time of each stage [s] (0 for a stage loaded from a previous run).
+    out
+        The output folder, or ``None``.
+    """
+
+    config: ReproduceConfig
+    tuning: TuningResult
+    open_loop: OpenLoopResult
+    open_loop_default: OpenLoopResult
+    identification: Identification
+    design: PIDesign
+    closed_loop: ClosedLoopResult
+    closed_loop_open: ClosedLoopResult
+    timings: dict[str, float]
+    out: Path | None
+
+    def summary(self) -> dict[str, Any]:
+        """Every headline number, with units in the key names (``results.json``)."""
+        from .report import summarize
+
+        return summarize(self)
+
+
+
+__all__ = ["ReproduceResult"]

@@ -1,0 +1,136 @@
+"""The orchestration of the pipeline: stages in order, each saved when done, resumable."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from ..closed_loop import ClosedLoopResult
+from ..exceptions import InvalidInput
+from ..hinf import PIDesign
+from ..identification import Identification, identify
+from ..open_loop import OpenLoopResult
+from ..tuning import TuningResult, tune_allocator
+from . import stages
+from .folder import TUNING_CHECKPOINT, is_done, mark_done, prepare
+from .report import write_outputs
+from .result import ReproduceResult
+from .schema import ReproduceConfig
+
+#: The stages, in order; each is saved in the output folder under its name.
+STAGES = ("tuning", "open_loop", "identification", "design", "closed_loop")
+
+#: ``progress(stage, info)`` when a stage starts/ends and after each generation of the tuning.
+ProgressCallback = Callable[[str, dict[str, Any]], None]
+
+
+def reproduce(
+    config: ReproduceConfig | None = None,
+    out: str | os.PathLike[str] | None = "overact_pin_out",
+    *,
+    workers: int | None = None,
+    resume: bool = True,
+    progress: ProgressCallback | None = None,
+) -> ReproduceResult:
+    """Run the paper's whole procedure (see the module docstring); return every result.
+
+    Parameters
+    ----------
+    config
+        Settings (default: the paper's, on the built-in planar arm).
+    out
+        Output folder (created); ``None`` keeps everything in memory.
+    workers
+        Local processes for the genetic tuning (overrides ``config.ga.workers``).
+    resume
+        Continue from the stages already saved in ``out`` by a run with the same settings.
+        A folder holding a run with other settings is refused (:class:`CheckpointError`).
+    progress
+        ``progress(stage, info)`` called when a stage starts/ends and after each generation.
+
+    Returns
+    -------
+    ReproduceResult
+    """
+    cfg = config or ReproduceConfig()
+    if not isinstance(cfg, ReproduceConfig):
+        raise InvalidInput(f"config is a {type(cfg).__name__}, expected ReproduceConfig",
+                           name="config", value=cfg)
+    report = progress or (lambda stage, info: None)
+    robot = cfg.robot.build()
+    q0 = cfg.robot.initial_configuration(robot)
+    suite = cfg.suite.build(robot, q0)
+    space = stages.search_space(cfg.search, robot)
+    n_workers = cfg.ga.workers if workers is None else workers
+    folder = prepare(out, cfg, resume=resume) if out is not None else None
+    timings: dict[str, float] = {}
+
+    def stage(name: str, compute: Callable[[], Any], load: Callable[[Path], Any],
+              save: Callable[[Any, Path], Any]) -> Any:
+        path = folder / name if folder is not None else None
+        if path is not None and is_done(folder, name):
+            report(name, {"event": "loaded"})
+            timings[name] = 0.0
+            return load(path)
+        report(name, {"event": "start"})
+        start = time.perf_counter()
+        value = compute()
+        timings[name] = time.perf_counter() - start
+        if folder is not None and path is not None:
+            save(value, path)
+            mark_done(folder, name, cfg)
+        report(name, {"event": "done", "seconds": timings[name]})
+        return value
+
+    def run_tuning() -> TuningResult:
+        ckpt = folder / TUNING_CHECKPOINT if folder is not None else None
+        return tune_allocator(
+            robot, suite, space, generations=cfg.ga.generations, population=cfg.ga.population,
+            rng=cfg.ga.seed, workers=n_workers, dask=cfg.ga.dask, checkpoint=ckpt,
+            resume=ckpt is not None and ckpt.exists(),
+            progress=lambda g, G, info: report("tuning", {"event": "generation", "generation": g,
+                                                          "generations": G, **info}),
+        )
+
+    tuning = stage("tuning", run_tuning, TuningResult.load, lambda v, p: v.save(p))
+
+    def run_open_loop() -> tuple[OpenLoopResult, OpenLoopResult]:
+        return stages.open_loop(robot, tuning, suite)
+
+    open_loop, open_loop_default = stage(
+        "open_loop", run_open_loop,
+        lambda p: (OpenLoopResult.load(p.with_name("open_loop")),
+                   OpenLoopResult.load(p.with_name("open_loop_default"))),
+        lambda v, p: (v[0].save(p.with_name("open_loop")),
+                      v[1].save(p.with_name("open_loop_default"))),
+    )
+    ident = stage("identification", lambda: identify(open_loop, window=cfg.identification.window),
+                  Identification.load, lambda v, p: v.save(p))
+    design = stage("design", lambda: stages.design(cfg.design, ident), PIDesign.load,
+                   lambda v, p: v.save(p))
+
+    def run_closed_loop() -> tuple[ClosedLoopResult, ClosedLoopResult]:
+        return stages.closed_loop(robot, cfg.closed_loop, suite,
+                                  allocator=tuning.space.allocator, params=tuning.chosen,
+                                  open_loop=open_loop, design=design)
+
+    closed, closed_open = stage(
+        "closed_loop", run_closed_loop,
+        lambda p: (ClosedLoopResult.load(p.with_name("closed_loop")),
+                   ClosedLoopResult.load(p.with_name("closed_loop_open"))),
+        lambda v, p: (v[0].save(p.with_name("closed_loop")),
+                      v[1].save(p.with_name("closed_loop_open"))),
+    )
+    result = ReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design, closed,
+                             closed_open, timings, folder)
+    if folder is not None:
+        report("report", {"event": "start"})
+        write_outputs(result, folder)
+        report("report", {"event": "done"})
+    return result
+
+
+__all__ = ["STAGES", "ProgressCallback", "reproduce"]

@@ -1,0 +1,85 @@
+"""The computations of the pipeline's stages that are more than one library call.
+
+Each takes the configuration tables it needs and the previous stages' results; the orchestration
+(saving, resuming, progress) is :func:`overact_pin.pipeline.reproduce`'s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..allocators import AllocatorParams, make_allocator
+from ..closed_loop import ClosedLoopResult, simulate_closed_loop
+from ..hinf import PIDesign, synthesize_pi
+from ..identification import Identification
+from ..maneuvers import ManeuverSuite
+from ..open_loop import OpenLoopResult, evaluate_open_loop
+from ..references import Ramp
+from ..robot import Robot
+from ..tuning import SearchSpace, TuningResult
+from .schema import ClosedLoopConfig, DesignConfig, SearchConfig
+
+
+def search_space(search: SearchConfig, robot: Robot) -> SearchSpace:
+    """Return the genetic search space of the ``[search]`` table for ``robot``."""
+    return SearchSpace.default(robot, form=search.form, decades=search.decades,
+                               bounds=search.bounds or None)
+
+
+def open_loop(robot: Robot, tuning: TuningResult,
+              suite: ManeuverSuite) -> tuple[OpenLoopResult, OpenLoopResult]:
+    """Return the manoeuvre suite with the chosen point and with the untuned default (Fig 6).
+
+    The untuned default is the search space's base parameters (the spec §2 defaults unless
+    the space was built on others).
+    """
+    chosen = evaluate_open_loop(robot, tuning.chosen, suite)
+    default = evaluate_open_loop(robot, tuning.space.base, suite)
+    return chosen, default
+
+
+def design(dc: DesignConfig, ident: Identification) -> PIDesign:
+    """Return the robust controller of the ``[design]`` table on the identified box (§5)."""
+    c_max = ident.c_max if dc.c_max == "fit" else ident.worst_cross_peak
+    return synthesize_pi(ident.t1_bounds, ident.t2_bounds, c_max, xi=dc.xi, wd=dc.wd,
+                         structure=dc.structure, gamma_max=dc.gamma_max)
+
+
+def closed_loop(
+    robot: Robot, cc: ClosedLoopConfig, suite: ManeuverSuite, *, allocator: str,
+    params: AllocatorParams, open_loop: OpenLoopResult, design: PIDesign,
+) -> tuple[ClosedLoopResult, ClosedLoopResult]:
+    """Run the paper's Fig 12 test: a ramp of slope V along the worst open-loop direction.
+
+    Returns the run with ``design``'s controller and the run without (feed-forward only), both
+    with the allocator ``allocator`` of parameters ``params``.
+    """
+    k = open_loop.worst_direction
+    direction = open_loop.directions[k]
+    slope = cc.slope if cc.slope is not None else suite.speed
+    radius = open_loop.saturation_radius
+    duration = cc.duration if cc.duration is not None else ramp_duration(
+        robot, suite, direction, slope=slope, radius=radius)
+    reference = Ramp(tuple(direction), slope=slope, origin=None)
+    runs = []
+    for controller in (design.controller, None):
+        alloc = make_allocator(allocator, robot, ts=suite.ts, params=params)
+        runs.append(simulate_closed_loop(
+            robot, alloc, controller, reference, duration, kw=cc.kw,
+            model_error=cc.model_error, integrator=cc.integrator, q0=suite.q0,
+        ))
+    return runs[0], runs[1]
+
+
+def ramp_duration(robot: Robot, suite: ManeuverSuite, direction: np.ndarray, *, slope: float,
+                  radius: float) -> float:
+    """Time [s] for the ramp from y(q0) to cover 90 % of the way to the saturation sphere."""
+    y0 = robot.output(suite.q0) - robot.base_output
+    # solve |y0 + s d| = radius for s > 0
+    b = float(y0 @ direction)
+    c = float(y0 @ y0) - radius**2
+    s = -b + np.sqrt(max(b * b - c, 0.0))
+    return round(0.9 * s / slope, 2)
+
+
+__all__ = ["closed_loop", "design", "open_loop", "ramp_duration", "search_space"]
