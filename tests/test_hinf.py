@@ -126,7 +126,7 @@ def test_backoff_when_the_exact_check_finds_a_violation(monkeypatch):
         return checks[-1]
 
     monkeypatch.setattr(hinf._Family, "peaks", optimistic)
-    monkeypatch.setattr(hinf, "_design_from", counted)
+    monkeypatch.setattr(hinf.synthesis, "_design_from", counted)  # where synthesize_pi looks
     d = synthesize_pi((10.0, 10.0), (10.0, 10.0), 0.8)
     assert len(checks) >= 2
     assert checks[0].gamma_coupling > 1 / 0.8  # the first solution violated the exact check
