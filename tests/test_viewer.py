@@ -462,7 +462,7 @@ def test_connect_to_nothing_is_a_clear_error():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    from overact_pin.viewer import _connect
+    from overact_pin.viewer.server import connect as _connect
 
     with pytest.raises(OutputError, match="no meshcat server answers"):
         _connect(f"tcp://127.0.0.1:{port}", timeout=0.5)
