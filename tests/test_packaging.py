@@ -82,3 +82,21 @@ print(json.dumps({
     assert (info["n"], info["m"], info["reach"]) == (3, 2, 1.2)
     assert [[abs(x) for x in row] for row in info["J"]] == [[0.0, 0.2, 0.2],
                                                              [0.0, 0.3464, 0.3464]]
+
+
+def test_wheel_version_is_the_one_of_version_py(wheel):
+    from overact_pin._version import __version__
+
+    assert wheel.name.startswith(f"overact_pin-{__version__}-")
+    with zipfile.ZipFile(wheel) as zf:
+        meta = next(n for n in zf.namelist() if n.endswith(".dist-info/METADATA"))
+        lines = zf.read(meta).decode("utf-8").splitlines()
+    assert f"Version: {__version__}" in lines
+
+
+def test_pyproject_has_no_second_version():
+    import tomllib
+
+    project = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))
+    assert "version" not in project["project"] and "version" in project["project"]["dynamic"]
+    assert project["tool"]["hatch"]["version"]["path"] == "src/overact_pin/_version.py"
