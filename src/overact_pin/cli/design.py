@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..paper import C_MAX, TEMPLATE_WD, TEMPLATE_XI
+
 #: File names written by the command.
 OUTPUT = "design"
 FIGURE = "design.png"
@@ -34,10 +36,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--t2", nargs=2, type=float, metavar=("LO", "HI"), required=True,
                    help="bounds of t2 [1/s]")
     p.add_argument("--cmax", type=float, required=True,
-                   help="cross-coupling bound c_max, 0 <= c_max < 1 (paper: 0.66)")
-    p.add_argument("--xi", type=float, default=0.7, help="template damping (default 0.7)")
-    p.add_argument("--wd", type=float, default=3.0,
-                   help="template bandwidth [rad/s] (default 3)")
+                   help=f"cross-coupling bound c_max, 0 <= c_max < 1 (paper: {C_MAX})")
+    p.add_argument("--xi", type=float, default=TEMPLATE_XI,
+                   help=f"template damping (default {TEMPLATE_XI}, paper §5)")
+    p.add_argument("--wd", type=float, default=TEMPLATE_WD,
+                   help=f"template bandwidth [rad/s] (default {TEMPLATE_WD:g}, paper §5)")
     p.add_argument("--structure", default="pi",
                    help="'pi' (kp + ki/s, default) or 'pid' (kp + ki/s + kd s/(1 + s/n_f))")
     p.add_argument("--n-f", type=float, default=None,

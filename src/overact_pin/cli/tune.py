@@ -79,7 +79,6 @@ def effective_config(args: argparse.Namespace) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Tune, print the summary, write the result, the figures and the effective config."""
     from .._io import atomic_write_text, ensure_dir
-    from ..allocators import EKFParams
     from ..config import dump_toml
     from ..open_loop import evaluate_open_loop
     from ..plots import save_figure
@@ -112,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     bar.close()
     json_path = result.save(out / RESULT)
     save_figure(result.plot(), out / PARETO_FIG)
-    untuned = evaluate_open_loop(robot, EKFParams(), suite)
+    untuned = evaluate_open_loop(robot, space.base, suite)
     lines = [f"evaluated {len(result.individuals)} individuals, "
              f"{int(result.individuals.feasible.sum())} feasible, Pareto front of "
              f"{len(result.front_index)}",
@@ -141,14 +140,15 @@ class _ProgressBar:
 
     def __init__(self, total: int, *, enabled: bool) -> None:
         self._bar: Any = None
-        if enabled:
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=total, unit="gen", desc="NSGA-II", dynamic_ncols=True)
+        self._total, self._enabled = total, enabled
 
     def __call__(self, generation: int, generations: int, info: dict[str, Any]) -> None:
-        if self._bar is None:
+        if not self._enabled:
             return
+        if self._bar is None:  # opened at the first generation: a refused run draws no bar
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self._total, unit="gen", desc="NSGA-II", dynamic_ncols=True)
         self._bar.n = generation
         self._bar.set_postfix(best_dev=f"{info['best_deviation_deg']:.3g}°",
                               feasible=f"{info['feasible']}/{info['evaluated']}",

@@ -100,6 +100,13 @@ class GAConfig:
     workers: int = 1
     dask: str | None = None
 
+    def __post_init__(self) -> None:
+        for key, minimum in (("generations", 1), ("population", 2), ("workers", 1)):
+            val = getattr(self, key)
+            if isinstance(val, bool) or not isinstance(val, int) or val < minimum:
+                raise ConfigError(f"ga.{key} = {val!r}, expected an integer >= {minimum}",
+                                  key=f"ga.{key}", value=val)
+
 
 @dataclasses.dataclass(frozen=True)
 class TuningConfig:
