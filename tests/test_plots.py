@@ -1,0 +1,109 @@
+"""plots: every figure draws the expected artists (axes, curves, labels, legends)."""
+
+from __future__ import annotations
+
+import matplotlib
+import numpy as np
+import pytest
+
+from overact_pin import Robot, plots
+from overact_pin.pipeline import GAConfig, ReproduceConfig, SuiteConfig, reproduce
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    yield
+    plt.close("all")
+
+
+@pytest.fixture(scope="module")
+def run():
+    """Every result of the pipeline on a tiny budget, in memory."""
+    cfg = ReproduceConfig.fast(suite=SuiteConfig(n_directions=6),
+                               ga=GAConfig(generations=2, population=4))
+    return reproduce(cfg, out=None)
+
+
+def _labels(ax) -> tuple[str, str]:
+    return ax.get_xlabel(), ax.get_ylabel()
+
+
+def _legend(ax) -> list[str]:
+    leg = ax.get_legend()
+    return [t.get_text() for t in leg.get_texts()] if leg is not None else []
+
+
+def test_kinematic():
+    from overact_pin.kinematic import simulate_kinematic
+
+    robot = Robot.planar_3r()
+    q0 = np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3])
+    res = simulate_kinematic(robot, "pinv", q0, np.array([0.8, 0.5]), 0.2)
+    fig = plots.plot_kinematic(res)
+    path, rates = fig.axes
+    assert _labels(path) == ("y₁ [m]", "y₂ [m]")
+    assert len(path.lines) == 3 and _legend(path) == ["start", "end"]
+    assert rates.get_ylabel() == "q̇_d [rad/s]" and len(rates.lines) >= robot.n
+    np.testing.assert_array_equal(path.lines[0].get_xdata(), res.y[:, 0])
+
+
+def test_open_loop(run):
+    ol = run.open_loop
+    fig = ol.plot()
+    assert len(fig.axes) == 3
+    dev, time, path = fig.axes
+    assert dev.get_ylabel() == "max deviation [deg]"
+    np.testing.assert_allclose(dev.lines[0].get_ydata(), ol.deviation_deg)
+    assert time.get_ylabel() == "time to saturation [s]"
+    assert _labels(path) == ("y₁ [m]", "y₂ [m]")
+    assert len(path.lines) >= len(ol.directions)  # one path per direction (+ circle, start)
+
+
+def test_pareto(run):
+    tun = run.tuning
+    fig = tun.plot()
+    (ax,) = [a for a in fig.axes if a.get_xlabel()]  # (a colour bar may add an axis)
+    assert _labels(ax) == ("max deviation [deg]", "mean time to saturation [s]")
+    assert "NSGA-II" in ax.get_title() and len(ax.collections) == 1  # the feasible scatter
+    offsets = ax.collections[0].get_offsets()
+    assert len(offsets) == int(tun.individuals.feasible.sum())
+    star = ax.lines[-1]
+    np.testing.assert_allclose([star.get_xdata()[0], star.get_ydata()[0]], tun.chosen_criteria)
+
+
+def test_identification(run):
+    ident = run.identification
+    fig = ident.plot("params")
+    assert len(fig.axes) == 3
+    assert fig.axes[2].get_ylabel() == "|c| [-]"
+    assert any("nominal" in t for t in _legend(fig.axes[0]))
+    fig = ident.plot("worst")
+    assert fig.axes[-1].get_xlabel() == "t [s]" and len(fig.axes[0].lines) >= 2
+
+
+def test_hinf_design(run):
+    fig = run.design.plot()
+    assert len(fig.axes) == 2
+    perf, coupling = fig.axes
+    assert "S/S_des" in perf.get_title() and "T_c" in coupling.get_title()
+    assert coupling.get_xlabel() == "ω [rad/s]"
+    assert perf.lines and coupling.lines and _legend(perf) and _legend(coupling)
+
+
+def test_closed_loop(run):
+    fig = run.closed_loop.plot(open_loop=run.closed_loop_open)
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert "distance to path [mm]" in labels and "direction deviation [deg]" in labels
+    path = fig.axes[labels.index("y₂ [m]")]
+    assert "reference" in _legend(path) and "start" in _legend(path)
+
+
+def test_figure_given_is_drawn_into_and_saved_atomically(run, tmp_path):
+    fig = plt.figure()
+    assert run.open_loop.plot(fig=fig) is fig
+    out = plots.save_figure(fig, tmp_path / "f.png")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not plt.fignum_exists(fig.number)  # saving closes it
