@@ -53,7 +53,7 @@ def main() -> None:
     r = args.repeats
 
     models = hinf._model_grid(*BOX, (3, 3))
-    omega = hinf.default_frequencies(BOX[1], hinf.DEFAULT_WD, None, N_FREQ)
+    omega = hinf.default_frequencies(BOX[1], hinf.DEFAULT_WD, n_f=None, n_freq=N_FREQ)
     struct = hinf.ControllerStructure.pi()
     fam = hinf._Family(struct, models, hinf.DEFAULT_XI, hinf.DEFAULT_WD, omega)
     gains = np.array([6.56, 13.74])

@@ -221,7 +221,7 @@ def _state(generation=1):
     s = TuningState.empty(genes=3, seed=5)
     for g in range(generation):
         s = s.append(np.full((2, 3), -2.0 - g), np.ones((2, 2)), np.array([True, False]),
-                     {"bit_generator": "PCG64", "g": g})
+                     rng_state={"bit_generator": "PCG64", "g": g})
     return s
 
 
@@ -277,10 +277,10 @@ def test_a_checkpoint_the_algorithm_does_not_replay_is_rejected(planar, small_su
     kw = {"generations": 2, "population": 4, "rng": 1}
     space = SearchSpace.default(planar)
     seed = int(np.random.default_rng(1).integers(0, 2**31 - 1))
-    settings = settings_hash(planar, small_suite, space, 2, 4, seed)
+    settings = settings_hash(planar, small_suite, space, generations=2, population=4, seed=seed)
     # same settings hash but other genes: not what NSGA-II asks for when replayed
     forged = TuningState.empty(genes=space.size, seed=seed).append(
-        np.zeros((4, space.size)), np.ones((4, 2)), np.ones(4, dtype=bool), {})
+        np.zeros((4, space.size)), np.ones((4, 2)), np.ones(4, dtype=bool), rng_state={})
     write_checkpoint(ckpt, settings, forged)
     with pytest.raises(CheckpointError, match=r"does not ask for the stored genes"):
         tune_allocator(planar, small_suite, space, **kw, checkpoint=ckpt, resume=True)
@@ -288,7 +288,8 @@ def test_a_checkpoint_the_algorithm_does_not_replay_is_rejected(planar, small_su
     honest = read_checkpoint(tmp_path / "b", settings)
     first = honest.rows(1)
     state1 = TuningState.empty(genes=space.size, seed=seed).append(
-        honest.genes[first], honest.criteria[first], honest.feasible[first], {"x": 1})
+        honest.genes[first], honest.criteria[first], honest.feasible[first],
+        rng_state={"x": 1})
     write_checkpoint(ckpt, settings, state1)
     with pytest.raises(CheckpointError, match=r"does not end in the stored generator state"):
         tune_allocator(planar, small_suite, space, **kw, checkpoint=ckpt, resume=True)
@@ -304,12 +305,13 @@ def test_corrupted_checkpoint_stops_a_resume(planar, small_suite, tmp_path):
 
 
 def test_settings_hash_ignores_the_evaluator_only(planar, small_suite):
+    B = {"generations": 3, "population": 8, "seed": 1}
     space = SearchSpace.default(planar)
-    h = settings_hash(planar, small_suite, space, 3, 8, 1)
-    assert h == settings_hash(planar, small_suite, space, 3, 8, 1)
-    assert h != settings_hash(planar, small_suite, space, 4, 8, 1)
-    assert h != settings_hash(planar, small_suite, SearchSpace.default(planar, decades=1.0), 3,
-                              8, 1)
+    h = settings_hash(planar, small_suite, space, **B)
+    assert h == settings_hash(planar, small_suite, space, **B)
+    assert h != settings_hash(planar, small_suite, space, **{**B, "generations": 4})
+    assert h != settings_hash(planar, small_suite, SearchSpace.default(planar, decades=1.0),
+                              **B)
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [

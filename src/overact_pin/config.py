@@ -242,6 +242,7 @@ def dump_toml(obj: Any) -> str:
 
     Example
     -------
+    >>> from overact_pin.pipeline import TuningConfig
     >>> print(dump_toml(TuningConfig()).splitlines()[:3])
     ['[robot]', 'builtin = "planar_3r"', '']
     """

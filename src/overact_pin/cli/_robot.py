@@ -23,7 +23,7 @@ def robot_options(args: argparse.Namespace) -> RobotOptions:
     return (args.urdf, args.example_robot, args.ee_frame, args.output)
 
 
-def run_robot(folder: Path, saved: str | None, options: RobotOptions, what: str) -> Any:
+def run_robot(folder: Path, saved: str | None, *, options: RobotOptions, what: str) -> Any:
     """Build the robot a saved result was computed on, checked against its recorded name.
 
     From the command-line ``options`` if any is given, else the ``[robot]`` table of the

@@ -161,4 +161,4 @@ def _from_tuning(base: Path, robot_options: tuple[str | None, ...]) -> Any:
 def _tuning_robot(folder: Path, name: str, robot_options: tuple[str | None, ...]) -> Any:
     from ._robot import run_robot
 
-    return run_robot(folder, name, robot_options, "the tuning")  # type: ignore[arg-type]
+    return run_robot(folder, name, options=robot_options, what="the tuning")  # type: ignore[arg-type]

@@ -93,4 +93,4 @@ def _robot(folder: Path, result: Any, name: str, options: tuple[str | None, ...]
 
     saved = getattr(result, "robot", None)
     saved = saved if isinstance(saved, str) and saved else None
-    return run_robot(folder, saved, options, name)  # type: ignore[arg-type]
+    return run_robot(folder, saved, options=options, what=name)  # type: ignore[arg-type]

@@ -80,8 +80,8 @@ def default_n_f(t2_bounds: ArrayLike, wd: float = TEMPLATE_WD) -> float:
     return 10.0 * max(positive(wd, "wd"), _bounds(t2_bounds, "t2_bounds")[1])
 
 
-def default_frequencies(t2_bounds: ArrayLike, wd: float = TEMPLATE_WD, n_f: float | None = None,
-                        n_freq: int = 2000) -> FloatArray:
+def default_frequencies(t2_bounds: ArrayLike, wd: float = TEMPLATE_WD, *,
+                        n_f: float | None = None, n_freq: int = 2000) -> FloatArray:
     """Log-spaced frequency grid [rad/s] for the sampled H-infinity evaluation, (n_freq,).
 
     From 1e-4 min(wd, t2_lo) to 1e3 max(wd, t2_hi, n_f): the template corner wd, the plant pole

@@ -172,8 +172,8 @@ class PIDesign:
     def transfer_functions(self, t1: float,
                            t2: float) -> tuple[control.TransferFunction, control.TransferFunction]:
         """(S/S_des, T_c) at the model (t1, t2), see :func:`closed_loop_transfers`."""
-        return closed_loop_transfers(self.controller_structure, self.gains, t1, t2, self.xi,
-                                     self.wd)
+        return closed_loop_transfers(self.controller_structure, self.gains, t1, t2, xi=self.xi,
+                                     wd=self.wd)
 
     def frequency_response(
         self, omega: ArrayLike | None = None, models: ArrayLike | None = None
@@ -192,7 +192,8 @@ class PIDesign:
         omega, models, perf, coupling
             perf and coupling are (m, F) magnitudes [-].
         """
-        w = (default_frequencies(self.t2_bounds, self.wd, self.n_f, 800) if omega is None
+        w = (default_frequencies(self.t2_bounds, self.wd, n_f=self.n_f, n_freq=800)
+             if omega is None
              else as_array(omega, "omega", (None,)))
         mods = self.models if models is None else as_array(models, "models", (None, 2))
         fam = _Family(self.controller_structure, mods, self.xi, self.wd, w)
@@ -288,12 +289,12 @@ def _design_from(struct: ControllerStructure, g: FloatArray, t1b: tuple[float, f
                  t2b: tuple[float, float], c: float, xi: float, wd: float,
                  shape: tuple[int, int], gmax: float | None) -> PIDesign:
     models = _model_grid(t1b, t2b, shape)
-    omega = default_frequencies(t2b, wd, struct.n_f)
+    omega = default_frequencies(t2b, wd, n_f=struct.n_f)
     gam, tau, maxre = _exact(struct, g, models, xi, wd, omega)
     verts = _vertices(t1b, t2b)
     poles = []
     for t1, t2 in verts:
-        perf, _ = closed_loop_transfers(struct, g, t1, t2, xi, wd)
+        perf, _ = closed_loop_transfers(struct, g, t1, t2, xi=xi, wd=wd)
         r = np.roots(perf.den[0][0])
         poles.append(r[np.lexsort((r.imag, r.real))])
     ip, ic = int(np.argmax(gam)), int(np.argmax(tau))

@@ -20,7 +20,7 @@ _NORM_TOLS = (1e-10, 1e-8, 1e-6, 1e-4)
 
 
 def closed_loop_transfers(
-    structure: ControllerStructure, gains: ArrayLike, t1: float, t2: float,
+    structure: ControllerStructure, gains: ArrayLike, t1: float, t2: float, *,
     xi: float = TEMPLATE_XI, wd: float = TEMPLATE_WD,
 ) -> tuple[control.TransferFunction, control.TransferFunction]:
     """Return (S/S_des, T_c) of one model as python-control transfer functions.
@@ -100,7 +100,7 @@ def _exact(structure: ControllerStructure, gains: FloatArray, models: FloatArray
     with np.errstate(divide="ignore", invalid="ignore"):
         low_g, low_t = (v[0] for v in _Family(structure, models, xi, wd, omega).peaks(gains[None]))
     for i, (t1, t2) in enumerate(models):
-        perf, tc = closed_loop_transfers(structure, gains, t1, t2, xi, wd)
+        perf, tc = closed_loop_transfers(structure, gains, t1, t2, xi=xi, wd=wd)
         maxre[i] = np.roots(perf.den[0][0]).real.max()
         if maxre[i] < 0.0:
             gam[i] = _hinf_norm(perf, "S/S_des", low_g[i])

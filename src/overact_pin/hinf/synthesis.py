@@ -151,11 +151,11 @@ def synthesize_pi(
     t1_bounds: ArrayLike,
     t2_bounds: ArrayLike,
     c_max: float,
+    *,
     xi: float = TEMPLATE_XI,
     wd: float = TEMPLATE_WD,
     grid: Sequence[int] = (3, 3),
     rng: int | np.random.Generator | None = 0,
-    *,
     structure: str = "pi",
     n_f: float | None = None,
     gamma_max: float | None = None,
@@ -233,7 +233,7 @@ def synthesize_pi(
         raise InvalidInput(f"margin = {margin!r}, expected 0 < margin < 0.5", name="margin",
                            value=margin)
     struct = _resolve_structure(structure, _optional_positive(n_f, "n_f"), t2b, wd)
-    omega = default_frequencies(t2b, wd, struct.n_f, n_freq)
+    omega = default_frequencies(t2b, wd, n_f=struct.n_f, n_freq=n_freq)
     gen = _generator(rng)
     bound = math.inf if c == 0.0 else 1.0 / c
     if gmax is not None and gmax <= 1.0:

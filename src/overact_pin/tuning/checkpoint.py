@@ -69,7 +69,8 @@ class TuningState:
     Example
     -------
     >>> s = TuningState.empty(genes=3, seed=7)
-    >>> s = s.append(np.zeros((2, 3)), np.ones((2, 2)), np.array([True, False]), {"k": 1})
+    >>> s = s.append(np.zeros((2, 3)), np.ones((2, 2)), np.array([True, False]),
+    ...              rng_state={"k": 1})
     >>> s.generation, s.genes.shape, s.born.tolist()
     (1, (2, 3), [1, 1])
     """
@@ -89,7 +90,7 @@ class TuningState:
                    criteria=np.empty((0, 2)), feasible=np.empty(0, dtype=bool),
                    born=np.empty(0, dtype=np.int64), rng_state={})
 
-    def append(self, genes: FloatArray, criteria: FloatArray, feasible: np.ndarray,
+    def append(self, genes: FloatArray, criteria: FloatArray, feasible: np.ndarray, *,
                rng_state: Mapping[str, Any]) -> TuningState:
         """Return the state after one more generation of individuals (P, G), (P, 2), (P,)."""
         g = self.generation + 1
@@ -107,7 +108,7 @@ class TuningState:
         return np.flatnonzero(self.born == generation)
 
 
-def settings_hash(robot: Robot, suite: ManeuverSuite, space: SearchSpace, generations: int,
+def settings_hash(robot: Robot, suite: ManeuverSuite, space: SearchSpace, *, generations: int,
                   population: int, seed: int) -> str:
     """SHA-256 of everything that determines a tuning run's result (not the evaluator).
 
@@ -116,7 +117,8 @@ def settings_hash(robot: Robot, suite: ManeuverSuite, space: SearchSpace, genera
     >>> from overact_pin import Robot
     >>> robot = Robot.planar_3r()
     >>> suite, space = ManeuverSuite(n_directions=4), SearchSpace.default(robot)
-    >>> settings_hash(robot, suite, space, 2, 4, 0) == settings_hash(robot, suite, space, 2, 4, 0)
+    >>> budget = {"generations": 2, "population": 4, "seed": 0}
+    >>> settings_hash(robot, suite, space, **budget) == settings_hash(robot, suite, space, **budget)
     True
     """
     q0 = suite.check_robot(robot)

@@ -184,7 +184,8 @@ def tune_allocator(
         raise InvalidInput(f"progress = {progress!r}, expected a callable or None",
                            name="progress", value=progress)
     seed = _seed(rng)
-    settings = settings_hash(robot, suite, space, generations, population, seed)
+    settings = settings_hash(robot, suite, space, generations=generations,
+                             population=population, seed=seed)
 
     state = TuningState.empty(genes=space.size, seed=seed)
     if resume and checkpoint is not None and Path(checkpoint).exists():
@@ -213,7 +214,7 @@ def _search(nsga: _NSGA2, state: TuningState, robot: Robot, suite: ManeuverSuite
             X = nsga.ask()
             F, ok = evaluator(X)
             nsga.tell(F, ok)
-            state = state.append(X, F, ok, nsga.rng_state())
+            state = state.append(X, F, ok, rng_state=nsga.rng_state())
             if checkpoint is not None:
                 write_checkpoint(checkpoint, settings, state)
             if progress is not None:

@@ -117,6 +117,7 @@ class SearchSpace:
         cls,
         robot: Robot,
         form: Form = "full",
+        *,
         decades: float = DEFAULT_DECADES,
         bounds: Mapping[str, Sequence[float]] | None = None,
         base: EKFParams | None = None,

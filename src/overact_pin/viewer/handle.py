@@ -132,7 +132,7 @@ class Viewer:
             draw_lines(self.meshcat, playback)
             self._pose(playback.q[0])
             self._animation = build_animation(self.meshcat, self.pinocchio_visualizer, robot,
-                                              self.skeleton, playback)
+                                              skeleton=self.skeleton, playback=playback)
             self._aim_camera(playback)
             if self._animation is not None:
                 self.meshcat.set_animation(self._animation, play=play, repetitions=1)

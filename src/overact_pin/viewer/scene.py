@@ -180,7 +180,7 @@ class _PackedTrack:
                 "values": umsgpack.Ext(0x17, self.values.tobytes())}
 
 
-def build_animation(vis: Any, viz: Any, robot: Robot, skeleton: bool,
+def build_animation(vis: Any, viz: Any, robot: Robot, *, skeleton: bool,
                     playback: Playback) -> Any:
     """Build the meshcat animation of the playback: one key frame per sample (fps = 1/dt)."""
     import meshcat.animation as ma

@@ -30,7 +30,7 @@ class Evaluator(Protocol):
         ...
 
 
-def evaluate_genes(robot: Robot, suite: ManeuverSuite, space: SearchSpace,
+def evaluate_genes(robot: Robot, suite: ManeuverSuite, space: SearchSpace, *,
                    genes: ArrayLike) -> tuple[FloatArray, np.ndarray]:
     """Criteria (P, 2) and feasibility (P,) of P gene vectors (P, G), in one lock-step batch.
 
@@ -41,7 +41,8 @@ def evaluate_genes(robot: Robot, suite: ManeuverSuite, space: SearchSpace,
     >>> from overact_pin.tuning import SearchSpace, evaluate_genes
     >>> robot = Robot.planar_3r()
     >>> space = SearchSpace.default(robot)
-    >>> crit, ok = evaluate_genes(robot, ManeuverSuite(n_directions=4), space, [space.center])
+    >>> crit, ok = evaluate_genes(robot, ManeuverSuite(n_directions=4), space,
+    ...                           genes=[space.center])
     >>> crit.shape, ok.tolist()
     ((1, 2), [True])
     """

@@ -16,7 +16,7 @@ from .base import chunks, evaluate_genes
 
 def _dask_eval(args: tuple[Robot, ManeuverSuite, SearchSpace],
                genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
-    return evaluate_genes(*args, genes)
+    return evaluate_genes(*args, genes=genes)
 
 
 class DaskEvaluator:

@@ -26,7 +26,7 @@ def _worker_init(robot: Robot, suite: ManeuverSuite, space: SearchSpace) -> None
 
 def _worker_eval(genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
     robot, suite, space = _WORKER["args"]
-    return evaluate_genes(robot, suite, space, genes)
+    return evaluate_genes(robot, suite, space, genes=genes)
 
 
 class PoolEvaluator:

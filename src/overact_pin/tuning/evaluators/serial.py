@@ -19,7 +19,7 @@ class SerialEvaluator:
 
     def __call__(self, genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
         """Criteria (P, 2) and feasibility (P,) of the gene vectors (P, G)."""
-        return evaluate_genes(*self.args, genes)
+        return evaluate_genes(*self.args, genes=genes)
 
     def close(self) -> None:
         """Nothing to release."""
