@@ -18,6 +18,12 @@ import math
 #: Initial configuration of the planar 3R arm [rad] (paper §3.1: q0 = (5π/6, 2π/3, 2π/3)).
 Q0_PLANAR_3R: tuple[float, float, float] = (5 * math.pi / 6, 2 * math.pi / 3, 2 * math.pi / 3)
 
+#: Sampling period of the allocator [s] (paper §3.1: Ts = 0.01 s).
+TS = 0.01
+
+#: Speed of the manoeuvres [m/s] (paper §3.1, V = 1 m/s; spec §3).
+MANOEUVRE_SPEED = 1.0
+
 #: NSGA-II (MOGA-II in the paper) budget: generations × individuals (paper §3.2: 10 × 40).
 GA_GENERATIONS = 10
 GA_POPULATION = 40
@@ -35,5 +41,5 @@ PI_KP = 6.56
 PI_KI = 13.74
 PI_GAINS: tuple[float, float] = (PI_KP, PI_KI)
 
-__all__ = ["C_MAX", "GA_GENERATIONS", "GA_POPULATION", "PI_GAINS", "PI_KI", "PI_KP",
-           "Q0_PLANAR_3R", "TEMPLATE_WD", "TEMPLATE_XI"]
+__all__ = ["C_MAX", "GA_GENERATIONS", "GA_POPULATION", "MANOEUVRE_SPEED", "PI_GAINS", "PI_KI",
+           "PI_KP", "Q0_PLANAR_3R", "TEMPLATE_WD", "TEMPLATE_XI", "TS"]

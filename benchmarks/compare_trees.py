@@ -1,0 +1,83 @@
+"""Hot paths of two source trees in one run, alternating them (the machine's load hits both).
+
+Usage: ``python benchmarks/compare_trees.py BASE_SRC NEW_SRC [--rounds 3]``
+
+Each round runs, for each tree in turn, a fresh subprocess with ``PYTHONPATH`` set to that
+tree which times: the batched evaluation of one generation (40 individuals x 36 directions,
+median of 3), ``synthesize_pi`` on bench_hinf's box (3 x 3 grid, 2000 frequencies, median of
+3), and the paper's ``reproduce`` with 2 workers (its tuning stage is the full tuning budget).
+It prints the median over rounds of each time and the ratio new / base.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+CHILD = r"""
+import json, os, statistics, tempfile, time
+import numpy as np
+from overact_pin import ReproduceConfig, Robot, reproduce
+from overact_pin import hinf
+from overact_pin.maneuvers import ManeuverSuite
+from overact_pin.open_loop import evaluate_batch
+from overact_pin.tuning import SearchSpace
+
+def med(fn, k=3):
+    ts = []
+    for _ in range(k):
+        t0 = time.perf_counter(); fn(); ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+robot, suite = Robot.planar_3r(), ManeuverSuite()
+space = SearchSpace.default(robot)
+genes = np.random.default_rng(0).uniform(space.lower, space.upper, (40, space.size))
+params = [space.to_params(g) for g in genes]
+out = {"evaluate_batch, 1 generation (40 x 36)": med(lambda: evaluate_batch(robot, params,
+                                                                            suite))}
+out["synthesize_pi, 3x3 grid, 2000 freq"] = med(lambda: hinf.synthesize_pi(
+    (8.0, 12.0), (8.0, 12.0), 0.66, grid=(3, 3), n_freq=2000))
+with tempfile.TemporaryDirectory() as tmp:
+    t0 = time.perf_counter()
+    res = reproduce(ReproduceConfig(), os.path.join(tmp, "out"), workers=2)
+    out["reproduce, paper budget, 2 workers (total)"] = time.perf_counter() - t0
+    out["  tuning stage: full budget, 2 workers"] = res.timings["tuning"]
+    out["  design stage (synthesize_pi + exact check)"] = res.timings["design"]
+print(json.dumps(out))
+"""
+
+
+def run(src: str) -> dict[str, float]:
+    env = {**os.environ, "PYTHONPATH": src}
+    proc = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True,
+                          text=True, check=True, cwd="/tmp")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("base")
+    parser.add_argument("new")
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args()
+    times: dict[str, dict[str, list[float]]] = {"base": {}, "new": {}}
+    for r in range(args.rounds):
+        for label, src in (("base", args.base), ("new", args.new)) if r % 2 == 0 else (
+                ("new", args.new), ("base", args.base)):
+            for k, v in run(src).items():
+                times[label].setdefault(k, []).append(v)
+    print(f"{args.rounds} rounds, alternating; load average {os.getloadavg()[0]:.2f} on "
+          f"{os.cpu_count()} cores")
+    print(f"{'hot path [s]':52s}{'base':>9s}{'new':>9s}{'new/base':>10s}")
+    for k in times["base"]:
+        b, n = statistics.median(times["base"][k]), statistics.median(times["new"][k])
+        ratios = [x / y for x, y in zip(times["new"][k], times["base"][k], strict=True)]
+        print(f"{k:52s}{b:9.3f}{n:9.3f}{statistics.median(ratios):10.3f}")
+
+
+if __name__ == "__main__":
+    main()

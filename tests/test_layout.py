@@ -1,0 +1,61 @@
+"""The layout of the outer packages: files under ~500 lines, imports that only point down."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "overact_pin"
+
+#: Layers from the bottom up; a module may import only from its own layer or below.
+LAYERS = {
+    "paper": 0, "exceptions": 0, "_version": 0, "_io": 1, "config": 1,
+    "tuning": 3, "hinf": 3, "plots": 3,
+    "pipeline": 4, "viewer": 5, "cli": 6,
+}
+CORE = ("robot", "robot_spec", "_validation", "allocators", "open_loop", "kinematic",
+        "closed_loop", "references", "maneuvers", "identification")
+OUTER = [p for p in SRC.rglob("*.py") if p.relative_to(SRC).parts[0].removesuffix(".py")
+         in LAYERS]
+
+
+def _room(parts: tuple[str, ...]) -> str:
+    return parts[0].removesuffix(".py")
+
+
+def _imports(path: Path) -> list[tuple[str, bool]]:
+    """``(room, is_lazy)`` of every overact_pin module ``path`` imports."""
+    rel = path.relative_to(SRC).with_suffix("").parts
+    package = rel[:-1] if path.name != "__init__.py" else rel[:-1]
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    top = {id(n) for n in tree.body}
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level > 0:
+            base = package[: len(package) - (node.level - 1)] if node.level > 1 else package
+            target = (*base, *(node.module.split(".") if node.module else ()))
+            if not target:  # "from . import x" at the top level
+                target = tuple(a.name for a in node.names[:1])
+            found.append((target[0], id(node) not in top))
+    return found
+
+
+@pytest.mark.parametrize("path", OUTER, ids=lambda p: str(p.relative_to(SRC)))
+def test_short_file_or_a_reason_at_its_top(path):
+    lines = path.read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= 500 or "lines" in "\n".join(lines[:15]), len(lines)
+
+
+@pytest.mark.parametrize("path", OUTER, ids=lambda p: str(p.relative_to(SRC)))
+def test_no_import_upward(path):
+    room = _room(path.relative_to(SRC).parts)
+    for target, lazy in _imports(path):
+        if target in CORE or target == room:
+            continue
+        if room == "config" and target == "pipeline" and lazy:
+            continue  # the deprecated aliases of config.py, resolved on use
+        if target in ("plots",) and lazy:
+            continue  # results' .plot() delegates to plots (imported on use)
+        assert LAYERS[target] <= LAYERS[room], f"{room} imports {target}"
