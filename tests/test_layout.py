@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -59,3 +60,26 @@ def test_no_import_upward(path):
         if target in ("plots",) and lazy:
             continue  # results' .plot() delegates to plots (imported on use)
         assert LAYERS[target] <= LAYERS[room], f"{room} imports {target}"
+
+
+#: Another library's private name: ``np._x``, ``from scipy.x import _y``, ``getattr(m, "_x")``.
+PRIVATE = [
+    re.compile(r"(^|[^A-Za-z0-9_.])(np|numpy|scipy|pymoo|pin|pinocchio|meshcat|control|zmq|"
+               r"tornado)(\.[A-Za-z0-9_]+)*\._[a-z]"),
+    re.compile(r"from (numpy|scipy|pymoo|pinocchio|meshcat|control|zmq|tornado)[A-Za-z0-9_.]* "
+               r"import (.*[ ,(])?_[a-z]"),
+    re.compile(r"getattr\([^,]+, *[\"']_[a-z]"),
+]
+
+
+def test_private_name_patterns_catch_what_they_should():
+    bad = ["x = np.linalg._umath_linalg", "from scipy.integrate._ivp import rk",
+           'getattr(np.linalg, "_umath_linalg")', "zs._private"]
+    assert all(any(p.search(b) for p in PRIVATE) for b in bad[:3])
+    assert not any(p.search("np.linalg.cholesky(a)") for p in PRIVATE)
+
+
+@pytest.mark.parametrize("path", OUTER, ids=lambda p: str(p.relative_to(SRC)))
+def test_no_private_name_of_another_library(path):
+    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        assert not any(p.search(line) for p in PRIVATE), f"{path.name}:{n}: {line.strip()}"
