@@ -111,7 +111,7 @@ class Viewer:
         Parameters
         ----------
         robot
-            The robot: its ``visual_model`` is drawn (``collision_model`` is loaded hidden).
+            The robot: its ``visual_model`` is drawn (the collision model is not loaded).
         result
             A result with joint trajectories (see :meth:`Playback.from_result`).
         direction
