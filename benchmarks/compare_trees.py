@@ -76,7 +76,8 @@ def main() -> None:
     for k in times["base"]:
         b, n = statistics.median(times["base"][k]), statistics.median(times["new"][k])
         ratios = [x / y for x, y in zip(times["new"][k], times["base"][k], strict=True)]
-        print(f"{k:52s}{b:9.3f}{n:9.3f}{statistics.median(ratios):10.3f}")
+        print(f"{k:52s}{b:9.3f}{n:9.3f}{statistics.median(ratios):10.3f}  per round: "
+              + ", ".join(f"{x:.3f}" for x in ratios))
 
 
 if __name__ == "__main__":
