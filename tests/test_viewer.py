@@ -462,7 +462,7 @@ def test_connect_to_nothing_is_a_clear_error():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    from overact_pin.viewer import _connect
+    from overact_pin.viewer.server import connect as _connect
 
     with pytest.raises(OutputError, match="no meshcat server answers"):
         _connect(f"tcp://127.0.0.1:{port}", timeout=0.5)
@@ -726,7 +726,8 @@ def test_cli_view_refuses_the_planar_arm_for_another_robot(robot, tmp_path, caps
 
 
 def test_cli_view_takes_the_robot_from_the_runs_tuning_toml(robot, tmp_path, capsys):
-    from overact_pin.config import TuningConfig, dump_toml
+    from overact_pin.config import dump_toml
+    from overact_pin.pipeline.schema import TuningConfig
     from overact_pin.robot_spec import RobotSpec
 
     open_loop_result(robot, 3).save(tmp_path / "open_loop")

@@ -23,7 +23,7 @@ def robot_options(args: argparse.Namespace) -> RobotOptions:
     return (args.urdf, args.example_robot, args.ee_frame, args.output)
 
 
-def run_robot(folder: Path, saved: str | None, options: RobotOptions, what: str) -> Any:
+def run_robot(folder: Path, saved: str | None, *, options: RobotOptions, what: str) -> Any:
     """Build the robot a saved result was computed on, checked against its recorded name.
 
     From the command-line ``options`` if any is given, else the ``[robot]`` table of the
@@ -36,8 +36,8 @@ def run_robot(folder: Path, saved: str | None, options: RobotOptions, what: str)
     InvalidInput
         The robot cannot be found, or is not the one the result was computed on.
     """
-    from ..config import load_tuning_config
     from ..exceptions import InvalidInput
+    from ..pipeline.schema import load_tuning_config
     from ..robot_spec import RobotSpec
 
     if any(o is not None for o in options):

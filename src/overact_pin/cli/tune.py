@@ -1,6 +1,6 @@
 """``overact-pin tune``: tune the EKF allocator with NSGA-II on the manoeuvre suite (paper §3).
 
-Reads an optional ``tuning.toml`` (:class:`~overact_pin.config.TuningConfig`: tables
+Reads an optional ``tuning.toml`` (:class:`~overact_pin.pipeline.schema.TuningConfig`: tables
 ``[robot]``, ``[suite]``, ``[search]``, ``[ga]``; a typo in a key is an error naming the valid
 keys); command-line options override it. Writes into ``--out``:
 
@@ -11,7 +11,7 @@ keys); command-line options override it. Writes into ``--out``:
   point (paper Fig 6), which ``overact-pin identify OUT`` reads;
 - ``tuning.toml``: the effective configuration (with the overrides), so the folder describes
   its run;
-- ``checkpoint.pkl``: the state after the last generation (``--resume`` continues from it).
+- ``checkpoint.ckpt``: the state after the last generation (``--resume`` continues from it).
 
 Example
 -------
@@ -32,7 +32,7 @@ PARETO_FIG = "pareto.png"
 DIRECTIONS_FIG = "chosen_directions.png"
 OPEN_LOOP = "open_loop"
 CONFIG_COPY = "tuning.toml"
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = "checkpoint.ckpt"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -51,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="evaluate on a dask.distributed scheduler at ADDRESS instead")
     p.add_argument("--resume", action="store_true",
-                   help="continue an interrupted run from OUT/checkpoint.pkl")
+                   help="continue an interrupted run from OUT/checkpoint.ckpt")
     p.add_argument("--generations", type=int, default=None, help="NSGA-II generations")
     p.add_argument("--population", type=int, default=None, help="individuals per generation")
     p.add_argument("--seed", type=int, default=None, help="seed of the genetic algorithm")
@@ -61,8 +61,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def effective_config(args: argparse.Namespace) -> Any:
-    """Return the :class:`~overact_pin.config.TuningConfig` of the file with the CLI overrides."""
-    from ..config import load_tuning_config
+    """Return the :class:`~overact_pin.pipeline.TuningConfig` of the file with CLI overrides."""
+    from ..pipeline.schema import load_tuning_config
     from ..robot_spec import RobotSpec
 
     cfg = load_tuning_config(args.config)
@@ -79,7 +79,6 @@ def effective_config(args: argparse.Namespace) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Tune, print the summary, write the result, the figures and the effective config."""
     from .._io import atomic_write_text, ensure_dir
-    from ..allocators import EKFParams
     from ..config import dump_toml
     from ..open_loop import evaluate_open_loop
     from ..plots import save_figure
@@ -112,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     bar.close()
     json_path = result.save(out / RESULT)
     save_figure(result.plot(), out / PARETO_FIG)
-    untuned = evaluate_open_loop(robot, EKFParams(), suite)
+    untuned = evaluate_open_loop(robot, space.base, suite)
     lines = [f"evaluated {len(result.individuals)} individuals, "
              f"{int(result.individuals.feasible.sum())} feasible, Pareto front of "
              f"{len(result.front_index)}",
@@ -141,14 +140,15 @@ class _ProgressBar:
 
     def __init__(self, total: int, *, enabled: bool) -> None:
         self._bar: Any = None
-        if enabled:
-            from tqdm import tqdm
-
-            self._bar = tqdm(total=total, unit="gen", desc="NSGA-II", dynamic_ncols=True)
+        self._total, self._enabled = total, enabled
 
     def __call__(self, generation: int, generations: int, info: dict[str, Any]) -> None:
-        if self._bar is None:
+        if not self._enabled:
             return
+        if self._bar is None:  # opened at the first generation: a refused run draws no bar
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self._total, unit="gen", desc="NSGA-II", dynamic_ncols=True)
         self._bar.n = generation
         self._bar.set_postfix(best_dev=f"{info['best_deviation_deg']:.3g}°",
                               feasible=f"{info['feasible']}/{info['evaluated']}",
