@@ -1,0 +1,46 @@
+"""Compiled kernels (numba) beside the numpy reference implementations.
+
+Every kernel is a plain-loop transcription of a numpy implementation of the package and is
+tested against it step by step (``tests/kernels/``). The modules import numba when they are
+first imported; this package's ``__init__`` and :mod:`.backend` do not, so ``import
+overact_pin`` stays free of numba (and of its ~0.5 s import). Kernels are compiled with
+``cache=True``: the first use after an install compiles them (seconds), later processes load
+them from numba's cache.
+
+Modules
+-------
+backend
+    ``"numba" | "numpy"`` selection, decided once per process; thread bound ``workers``.
+ekf
+    The EKF allocator step (any n, m): one filter, a batch (``prange``), and the planar arm's
+    kinematics plus the step in one call.
+classical
+    Pseudo-inverse, damped least squares (constant / Nakamura), gradient projection: single
+    and batch forms.
+planar
+    Closed-form y, J, H of planar arms (revolute z joints, output ``"xy"``) over a batch.
+maneuver
+    The open-loop manoeuvre batch of one tuning generation (EKF, planar arm) as one kernel.
+planar_dynamics
+    Planar RNEA, forward dynamics and the closed loop's right-hand side.
+
+What stays with Pinocchio, and why
+----------------------------------
+A kernel computes a model quantity only where it can do so exactly (a closed form checked
+against Pinocchio to round-off when the tables are built, :func:`.planar.planar_geometry`,
+:func:`.planar_dynamics.planar_inertia`):
+
+- **planar arms**: y, J, H (``planar``) and M, C, g (``planar_dynamics``) are closed forms of
+  the serial chain in the plane; they are computed in the kernels.
+- **every other robot** (the Panda, URDF chains in 3-D, prismatic or continuous joints, the
+  CMG cluster): y, J, H, M(q), C(q, v), g(q) stay with Pinocchio (``Robot.kinematics``,
+  ``Robot.kinematics_batch``, RNEA/ABA). Re-deriving 3-D spatial algebra, joint models and
+  frame conventions would duplicate Pinocchio's model handling (a second source of truth that
+  must be kept in step with every URDF feature), for a gain limited to the Python call
+  overhead of one Pinocchio call per step (≈ 2–5 µs), not its arithmetic. For them the kernels
+  take J and H as inputs (``ekf.ekf_step``/``ekf_batch``, ``classical.*``) and the manoeuvre
+  batch keeps the numpy driver with the compiled allocator step.
+
+The allocators' own arithmetic (the EKF, SVD-based pseudo-inverse and gradient projection,
+damped least squares) is robot-independent and compiled for every robot.
+"""

@@ -1,0 +1,86 @@
+"""Choice of the compute backend: ``"numba"`` (compiled kernels) or ``"numpy"`` (the reference).
+
+The default is ``"numba"`` when numba imports, ``"numpy"`` otherwise; it is decided once per
+process (:func:`default_backend` caches its answer) so that every stage of a run uses the same
+backend and a result can report it. Importing this module does not import numba: the probe runs
+on the first call of :func:`default_backend` or :func:`resolve_backend`.
+
+Example
+-------
+>>> from overact_pin.kernels.backend import BACKENDS, resolve_backend
+>>> resolve_backend("numpy")
+'numpy'
+>>> resolve_backend(None) in BACKENDS
+True
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+from typing import Any, Literal
+
+from ..exceptions import InvalidInput, UnknownName
+
+Backend = Literal["numba", "numpy"]
+#: The valid backend names.
+BACKENDS: tuple[Backend, ...] = ("numba", "numpy")
+
+
+@functools.cache
+def numba_module() -> Any:
+    """Return the imported ``numba`` module, or ``None`` if it cannot be imported (cached)."""
+    try:
+        return importlib.import_module("numba")
+    except ImportError:
+        return None
+
+
+def default_backend() -> Backend:
+    """Return ``"numba"`` if numba imports in this process, else ``"numpy"`` (decided once)."""
+    return "numba" if numba_module() is not None else "numpy"
+
+
+def resolve_backend(backend: str | None) -> Backend:
+    """Check a backend name; ``None`` gives :func:`default_backend`.
+
+    Raises
+    ------
+    UnknownName
+        ``backend`` is not one of :data:`BACKENDS`.
+    InvalidInput
+        ``"numba"`` was asked for but numba cannot be imported.
+    """
+    if backend is None:
+        return default_backend()
+    if backend not in BACKENDS:
+        raise UnknownName(f"backend {backend!r} is unknown; valid backends: "
+                          f"{', '.join(BACKENDS)}", name=backend, valid=list(BACKENDS))
+    if backend == "numba" and numba_module() is None:
+        raise InvalidInput("backend 'numba' was asked for but numba cannot be imported "
+                           "(pip install numba), or use backend='numpy'",
+                           name="backend", value=backend)
+    return backend  # type: ignore[return-value]
+
+
+def set_workers(workers: int) -> int:
+    """Bound the threads of the parallel kernels to ``workers``; return the number in use.
+
+    Uses ``numba.set_num_threads`` (capped at numba's thread pool size,
+    ``numba.config.NUMBA_NUM_THREADS``). The setting holds for the calling thread.
+
+    Raises
+    ------
+    InvalidInput
+        ``workers`` is not an integer ≥ 1, or numba is not importable.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidInput(f"workers = {workers!r}, expected an integer >= 1",
+                           name="workers", value=workers)
+    nb = numba_module()
+    if nb is None:
+        raise InvalidInput("set_workers needs numba (pip install numba)", name="workers",
+                           value=workers)
+    use = min(workers, int(nb.config.NUMBA_NUM_THREADS))
+    nb.set_num_threads(use)
+    return use
