@@ -100,7 +100,7 @@ def lu_solve_inplace(A: Any, b: Any) -> bool:  # pragma: no cover - jit
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def det_small(M: Any, work: Any) -> float:  # pragma: no cover - jit
-    """Determinant of M (k, k): the closed forms of ``allocators.base.det_small`` for k ≤ 3.
+    """Return det M for M (k, k): the closed forms of ``allocators.base.det_small`` for k ≤ 3.
 
     Same operations in the same order (hence the same numbers) for k ≤ 3; for k > 3 an LU with
     partial pivoting in ``work`` (k, k) (round-off level agreement with ``numpy.linalg.det``).

@@ -60,7 +60,7 @@ def resolve_backend(backend: str | None) -> Backend:
         raise InvalidInput("backend 'numba' was asked for but numba cannot be imported "
                            "(pip install numba), or use backend='numpy'",
                            name="backend", value=backend)
-    return backend  # type: ignore[return-value]
+    return backend
 
 
 def set_workers(workers: int) -> int:

@@ -49,7 +49,7 @@ A1, A2, A3 = 2.0 / 3.0, 4.0 / 9.0, 0.5  # diagonal blocks of A (spec §2, eq 7)
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _c_left(J: Any, Hd: Any, v1: Any, A: Any, out: Any) -> None:  # pragma: no cover - jit
-    """out = C A for A (N, K), C of the current step (structure only, see the module)."""
+    """Out = C A for A (N, K), C of the current step (structure only, see the module)."""
     m, n = J.shape
     K = A.shape[1]
     for r in range(m):
@@ -68,7 +68,7 @@ def _c_left(J: Any, Hd: Any, v1: Any, A: Any, out: Any) -> None:  # pragma: no c
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _ct_left(J: Any, Hd: Any, v1: Any, A: Any, out: Any) -> None:  # pragma: no cover - jit
-    """out = Cᵀ A for A (N, K)."""
+    """Out = Cᵀ A for A (N, K)."""
     m, n = J.shape
     K = A.shape[1]
     for c in range(K):

@@ -52,7 +52,7 @@ _CERTIFY_MIN_TRACE = 1e-200  # as allocators.ekf (trace(P) far from underflow)
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _monitor_ok(v: Any, P: Any, scale: float, work: Any) -> bool:  # pragma: no cover - jit
-    """The verdict of ``open_loop``'s monitor on one posterior (state v, covariance P)."""
+    """Return the verdict of ``open_loop``'s monitor on one posterior (state v, covariance P)."""
     N = v.shape[0]
     for i in range(N):
         if not math.isfinite(v[i]):
@@ -80,8 +80,8 @@ def _monitor_ok(v: Any, P: Any, scale: float, work: Any) -> bool:  # pragma: no 
 
 
 @nb.njit(cache=True, error_model="numpy", parallel=True)
-def maneuver_kernel(q0: Any, dirs: Any, speed: float, geom: Any, QD: Any, RD: Any, P0: Any, KAPPA: Any,
-                    scale: Any, base: Any, ts: float, K: int, radius: float,
+def maneuver_kernel(q0: Any, dirs: Any, speed: float, geom: Any, QD: Any, RD: Any, P0: Any,
+                    KAPPA: Any, scale: Any, base: Any, ts: float, K: int, radius: float,
                     penalty: float) -> Any:  # pragma: no cover - jit
     """R manoeuvres of the EKF on a planar arm, rows in parallel.
 

@@ -161,7 +161,7 @@ def closed_loop_rhs(x: Any, qdot_d: Any, kw: float, geom: Any, inertia_true: Any
 
 
 def planar_gravity(robot: Robot) -> FloatArray:
-    """The in-plane part (2,) [m/s²] of the robot model's gravity (0 for the horizontal arm)."""
+    """Return the in-plane part (2,) [m/s²] of the model's gravity (0: horizontal arm)."""
     return np.ascontiguousarray(np.asarray(robot.model.gravity.linear, dtype=float)[:2])
 
 
@@ -183,9 +183,10 @@ def planar_inertia(robot: Robot, *, check_points: int = 6) -> FloatArray:
     model = robot.model
     rows = []
     for i in range(1, model.njoints):
-        I = model.inertias[i]
-        c = np.asarray(I.lever)
-        rows.append([float(I.mass), float(c[0]), float(c[1]), float(np.asarray(I.inertia)[2, 2])])
+        link = model.inertias[i]
+        c = np.asarray(link.lever)
+        rows.append([float(link.mass), float(c[0]), float(c[1]),
+                     float(np.asarray(link.inertia)[2, 2])])
     table = np.array(rows)
     grav = planar_gravity(robot)
     rng = np.random.default_rng(0)

@@ -1,0 +1,101 @@
+"""Compiled classical allocators against numpy (single and batch), 200 steps, through singularities.
+
+Each step both implementations get the same configuration (the numpy allocator's trajectory).
+Bound: 1e-12 relative to max(1, |q̇|∞). Near a singularity q̇ = J⁺ẏ amplifies the round-off
+of the SVD by cond(J); where the two numpy forms (single step and batch) themselves differ by
+more, the bound is 4 × their spread, measured in the same test.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from overact_pin import Robot
+from overact_pin.allocators import make_allocator
+from overact_pin.kernels import classical as kc
+
+TS = 0.01
+STEPS = 200
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a - b).max() / max(1.0, float(np.abs(b).max())))
+
+
+def _single(name: str, p: Any) -> Callable[..., np.ndarray]:
+    if name == "pinv":
+        return lambda J, H, u: kc.pinv_step(J, u, p.rcond)
+    if name == "dls":
+        return lambda J, H, u: kc.dls_step(J, u, p.damping, p.variant == "nakamura", p.w0)
+    return lambda J, H, u: kc.gp_step(J, np.ascontiguousarray(H), u, p.gain, p.rcond)
+
+
+def _batch(name: str, p: Any, B: int) -> Callable[..., np.ndarray]:
+    ones = np.ones(B)
+    if name == "pinv":
+        return lambda J, H, U: kc.pinv_batch(J, U, p.rcond * ones)
+    if name == "dls":
+        nak = np.full(B, p.variant == "nakamura")
+        return lambda J, H, U: kc.dls_batch(J, U, p.damping * ones, nak, p.w0 * ones)
+    return lambda J, H, U: kc.gp_batch(J, H, U, p.gain * ones, p.rcond * ones)
+
+
+ALLOCATORS = [("pinv", {}), ("dls", {}), ("dls", {"variant": "nakamura"}),
+              ("gradient_projection", {})]
+STARTS = {
+    "planar": [(np.zeros(3), np.array([-1.0, 0.3])),  # stretched: exactly singular
+               (np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3]), np.array([0.0, 1.0]))],
+    "panda": [(np.zeros(7), np.array([0.0, 0.3, 1.0])),
+              (np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]), np.array([0.1, 0.0, 0.05]))],
+}
+
+
+@pytest.mark.parametrize("rname", ["planar", "panda"])
+@pytest.mark.parametrize(("name", "kw"), ALLOCATORS, ids=["pinv", "dls", "dls-nakamura", "gp"])
+def test_single_and_batch_200_steps(name: str, kw: dict[str, Any], rname: str,
+                                    request: pytest.FixtureRequest) -> None:
+    robot: Robot = request.getfixturevalue(rname)
+    for q, u in STARTS[rname]:
+        alloc = make_allocator(name, robot, ts=TS, **kw)
+        alloc.reset(q)
+        ref_batch = alloc.batched(1)
+        ref_batch.reset(q[None])
+        single, batch = _single(name, alloc.params), _batch(name, alloc.params, 1)
+        worst = np.zeros(2)
+        spread = 0.0
+        for _ in range(STEPS):
+            _, J, H = robot.kinematics(q)
+            kin = robot.kinematics_batch(q[None])
+            qdot = alloc.step(q, u)
+            qdot_b = ref_batch.step(q[None], u[None], kin)[0]
+            worst = np.maximum(worst, [_rel(single(J, H, u), qdot),
+                                       _rel(batch(kin[1], kin[2], u[None])[0], qdot_b)])
+            spread = max(spread, _rel(qdot_b, qdot))
+            q = q + TS * qdot
+        assert (worst <= max(1e-12, 4.0 * spread)).all(), (worst, spread)
+
+
+@pytest.mark.parametrize(("name", "kw"), ALLOCATORS, ids=["pinv", "dls", "dls-nakamura", "gp"])
+def test_batch_rows_are_independent(name: str, kw: dict[str, Any], planar: Robot) -> None:
+    rng = np.random.default_rng(2)
+    Q = np.vstack([np.zeros(3), rng.uniform(-3, 3, (30, 3))])
+    U = rng.normal(size=(31, 2))
+    alloc = make_allocator(name, planar, ts=TS, **kw)
+    kin = planar.kinematics_batch(Q)
+    out = _batch(name, alloc.params, 31)(kin[1], kin[2], U)
+    ref = alloc.batched(31)
+    ref.reset(Q)
+    expected = ref.step(Q, U, kin)
+    assert max(_rel(out[b], expected[b]) for b in range(31)) <= 1e-12
+    single = _single(name, alloc.params)
+    for b in (0, 7):
+        np.testing.assert_array_equal(out[b], single(kin[1][b], kin[2][b], U[b]))
+
+
+def test_pinv_stuck_at_the_stretched_singularity(planar: Robot) -> None:
+    J = planar.jacobian(np.zeros(3))
+    np.testing.assert_array_equal(kc.pinv_step(J, np.array([-1.0, 0.0]), 1e-12), np.zeros(3))
