@@ -54,7 +54,7 @@ STARTS = {
 }
 
 
-@pytest.mark.parametrize("rname", ["planar", "panda"])
+@pytest.mark.parametrize("rname", ["planar", pytest.param("panda", marks=pytest.mark.slow)])
 @pytest.mark.parametrize(("name", "kw"), ALLOCATORS, ids=["pinv", "dls", "dls-nakamura", "gp"])
 def test_single_and_batch_200_steps(name: str, kw: dict[str, Any], rname: str,
                                     request: pytest.FixtureRequest) -> None:

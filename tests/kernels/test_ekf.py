@@ -102,7 +102,7 @@ def test_planar_fused_step_equals_step(planar: Robot) -> None:
         v, P = a[0], a[1]
 
 
-@pytest.mark.parametrize("rname", ["planar", "panda"])
+@pytest.mark.parametrize("rname", ["planar", pytest.param("panda", marks=pytest.mark.slow)])
 def test_batch_200_steps_against_batch_ekf(rname: str, request: pytest.FixtureRequest) -> None:
     robot: Robot = request.getfixturevalue(rname)
     n, m = robot.n, robot.m

@@ -47,17 +47,17 @@ def cholesky_solve(F: Any, B: Any) -> None:  # pragma: no cover - jit
             f = F[i, p]
             for c in range(r):
                 B[i, c] -= f * B[p, c]
-        d = F[i, i]
+        d = 1.0 / F[i, i]
         for c in range(r):
-            B[i, c] /= d
+            B[i, c] *= d
     for i in range(k - 1, -1, -1):
         for p in range(i + 1, k):
             f = F[p, i]
             for c in range(r):
                 B[i, c] -= f * B[p, c]
-        d = F[i, i]
+        d = 1.0 / F[i, i]
         for c in range(r):
-            B[i, c] /= d
+            B[i, c] *= d
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")

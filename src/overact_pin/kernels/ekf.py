@@ -52,14 +52,21 @@ def _c_left(J: Any, Hd: Any, v1: Any, A: Any, out: Any) -> None:  # pragma: no c
     """Out = C A for A (N, K), C of the current step (structure only, see the module)."""
     m, n = J.shape
     K = A.shape[1]
+    # loops ordered so that the innermost one updates independent entries (no dependency
+    # chain); every entry still sums its terms in the order of the formula
     for r in range(m):
         for c in range(K):
-            s = 0.0
-            for k in range(n):
-                s -= J[r, k] * A[k, c]
-            for k in range(n):
-                s -= 0.5 * Hd[r, k] * A[n + k, c]
-            out[r, c] = s + A[2 * n + r, c]
+            out[r, c] = 0.0
+        for k in range(n):
+            f = J[r, k]
+            for c in range(K):
+                out[r, c] -= f * A[k, c]
+        for k in range(n):
+            h = 0.5 * Hd[r, k]
+            for c in range(K):
+                out[r, c] -= h * A[n + k, c]
+        for c in range(K):
+            out[r, c] = out[r, c] + A[2 * n + r, c]
     for k in range(n):
         for c in range(K):
             out[m + k, c] = -2.0 * v1[k] * A[k, c] + A[n + k, c]
@@ -89,7 +96,7 @@ def ekf_core(v: Any, P: Any, J: Any, H: Any, w: Any, qd: Any, rd: Any, kappa: An
              v_out: Any, P_out: Any, W: Any, X: Any, wv: Any) -> Any:  # pragma: no cover - jit
     """One EKF step into ``v_out`` (N,), ``P_out`` (N, N); returns ``(κ, ok)``.
 
-    ``W`` (8, N, N), ``X`` (N, 2N) and ``wv`` (2, N) are work arrays (any content; see
+    ``W`` (8, N, N), ``X`` (2N, N) and ``wv`` (4, N) are work arrays (any content; see
     :func:`work_arrays`): the step allocates nothing. ``v_out``/``P_out`` may not alias
     ``v``/``P``.
     """
@@ -100,6 +107,7 @@ def ekf_core(v: Any, P: Any, J: Any, H: Any, w: Any, qd: Any, rd: Any, kappa: An
     JJ = Ut[:m, :m]  # free until Uᵀ is formed
     e = wv[0]
     v1 = wv[1, :n]  # the prior's v1 (vm becomes the posterior below)
+    sqrt_rd = wv[2]
     vm = v_out  # the prior is built in v_out, the posterior added to it
     for i in range(N):
         ai = A1 if i < n else (A2 if i < 2 * n else A3)
@@ -167,38 +175,51 @@ def ekf_core(v: Any, P: Any, J: Any, H: Any, w: Any, qd: Any, rd: Any, kappa: An
                 P_out[i, j] = math.nan
         return kap, False
     # v = v⁻ + K e (Kᵀ rows: v_j += Σ_r e_r Kᵀ[r, j])
+    acc = wv[3]
     for j in range(N):
-        s = 0.0
-        for r in range(N):
-            s += e[r] * Kt[r, j]
-        vm[j] += s
+        acc[j] = 0.0
+    for r in range(N):
+        er = e[r]
+        for j in range(N):
+            acc[j] += er * Kt[r, j]
+    for j in range(N):
+        vm[j] += acc[j]
     # L = I − K C = I − (Cᵀ Kᵀ)ᵀ
     _ct_left(J, Hd, v1, Kt, U)  # U = Cᵀ Kᵀ
     for i in range(N):
         for j in range(N):
             L[i, j] = (1.0 if i == j else 0.0) - U[j, i]
     # X = [L F, K √Rd]
+    for j in range(N):
+        sqrt_rd[j] = math.sqrt(rd[j])
+    Xt = X  # stored transposed: Xt (2N, N) = Xᵀ
     for i in range(N):
         for j in range(N):
-            s = 0.0
-            for p in range(j, N):
-                s += L[i, p] * F[p, j]
-            X[i, j] = s
-            X[i, N + j] = Kt[j, i] * math.sqrt(rd[j])
+            acc[j] = 0.0
+        for p in range(N):  # (L F)[i, j] = Σ_{p ≥ j} L[i, p] F[p, j], p ascending
+            li = L[i, p]
+            for j in range(p + 1):
+                acc[j] += li * F[p, j]
+        for j in range(N):
+            Xt[j, i] = acc[j]
+            Xt[N + j, i] = Kt[j, i] * sqrt_rd[j]
+    # P = X Xᵀ, lower triangle (p ascending), mirrored
     for i in range(N):
         for j in range(i + 1):
-            s = 0.0
-            for p in range(2 * N):
-                s += X[i, p] * X[j, p]
-            P_out[i, j] = s
-            P_out[j, i] = s
+            P_out[i, j] = 0.0
+        for p in range(2 * N):
+            xi = Xt[p, i]
+            for j in range(i + 1):
+                P_out[i, j] += xi * Xt[p, j]
+        for j in range(i):
+            P_out[j, i] = P_out[i, j]
     return kap, True
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def work_arrays(N: int) -> Any:  # pragma: no cover - jit
-    """Work arrays ``(W (8, N, N), X (N, 2N), wv (2, N))`` of :func:`ekf_core`."""
-    return np.empty((8, N, N)), np.empty((N, 2 * N)), np.empty((2, N))
+    """Work arrays ``(W (8, N, N), X (2N, N), wv (4, N))`` of :func:`ekf_core`."""
+    return np.empty((8, N, N)), np.empty((2 * N, N)), np.empty((4, N))
 
 
 @nb.njit(cache=True, error_model="numpy")

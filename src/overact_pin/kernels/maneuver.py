@@ -79,6 +79,79 @@ def _monitor_ok(v: Any, P: Any, scale: float, work: Any) -> bool:  # pragma: no 
     return lo > hi / P_COND_LIMIT and hi > 0.0 and not hi > bound
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _maneuver_row(r: int, q0: Any, dirs: Any, speed: float, geom: Any, QD: Any, RD: Any,
+                  P0: Any, KAPPA: Any, scale: Any, base: Any, ts: float, K: int, radius: float,
+                  n_steps: Any, reached: Any, min_cos: Any, time: Any, finite: Any,
+                  stable: Any) -> None:  # pragma: no cover - jit
+    """Run manoeuvre ``r`` of :func:`maneuver_kernel`, writing row ``r`` of its outputs."""
+    m = dirs.shape[1]
+    n = q0.shape[0]
+    N = 2 * n + m
+    q = q0.copy()
+    qn = np.empty(n)
+    y = np.empty(m)
+    yn = np.empty(m)
+    J = np.empty((m, n))
+    H = np.empty((m, n, n))
+    v = np.zeros(N)
+    P = np.zeros((N, N))
+    for i in range(N):
+        P[i, i] = P0[r, i]
+    v2 = np.empty(N)
+    P2 = np.empty((N, N))
+    W, X, wv = work_arrays(N)
+    work = np.empty((2, N, N))
+    w = np.empty(m)
+    for i in range(m):
+        w[i] = (speed * dirs[r, i]) * ts
+    planar_row(q, geom, y, J, H)
+    d0 = 0.0
+    for i in range(m):
+        d0 += (y[i] - base[i]) * (y[i] - base[i])
+    if math.sqrt(d0) >= radius:
+        reached[r] = True
+        time[r] = 0.0
+        return
+    for k in range(K):
+        ekf_core(v, P, J, H, w, QD[r], RD[r], KAPPA[r], v2, P2, W, X, wv)
+        fin = True
+        for i in range(n):
+            qn[i] = q[i] + ts * (v2[i] / ts)
+            if not math.isfinite(qn[i]):
+                fin = False
+        mon = _monitor_ok(v2, P2, scale[r], work)
+        if not (fin and mon):
+            finite[r] = fin
+            stable[r] = mon
+            break
+        v, v2 = v2, v
+        P, P2 = P2, P
+        planar_row(qn, geom, yn, J, H)
+        nrm = 0.0
+        dot = 0.0
+        for i in range(m):
+            d = yn[i] - y[i]
+            nrm += d * d
+        nrm = math.sqrt(nrm)
+        if nrm > MOTION_THRESHOLD:
+            for i in range(m):
+                dot += (yn[i] - y[i]) * dirs[r, i]
+            c = dot / nrm
+            if c < min_cos[r]:
+                min_cos[r] = c
+        n_steps[r] = k + 1
+        q, qn = qn, q
+        y, yn = yn, y
+        d0 = 0.0
+        for i in range(m):
+            d0 += (y[i] - base[i]) * (y[i] - base[i])
+        if math.sqrt(d0) >= radius:
+            reached[r] = True
+            time[r] = (k + 1) * ts
+            break
+
+
 @nb.njit(cache=True, error_model="numpy", parallel=True)
 def maneuver_kernel(q0: Any, dirs: Any, speed: float, geom: Any, QD: Any, RD: Any, P0: Any,
                     KAPPA: Any, scale: Any, base: Any, ts: float, K: int, radius: float,
@@ -86,90 +159,27 @@ def maneuver_kernel(q0: Any, dirs: Any, speed: float, geom: Any, QD: Any, RD: An
     """R manoeuvres of the EKF on a planar arm, rows in parallel.
 
     Parameters (float64, C-contiguous): ``q0`` (n,) [rad], ``dirs`` (R, m) unit directions,
-    ``speed`` V [m/s],
-    ``geom`` (n + 1, 3), ``QD``, ``RD``, ``P0`` (R, N) covariance diagonals, ``KAPPA`` (R, 3)
-    ``(g, e, on)``, ``scale`` (R,) (covariance scale of the growth bound), ``base`` (m,) [m],
-    ``ts`` [s], ``K`` steps at most, ``radius`` [m], ``penalty`` [s].
+    ``speed`` V [m/s], ``geom`` (n + 1, 3), ``QD``, ``RD``, ``P0`` (R, N) covariance diagonals,
+    ``KAPPA`` (R, 3) ``(g, e, on)``, ``scale`` (R,) (covariance scale of the growth bound),
+    ``base`` (m,) [m], ``ts`` [s], ``K`` steps at most, ``radius`` [m], ``penalty`` [s].
 
     Returns
     -------
     n_steps (R,) int64, reached (R,) bool, min_cos (R,), time (R,) [s], finite (R,) bool,
     stable (R,) bool
     """
-    R, m = dirs.shape
-    n = q0.shape[0]
-    N = 2 * n + m
+    R = dirs.shape[0]
     n_steps = np.zeros(R, dtype=np.int64)
     reached = np.zeros(R, dtype=np.bool_)
     min_cos = np.ones(R)
     time = np.full(R, penalty)
     finite = np.ones(R, dtype=np.bool_)
     stable = np.ones(R, dtype=np.bool_)
+    # the loop body is one call: the parallel lowering stays small (compile time)
     for r in nb.prange(R):
-        q = q0.copy()
-        qn = np.empty(n)
-        y = np.empty(m)
-        yn = np.empty(m)
-        J = np.empty((m, n))
-        H = np.empty((m, n, n))
-        v = np.zeros(N)
-        P = np.zeros((N, N))
-        for i in range(N):
-            P[i, i] = P0[r, i]
-        v2 = np.empty(N)
-        P2 = np.empty((N, N))
-        W, X, wv = work_arrays(N)
-        work = np.empty((2, N, N))
-        w = np.empty(m)
-        for i in range(m):
-            w[i] = (speed * dirs[r, i]) * ts
-        planar_row(q, geom, y, J, H)
-        d0 = 0.0
-        for i in range(m):
-            d0 += (y[i] - base[i]) * (y[i] - base[i])
-        if math.sqrt(d0) >= radius:
-            reached[r] = True
-            time[r] = 0.0
-            continue
-        for k in range(K):
-            ekf_core(v, P, J, H, w, QD[r], RD[r], KAPPA[r], v2, P2, W, X, wv)
-            fin = True
-            for i in range(n):
-                qn[i] = q[i] + ts * (v2[i] / ts)
-                if not math.isfinite(qn[i]):
-                    fin = False
-            mon = _monitor_ok(v2, P2, scale[r], work)
-            if not (fin and mon):
-                finite[r] = fin
-                stable[r] = mon
-                break
-            v, v2 = v2, v
-            P, P2 = P2, P
-            planar_row(qn, geom, yn, J, H)
-            nrm = 0.0
-            dot = 0.0
-            for i in range(m):
-                d = yn[i] - y[i]
-                nrm += d * d
-            nrm = math.sqrt(nrm)
-            if nrm > MOTION_THRESHOLD:
-                for i in range(m):
-                    dot += (yn[i] - y[i]) * dirs[r, i]
-                c = dot / nrm
-                if c < min_cos[r]:
-                    min_cos[r] = c
-            n_steps[r] = k + 1
-            q, qn = qn, q
-            y, yn = yn, y
-            d0 = 0.0
-            for i in range(m):
-                d0 += (y[i] - base[i]) * (y[i] - base[i])
-            if math.sqrt(d0) >= radius:
-                reached[r] = True
-                time[r] = (k + 1) * ts
-                break
+        _maneuver_row(r, q0, dirs, speed, geom, QD, RD, P0, KAPPA, scale, base, ts, K, radius,
+                      n_steps, reached, min_cos, time, finite, stable)
     return n_steps, reached, min_cos, time, finite, stable
-
 
 
 def covariance_scale(params: Sequence[EKFParams]) -> FloatArray:

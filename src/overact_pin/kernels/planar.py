@@ -89,6 +89,22 @@ def planar_kinematics(Q: Any, geom: Any) -> Any:  # pragma: no cover - jit
     J = np.empty((B, 2, n))
     H = np.empty((B, 2, n, n))
     for b in nb.prange(B):
+        _planar_row_call(Q[b], geom, Y[b], J[b], H[b])
+    return Y, J, H
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _planar_row_call(q: Any, geom: Any, y: Any, J: Any, H: Any) -> None:  # pragma: no cover
+    planar_row(q, geom, y, J, H)  # one call in the parallel loop: small parallel lowering
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _planar_rows(Q: Any, geom: Any) -> Any:  # pragma: no cover - jit
+    B, n = Q.shape
+    Y = np.empty((B, 2))
+    J = np.empty((B, 2, n))
+    H = np.empty((B, 2, n, n))
+    for b in range(B):
         planar_row(Q[b], geom, Y[b], J[b], H[b])
     return Y, J, H
 
@@ -129,7 +145,7 @@ def planar_geometry(robot: Robot, *, check_points: int = 8) -> FloatArray:
         rows.append([float(math.atan2(R[1, 0], R[0, 0])), float(t[0]), float(t[1])])
     geom = np.array(rows)
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (check_points, robot.n))
-    Y, J, H = planar_kinematics(Q, geom)
+    Y, J, H = _planar_rows(Q, geom)  # serial: no parallel kernel compiled for the check
     for b, q in enumerate(Q):
         y, Jr, Hr = robot.kinematics(q)
         err = max(float(np.abs(Y[b] - y).max()), float(np.abs(J[b] - Jr).max()),
