@@ -14,7 +14,9 @@ Prints, with the machine's load average at the start and the end:
    each on half of a generation as the tuner's ``workers=2``) against the compiled
    ``evaluate_planar_batch`` (1 and 2 threads);
 4. the planar closed loop's right-hand side: Pinocchio's RNEA + ABA through
-   ``Robot.unchecked_dynamics`` (what ``closed_loop`` calls) against ``closed_loop_rhs``.
+   ``Robot.unchecked_dynamics`` (what ``closed_loop`` calls) against ``closed_loop_rhs``; and
+   3 s of the closed loop's integration (300 intervals of 0.01 s): ``closed_loop._dopri5`` on
+   the Pinocchio right-hand side against the compiled ``dopri5_planar_interval``.
 
 Usage::
 
@@ -67,6 +69,10 @@ ekf.ekf_batch(np.zeros((1, 8)), np.diag(qd)[None], J[None], H[None], w[None], qd
               rd[None], kap[None])
 inert = pd.planar_inertia(r); g = pd.planar_gravity(r)
 pd.closed_loop_rhs(np.zeros(6), np.zeros(3), 50.0, geom, inert, inert, g)
+from scipy.integrate import RK45
+from overact_pin.kernels.dopri5 import dopri5_planar_interval
+dopri5_planar_interval(np.zeros(6), 0.0, 0.01, 1e-4, 1e-7, RK45.A, RK45.B, RK45.C, RK45.E,
+                       np.ones(3), 100.0, geom, inert, inert, g)
 one = np.ones(1)
 kc.pinv_step(J, w, 1e-12); kc.dls_step(J, w, 0.01, False, 0.05); kc.gp_step(J, H, w, 1.0, 1e-12)
 kc.pinv_batch(J[None], w[None], one); kc.dls_batch(J[None], w[None], one, one > 0, one)
@@ -266,6 +272,44 @@ def closed_loop_rhs_cost(repeat: int) -> None:
     for k, t in res.items():
         print(f"    {k:<44} {t:8.2f} µs")
     print(f"    ratio {a / b:.1f}×")
+    # 3 s simulated: the integration part of the closed loop
+    from scipy.integrate import RK45
+
+    from overact_pin.closed_loop import DEFAULT_ATOL, DEFAULT_KW, DEFAULT_RTOL, _dopri5
+    from overact_pin.kernels.dopri5 import dopri5_planar_interval
+
+    held = {"qdot_d": qdot_d}
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        q, v = x[:n], x[n:]
+        return np.concatenate((v, forward(q, v, inverse(q, v, DEFAULT_KW * (held["qdot_d"]
+                                                                           - v)))))
+
+    x0 = np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3, 0.0, 0.0, 0.0])
+    cmds = [np.sin(0.05 * k + np.arange(n)) for k in range(300)]
+
+    def run_numpy() -> np.ndarray:
+        x = x0
+        for k in range(300):
+            held["qdot_d"] = cmds[k]
+            x, _ = _dopri5(rhs, x, k * 0.01, (k + 1) * 0.01, DEFAULT_RTOL, DEFAULT_ATOL)
+        return x
+
+    def run_numba() -> np.ndarray:
+        x = x0
+        for k in range(300):
+            x, _, _ = dopri5_planar_interval(x, k * 0.01, (k + 1) * 0.01, DEFAULT_RTOL,
+                                             DEFAULT_ATOL, RK45.A, RK45.B, RK45.C, RK45.E,
+                                             cmds[k], DEFAULT_KW, geom, inert, inert_m, g)
+        return x
+
+    res = alternate({"numpy _dopri5 + Pinocchio, 3 s simulated": run_numpy,
+                     "numba dopri5_planar_interval, 3 s simulated": run_numba}, 1, repeat)
+    a, b = res.values()
+    for k, t in res.items():
+        print(f"    {k:<44} {t / 1e3:8.2f} ms = {3.0 / (t * 1e-6):7.0f}× real time")
+    print(f"    ratio {a / b:.1f}×; free-running 3 s, max |x_numba − x_numpy| = "
+          f"{float(np.abs(run_numba() - run_numpy()).max()):.2g}")
 
 
 def main() -> None:
@@ -282,7 +326,7 @@ def main() -> None:
     ekf_steps(args.repeat)
     print("3. GA budget:")
     ga_budget(args.generations)
-    print("4. planar closed-loop right-hand side (medians):")
+    print("4. planar closed loop: right-hand side and 3 s of integration (medians):")
     closed_loop_rhs_cost(args.repeat)
     print(f"load average at end: {os.getloadavg()}")
 

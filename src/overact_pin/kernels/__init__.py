@@ -23,6 +23,9 @@ maneuver
     The open-loop manoeuvre batch of one tuning generation (EKF, planar arm) as one kernel.
 planar_dynamics
     Planar RNEA, forward dynamics and the closed loop's right-hand side.
+dopri5
+    The closed loop's Dormand–Prince 5(4) interval with the planar right-hand side inside (one
+    call per control interval).
 
 What stays with Pinocchio, and why
 ----------------------------------
