@@ -20,7 +20,7 @@ Prints, with the machine's load average at the start and the end:
 
 Usage::
 
-    python benchmarks/bench_kernels.py [--repeat 9] [--generations 10] [--skip-cold]
+    python benchmarks/bench_kernels.py [--repeat 9] [--generations 10] [--sections 1234]
 
 The machine may be shared: compare the ratios of one run (medians), not runs.
 """
@@ -316,18 +316,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=9)
     parser.add_argument("--generations", type=int, default=10)
-    parser.add_argument("--skip-cold", action="store_true")
+    parser.add_argument("--sections", default="1234",
+                        help="which sections to run, e.g. 24 (default: all)")
     args = parser.parse_args()
     print(f"load average at start: {os.getloadavg()}  (cores: {os.cpu_count()})")
-    if not args.skip_cold:
+    if "1" in args.sections:
         print("1. cold start / warm cache (subprocesses):")
         cold_start()
-    print("2. one EKF step (medians):")
-    ekf_steps(args.repeat)
-    print("3. GA budget:")
-    ga_budget(args.generations)
-    print("4. planar closed loop: right-hand side and 3 s of integration (medians):")
-    closed_loop_rhs_cost(args.repeat)
+    if "2" in args.sections:
+        print("2. one EKF step (medians):")
+        ekf_steps(args.repeat)
+    if "3" in args.sections:
+        print("3. GA budget:")
+        ga_budget(args.generations)
+    if "4" in args.sections:
+        print("4. planar closed loop: right-hand side and 3 s of integration (medians):")
+        closed_loop_rhs_cost(args.repeat)
     print(f"load average at end: {os.getloadavg()}")
 
 

@@ -75,3 +75,14 @@ def test_inertia_of_a_scaled_model(tables: tuple[np.ndarray, ...]) -> None:
 def test_rejects_a_non_planar_robot(panda: Robot) -> None:
     with pytest.raises(RobotModelError, match="not a planar arm"):
         planar_inertia(panda)
+
+
+def test_a_two_link_arm_without_pinocchio_tables() -> None:
+    # n = 2 (work arrays sized by n): a point mass at the end of each massless link, closed form
+    geom = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    inert = np.array([[1.0, 1.0, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0]])
+    q, v, a, g = np.array([0.3, 0.4]), np.zeros(2), np.array([1.0, 0.0]), np.zeros(2)
+    c2 = np.cos(q[1])
+    M = np.array([[3 + 2 * c2, 1 + c2], [1 + c2, 1.0]])  # m = l = 1
+    np.testing.assert_allclose(planar_rnea(q, v, a, geom, inert, g), M @ a, atol=1e-14)
+    np.testing.assert_allclose(planar_forward(q, v, M @ a, geom, inert, g), a, atol=1e-13)

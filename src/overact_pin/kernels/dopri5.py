@@ -2,7 +2,7 @@
 
 A transcription of the closed loop's integrator (``closed_loop._dopri5``: scipy's ``RK45``
 algorithm, first step = the whole interval, max_step = ∞) with the planar right-hand side
-:func:`.planar_dynamics.closed_loop_rhs` called inside the kernel: one call per control
+(:func:`.planar_dynamics.closed_loop_rhs`) evaluated inside the kernel: one call per control
 interval instead of 7–20 right-hand-side calls and their Python loop. The tableau is an input
 (``scipy.integrate.RK45.A, B, C, E``, as the numpy integrator uses).
 
@@ -31,7 +31,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from .planar_dynamics import closed_loop_rhs
+from .planar_dynamics import rhs_into
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy RK45's step-size constants
 ERROR_EXPONENT = -1.0 / 5.0  # −1 / (error estimator order 4 + 1)
@@ -51,8 +51,11 @@ def dopri5_planar_interval(x: Any, t0: float, t1: float, rtol: float, atol: floa
     d = x.shape[0]
     K = np.empty((7, d))
     root = math.sqrt(d)
+    n = d // 2
+    work, mats, vecs = np.empty((11, n)), np.empty((2, n, n)), np.empty((2, n))
     y = x.copy()
-    f = closed_loop_rhs(y, qdot_d, kw, geom, inertia_true, inertia_model, gravity)
+    f = np.empty(d)
+    rhs_into(y, qdot_d, kw, geom, inertia_true, inertia_model, gravity, work, mats, vecs, f)
     nfev = 1
     t = t0
     h_abs = t1 - t0
@@ -74,16 +77,17 @@ def dopri5_planar_interval(x: Any, t0: float, t1: float, rtol: float, atol: floa
                     for j in range(s):
                         acc += K[j, i] * A[s, j]
                     ys[i] = y[i] + acc * h
-                K[s] = closed_loop_rhs(ys, qdot_d, kw, geom, inertia_true, inertia_model,
-                                       gravity)
+                rhs_into(ys, qdot_d, kw, geom, inertia_true, inertia_model, gravity, work,
+                         mats, vecs, K[s])
             y_new = np.empty(d)
             for i in range(d):
                 acc = 0.0
                 for j in range(6):
                     acc += K[j, i] * B[j]
                 y_new[i] = y[i] + h * acc
-            f_new = closed_loop_rhs(y_new, qdot_d, kw, geom, inertia_true, inertia_model,
-                                    gravity)
+            f_new = np.empty(d)
+            rhs_into(y_new, qdot_d, kw, geom, inertia_true, inertia_model, gravity, work, mats,
+                     vecs, f_new)
             K[6] = f_new
             nfev += 6
             sq = 0.0

@@ -55,14 +55,24 @@ def planar_rnea(q: Any, v: Any, a: Any, geom: Any, inertia: Any,
                 gravity: Any) -> Any:  # pragma: no cover - jit
     """τ (n,) [N m] = M(q) a + C(q, v) v + g(q); ``gravity`` (2,) in-plane part [m/s²]."""
     n = q.shape[0]
-    dx = np.empty(n)  # p_{i+1} − p_i (world), i < n − 1
-    dy = np.empty(n)
-    rx = np.empty(n)  # centre of mass − p_i (world)
-    ry = np.empty(n)
-    fx = np.empty(n)  # m_i a_ci
-    fy = np.empty(n)
-    om = np.empty(n)
-    al = np.empty(n)
+    tau = np.empty(n)
+    _rnea(q, v, a, geom, inertia, gravity, np.empty((8, n)), tau)
+    return tau
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _rnea(q: Any, v: Any, a: Any, geom: Any, inertia: Any, gravity: Any, work: Any,
+          tau: Any) -> None:  # pragma: no cover - jit
+    """:func:`planar_rnea` into ``tau`` (n,) with the work array ``work`` (8, n)."""
+    n = q.shape[0]
+    dx = work[0]  # p_{i+1} − p_i (world), i < n − 1
+    dy = work[1]
+    rx = work[2]  # centre of mass − p_i (world)
+    ry = work[3]
+    fx = work[4]  # m_i a_ci
+    fy = work[5]
+    om = work[6]
+    al = work[7]
     phi = 0.0
     w = 0.0
     dw = 0.0
@@ -94,7 +104,6 @@ def planar_rnea(q: Any, v: Any, a: Any, geom: Any, inertia: Any,
         if i + 1 < n:
             ax = ax - al[i] * dy[i] - om[i] * om[i] * dx[i]
             ay = ay + al[i] * dx[i] - om[i] * om[i] * dy[i]
-    tau = np.empty(n)
     Fx = 0.0  # force of the links beyond i
     Fy = 0.0
     nz = 0.0  # moment of the links beyond i about p_{i+1}
@@ -106,7 +115,6 @@ def planar_rnea(q: Any, v: Any, a: Any, geom: Any, inertia: Any,
         Fy += fy[i]
         nz = moment
         tau[i] = moment
-    return tau
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -114,26 +122,42 @@ def planar_forward(q: Any, v: Any, tau: Any, geom: Any, inertia: Any,
                    gravity: Any) -> Any:  # pragma: no cover - jit
     """q̈ (n,) [rad/s²] = M(q)⁻¹ (τ − C(q, v) v − g(q))."""
     n = q.shape[0]
-    zero = np.zeros(n)
-    h = planar_rnea(q, v, zero, geom, inertia, gravity)
-    M = np.empty((n, n))
-    e = np.zeros(n)
+    out = np.empty(n)
+    _forward(q, v, tau, geom, inertia, gravity, np.empty((11, n)), np.empty((2, n, n)), out)
+    return out
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _forward(q: Any, v: Any, tau: Any, geom: Any, inertia: Any, gravity: Any, work: Any,
+             mats: Any, out: Any) -> None:  # pragma: no cover - jit
+    """:func:`planar_forward` into ``out`` (n,); work arrays (11, n) and (2, n, n)."""
+    n = q.shape[0]
+    M, F = mats[0], mats[1]
+    zero = work[8]
+    e = work[9]
+    h = work[10]
+    for i in range(n):
+        zero[i] = 0.0
+        e[i] = 0.0
+    _rnea(q, v, zero, geom, inertia, gravity, work, h)
+    rhs = np.empty((n, 1))
+    for i in range(n):
+        rhs[i, 0] = tau[i] - h[i]
     g0 = np.zeros(2)
+    col = out  # scratch until the solution is written
     for k in range(n):
         e[k] = 1.0
-        col = planar_rnea(q, zero, e, geom, inertia, g0)
+        _rnea(q, zero, e, geom, inertia, g0, work, col)
         e[k] = 0.0
         for i in range(n):
             M[i, k] = col[i]
-    F = np.empty((n, n))
-    b = np.empty((n, 1))
-    for i in range(n):
-        b[i, 0] = tau[i] - h[i]
     if not cholesky_lower(M, F):
-        b[:, 0] = math.nan
-        return b[:, 0]
-    cholesky_solve(F, b)
-    return b[:, 0].copy()
+        for i in range(n):
+            out[i] = math.nan
+        return
+    cholesky_solve(F, rhs)
+    for i in range(n):
+        out[i] = rhs[i, 0]
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -146,18 +170,28 @@ def closed_loop_rhs(x: Any, qdot_d: Any, kw: float, geom: Any, inertia_true: Any
     τ = RNEA_model(q, q̇, k_w (q̇_d − q̇)), q̈ = forward_true(q, q̇, τ).
     """
     n = qdot_d.shape[0]
+    out = np.empty(2 * n)
+    rhs_into(x, qdot_d, kw, geom, inertia_true, inertia_model, gravity, np.empty((11, n)),
+             np.empty((2, n, n)), np.empty((2, n)), out)
+    return out
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def rhs_into(x: Any, qdot_d: Any, kw: float, geom: Any, inertia_true: Any, inertia_model: Any,
+             gravity: Any, work: Any, mats: Any, vecs: Any,
+             out: Any) -> None:  # pragma: no cover - jit
+    """:func:`closed_loop_rhs` into ``out`` (2n,); work arrays (11, n), (2, n, n), (2, n)."""
+    n = qdot_d.shape[0]
     q = x[:n]
     v = x[n:]
-    acc = np.empty(n)
+    acc = vecs[0]
+    tau = vecs[1]
     for i in range(n):
         acc[i] = kw * (qdot_d[i] - v[i])
-    tau = planar_rnea(q, v, acc, geom, inertia_model, gravity)
-    qdd = planar_forward(q, v, tau, geom, inertia_true, gravity)
-    out = np.empty(2 * n)
+    _rnea(q, v, acc, geom, inertia_model, gravity, work, tau)
     for i in range(n):
         out[i] = v[i]
-        out[n + i] = qdd[i]
-    return out
+    _forward(q, v, tau, geom, inertia_true, gravity, work, mats, out[n:])
 
 
 def planar_gravity(robot: Robot) -> FloatArray:
