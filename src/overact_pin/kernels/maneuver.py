@@ -57,9 +57,6 @@ def _monitor_ok(v: Any, P: Any, scale: float, work: Any) -> bool:  # pragma: no 
     for i in range(N):
         if not math.isfinite(v[i]):
             return False
-        for j in range(N):
-            if not math.isfinite(P[i, j]):
-                return False
     bound = P_GROWTH_LIMIT * scale
     tr = 0.0
     for i in range(N):
@@ -71,8 +68,14 @@ def _monitor_ok(v: Any, P: Any, scale: float, work: Any) -> bool:  # pragma: no 
             for j in range(N):
                 M[i, j] = P[i, j]
             M[i, i] -= shift
+        # P is exactly symmetric (mirrored by the step): a non-finite entry is in the lower
+        # triangle, which the factorisation reads, and makes it fail
         if cholesky_lower(M, work[1]):
             return True
+    for i in range(N):
+        for j in range(N):
+            if not math.isfinite(P[i, j]):
+                return False
     lam = np.linalg.eigvalsh(P)
     lo = lam[0]
     hi = lam[N - 1]
@@ -189,7 +192,7 @@ def covariance_scale(params: Sequence[EKFParams]) -> FloatArray:
 
 
 def evaluate_planar_batch(robot: Robot, params_list: Sequence[EKFParams], suite: ManeuverSuite,
-                          *, geometry: FloatArray | None = None,
+                          *, geometry: FloatArray | None = None, radius: float | None = None,
                           workers: int | None = None) -> BatchEvaluation:
     """:func:`overact_pin.open_loop.evaluate_batch` for the EKF on a planar arm, compiled.
 
@@ -206,6 +209,9 @@ def evaluate_planar_batch(robot: Robot, params_list: Sequence[EKFParams], suite:
         The manoeuvres.
     geometry
         The robot's planar geometry table if already computed (saves its check).
+    radius
+        ``suite.saturation_radius(robot)`` [m] if already computed (it costs ≈ 0.2–0.5 s per
+        call for the default ``reach=None``: worth computing once per tuning run).
     workers
         Threads of the kernel (default: numba's current setting).
 
@@ -244,7 +250,8 @@ def evaluate_planar_batch(robot: Robot, params_list: Sequence[EKFParams], suite:
     n_steps, reached, min_cos, time, finite, stable = maneuver_kernel(
         q0, np.ascontiguousarray(np.tile(dirs, (P, 1))), float(suite.speed), geom, QD, RD, P0,
         KAPPA, scale, np.asarray(robot.base_output, dtype=np.float64), float(suite.ts),
-        int(suite.n_steps_max), float(suite.saturation_radius(robot)),
+        int(suite.n_steps_max),
+        float(suite.saturation_radius(robot) if radius is None else radius),
         float(suite.penalty_time))
     dev = np.degrees(np.arccos(np.clip(min_cos, -1.0, 1.0))).reshape(P, N)
     time = time.reshape(P, N)

@@ -48,8 +48,6 @@ def planar_row(q: Any, geom: Any, y: Any, J: Any, H: Any) -> None:  # pragma: no
     px = 0.0
     py = 0.0
     phi = 0.0
-    ox = np.empty(n)
-    oy = np.empty(n)
     c = 1.0
     s = 0.0
     for i in range(n):
@@ -60,8 +58,8 @@ def planar_row(q: Any, geom: Any, y: Any, J: Any, H: Any) -> None:  # pragma: no
         phi += geom[i, 0] + q[i]
         c = math.cos(phi)
         s = math.sin(phi)
-        ox[i] = px
-        oy[i] = py
+        J[0, i] = px  # joint origins, kept in J until p_e is known (no allocation)
+        J[1, i] = py
     tx = geom[n, 1]
     ty = geom[n, 2]
     ex = px + (c * tx - s * ty)
@@ -69,8 +67,10 @@ def planar_row(q: Any, geom: Any, y: Any, J: Any, H: Any) -> None:  # pragma: no
     y[0] = ex
     y[1] = ey
     for k in range(n):
-        J[0, k] = -(ey - oy[k])
-        J[1, k] = ex - ox[k]
+        ox = J[0, k]
+        oy = J[1, k]
+        J[0, k] = -(ey - oy)
+        J[1, k] = ex - ox
     for j in range(n):
         for k in range(n):
             mx = j if j > k else k
