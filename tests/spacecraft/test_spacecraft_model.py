@@ -25,6 +25,7 @@ def sc():
 def test_sizes_and_indices(sc):
     assert (sc.model.nq, sc.model.nv) == (19, 14)
     assert sc.model.joints[1].shortname() == "JointModelFreeFlyer"
+    assert np.all(sc.model.gravity.vector == 0.0)       # in orbit: free fall
     assert sc.h0 == pytest.approx(cmg.ROTOR_SPIN_INERTIA * cmg.ROTOR_SPEED, rel=1e-15)
     assert sc.gimbal_v.tolist() == [6, 8, 10, 12] and sc.rotor_v.tolist() == [7, 9, 11, 13]
     q = sc.configuration(delta=[0.1, 0.2, 0.3, 0.4], rotor_angles=[0.5, 0, 0, 0])

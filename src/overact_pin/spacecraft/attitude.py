@@ -21,7 +21,7 @@ Example
 >>> import numpy as np
 >>> q_d = axis_angle_quaternion([0, 0, 1], np.pi / 6)
 >>> e = quaternion_error([0, 0, 0, 1], q_d)
->>> (np.round(2 * np.arcsin(np.linalg.norm(e)), 12), np.sign(e[2]))   # 30°, about −z
+>>> round(float(2 * np.arcsin(np.linalg.norm(e))), 12), float(np.sign(e[2]))   # 30°, about −z
 (0.523598775598, -1.0)
 """
 
@@ -135,7 +135,7 @@ class AttitudePD:
         wn = positive(omega_n, "omega_n")
         z = positive(zeta, "zeta")
         d = np.diag(J)
-        return cls(kp=tuple(d * wn**2), kd=tuple(2 * z * wn * d))  # type: ignore[arg-type]
+        return cls(kp=tuple(d * wn**2), kd=tuple(2 * z * wn * d))
 
     def torque(self, error: FloatArray, omega: FloatArray,
                integral: FloatArray | None = None) -> FloatArray:

@@ -54,7 +54,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 from scipy.linalg import lapack
 
-from .._validation import FloatArray, as_array, positive_vector
+from .._validation import FloatArray, positive_vector
 from ..exceptions import InvalidInput
 from .integrators import RHS, integrate_interval
 
@@ -167,12 +167,6 @@ class JointRateLoops:
         z1, nfev = integrate_interval(self.interval_rhs(q, v_d), z0, ts, method=method,
                                       substeps=substeps, rtol=rtol, atol=atol)
         return np.asarray(pin.integrate(self.model, q, z1[:nv])), z1[nv:].copy(), nfev
-
-    def check_state(self, q: ArrayLike, v: ArrayLike) -> tuple[FloatArray, FloatArray]:
-        """Return (q, v) as float arrays of the model's sizes (q normalised on its manifold)."""
-        qq = as_array(q, "q", (self.model.nq,))
-        vv = as_array(v, "v", (self.model.nv,))
-        return np.asarray(pin.normalize(self.model, qq)), vv
 
 
 __all__ = ["JointRateLoops"]

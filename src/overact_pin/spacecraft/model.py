@@ -3,7 +3,9 @@
 The cluster's URDF (:func:`overact_pin.systems.cmg.pyramid_urdf`) is loaded with a free-flyer
 root joint (``pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())``), so the ``bus`` link is
 the body of the free-flyer joint, and the bus's mass and inertia are then set to the
-spacecraft's through Pinocchio's public ``model.inertias``.
+spacecraft's through Pinocchio's public ``model.inertias``. Gravity is set to zero: in orbit
+the spacecraft is in free fall (the uniform part of gravity moves the centre of mass along its
+orbit and exerts no torque; gravity-gradient and other environmental torques are neglected).
 
 Coordinates (Pinocchio's order, depth first)
 --------------------------------------------
@@ -23,8 +25,8 @@ Physical values (default; a representative agile microsatellite, chosen, not a d
   from the centre on ±x, ±y (the system CoM stays at the bus origin), rotor spin inertia
   1.6e-3 kg·m² at Ω = 625 rad/s: h0 = 1 N·m·s per CMG, envelope ≈ 3.2 N·m·s, i.e. a peak slew
   rate of about 0.3 rad/s (17°/s) for this bus — an agile small satellite;
-- total mass 106.4 kg, total inertia ≈ diag(10.07, 11.07, 9.08) kg·m² at δ = 0
-  (:meth:`Spacecraft.total_inertia`).
+- total mass 106.4 kg, total inertia diag(10.082, 11.082, 9.152) kg·m² at δ = 0 about the
+  bus origin, which is the system's centre of mass (:meth:`Spacecraft.total_inertia`).
 
 Example
 -------
@@ -141,7 +143,7 @@ class Spacecraft:
 
         Example
         -------
-        >>> build_spacecraft().configuration(delta=[0.1, 0, 0, 0])[7]
+        >>> float(build_spacecraft().configuration(delta=[0.1, 0, 0, 0])[7])
         0.1
         """
         q = pin.neutral(self.model)
@@ -230,6 +232,7 @@ def build_spacecraft(beta: float = cmg.DEFAULT_BETA, *,
     if model.joints[root].nv != 6:  # pragma: no cover - guaranteed by the root joint given
         raise RobotModelError("the spacecraft model's first joint is not a free flyer")
     model.inertias[root] = pin.Inertia(mass, np.zeros(3), inertia)
+    model.gravity = pin.Motion.Zero()   # free fall: the orbit's gravity acts on the CoM only
     model.name = "spacecraft_cmg_pyramid"
 
     def idx(names: tuple[str, ...], attr: str) -> np.ndarray:

@@ -41,7 +41,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import ArrayLike
 
 from .._io import load_dataclass, save_dataclass
 from .._validation import FloatArray, as_array, positive
@@ -375,7 +374,7 @@ def simulate_slew(spacecraft: Spacecraft, law: Any, slew: Slew, *, duration: flo
         q, v, n = dyn.step(q, v, np.concatenate([rates, rotor_cmd]), h, method=integrator,
                            substeps=substeps, rtol=rtol, atol=atol)
         nfev += n
-    t = np.arange(K + 1) * h
+    t: FloatArray = np.arange(K + 1, dtype=np.float64) * h
     att = Q[:, 3:7].copy()
     err = np.degrees([error_angle(a, q_d) for a in att])
     H = np.array([np.asarray(pin.computeCentroidalMomentum(model, data, Q[k], V[k]).angular)
@@ -412,13 +411,8 @@ def singular_slew(angle: float = math.radians(30.0), *,
     >>> np.rad2deg(singular_slew().delta0).round(6).tolist()
     [-90.0, 0.0, 90.0, 0.0]
     """
-    delta0 = cmg.singular_gimbal_angles([1.0, 0.0, 0.0], [1, -1, 1, 1], beta=beta)
-    return Slew((-1.0, 0.0, 0.0), angle, delta0=tuple(float(x) for x in delta0))
-
-
-def as_delta(x: ArrayLike) -> FloatArray:
-    """Return ``x`` as (4,) gimbal angles [rad]."""
-    return as_array(x, "delta", (4,))
+    d1, d2, d3, d4 = cmg.singular_gimbal_angles([1.0, 0.0, 0.0], [1, -1, 1, 1], beta=beta)
+    return Slew((-1.0, 0.0, 0.0), angle, delta0=(float(d1), float(d2), float(d3), float(d4)))
 
 
 __all__ = [
