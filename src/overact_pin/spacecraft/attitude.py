@@ -37,8 +37,9 @@ from .._validation import FloatArray, as_array, positive
 from ..exceptions import InvalidInput
 
 #: Default closed-loop natural frequency of each attitude axis [rad/s] and damping ratio:
-#: a 30° slew of the default spacecraft settles in ≈ 20 s and asks ≈ 0.8 N·m, 0.8 N·m·s of
-#: the ≈ 2 N·m, 3.2 N·m·s cluster (chosen; not from the paper, which has no spacecraft).
+#: a 30° slew of the default spacecraft settles to 0.1° in 14.2 s, asking at most 0.83 N·m
+#: and 0.83 N·m·s (peak rate 0.082 rad/s) of a cluster good for 2 N·m per CMG at the rate
+#: limit and a 3.2 N·m·s envelope (chosen; not from the paper, which has no spacecraft).
 DEFAULT_OMEGA_N = 0.4
 DEFAULT_ZETA = 0.9
 

@@ -24,7 +24,7 @@ Physical values (default; a representative agile microsatellite, chosen, not a d
 - cluster (from :mod:`overact_pin.systems.cmg`): 4 × (0.6 kg gimbal + 1 kg rotor), 0.15 m
   from the centre on ±x, ±y (the system CoM stays at the bus origin), rotor spin inertia
   1.6e-3 kg·m² at Ω = 625 rad/s: h0 = 1 N·m·s per CMG, envelope ≈ 3.2 N·m·s, i.e. a peak slew
-  rate of about 0.3 rad/s (17°/s) for this bus — an agile small satellite;
+  rate of about 0.3 rad/s (18°/s) for this bus — an agile small satellite;
 - total mass 106.4 kg, total inertia diag(10.082, 11.082, 9.152) kg·m² at δ = 0 about the
   bus origin, which is the system's centre of mass (:meth:`Spacecraft.total_inertia`).
 
