@@ -44,6 +44,12 @@ def test_nominal_30_degree_slew_completes(sc, law):
     res = simulate_slew(sc, steer, Slew([1.0, 0.0, 0.0], math.radians(30.0)), duration=20.0)
     assert res.pointing_error_deg[0] == pytest.approx(30.0)
     assert res.completed and res.slew_time < NOMINAL_SLEW_TIME
+    assert res.slew_time == pytest.approx(14.20, abs=0.015)   # the figure in attitude.py
+    assert np.abs(res.tau_d).max() == pytest.approx(0.835, abs=0.005)
+    # ḣ_d = −τ_d − ω × h at every sample (h from the closed form at the measured δ)
+    h = cmg.momentum(res.delta[:-1], h0=1.0)
+    np.testing.assert_allclose(res.hdot_d, -res.tau_d - np.cross(res.omega[:-1], h),
+                               atol=1e-14)
     assert res.final_error_deg < 0.05                     # measured 0.034° at 20 s
     assert np.linalg.norm(res.omega[-1]) < 2e-4          # rest to rest (1.1e-4 rad/s)
     assert not res.saturated.any() and res.max_gimbal_rate < cmg.GIMBAL_RATE_LIMIT
@@ -58,6 +64,9 @@ def test_singular_slew_pinv_stalls(singular_runs):
     assert res.min_det_aat < 1e-20                        # starts at the singularity
     assert res.raw_rate_max.max() > 1e10                 # asks for ~1e16 rad/s ...
     assert res.saturation_fraction > 0.95                # ... limited at every sample
+    sat = res.delta_dot_cmd[res.saturated]                # scaled down to the limit
+    np.testing.assert_allclose(np.abs(sat).max(axis=1), cmg.GIMBAL_RATE_LIMIT, rtol=1e-12)
+    assert np.all(np.abs(res.delta_dot_cmd) <= cmg.GIMBAL_RATE_LIMIT * (1 + 1e-12))
     assert not res.completed and res.final_error_deg > 28.0   # and the bus does not turn
     assert res.max_torque_error > 0.5                    # the demand is not delivered [N m]
 
@@ -65,6 +74,7 @@ def test_singular_slew_pinv_stalls(singular_runs):
 def test_singular_slew_sr_dither_completes(singular_runs):
     res = singular_runs["sr_dither"]
     assert res.completed and res.slew_time < SINGULAR_SLEW_TIME
+    assert res.slew_time == pytest.approx(15.91, abs=0.015)
     assert res.final_error_deg < 0.06                     # measured 0.046° at 20 s
     assert res.det_aat[-1] > 0.1                          # 0.19: it left the singularity
     assert res.max_gimbal_rate <= cmg.GIMBAL_RATE_LIMIT * 1.01
