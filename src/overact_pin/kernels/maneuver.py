@@ -13,7 +13,7 @@ current kinematics, ``q̇ = v1 / Ts``, ``q⁺ = q + Ts q̇``; the monitor's verd
 Cholesky certificate of :func:`~overact_pin.allocators.ekf.certify_covariances`, else the
 eigenvalue rule λ_min > λ_max / ``P_COND_LIMIT``, 0 < λ_max ≤ ``P_GROWTH_LIMIT`` × scale, with
 ``numpy.linalg.eigvalsh``); the planar kinematics at q⁺ (:func:`.planar.planar_row`); the
-direction cosine of Δy when |Δy| > ``MOTION_THRESHOLD``; the saturation test.
+direction cosine of Δy when ‖Δy‖ > ``MOTION_THRESHOLD``; the saturation test.
 
 Example
 -------

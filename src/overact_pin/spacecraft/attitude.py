@@ -6,7 +6,7 @@ Quaternions are Pinocchio's (x, y, z, w) of the rotation bus → inertial frame 
 free-flyer configuration). The error of the attitude q relative to the target q_d is
 q_e = q_d* ⊗ q (the body's rotation away from the target, in body axes), taken on the short
 way round (w_e ≥ 0); its vector part e = sin(φ/2) n gives 2e ≈ φ n, the rotation vector, for
-small errors, and |2 e| ≤ 2 in general (a bounded PD torque on a large slew).
+small errors, and ‖2 e‖ ≤ 2 in general (a bounded PD torque on a large slew).
 
 Law (Wie, *Space Vehicle Dynamics and Control*, §7.3.1, quaternion feedback)::
 

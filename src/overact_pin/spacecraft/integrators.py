@@ -14,9 +14,9 @@ The package's own Dormand–Prince driver replaces the second form after the clo
 redesign merges; only this function changes.
 
 Accuracy (measured; the exact flow conserves the total angular momentum H, so its drift is the
-integrator's error): the default RK4 ×2 keeps |ΔH|/|H| at 3e-8 over the 60 s slew through the
+integrator's error): the default RK4 ×2 keeps ‖ΔH‖/‖H‖ at 3e-8 over the 60 s slew through the
 elliptic singularity with the SR-dither inverse (×8 steps: 1e-10; the error falls as h⁴) and
-|ΔH| at 3e-10 N·m·s over the 30° slews. Its weak case is a command that jumps by the full
+‖ΔH‖ at 3e-10 N·m·s over the 30° slews. Its weak case is a command that jumps by the full
 ±2 rad/s at every sample (the pseudo-inverse chattering at the singularity, k_w h = 0.5 against
 a 4 rad/s step): 1e-3 over 20 s (×8 steps: 3e-6; ``solve_ivp:RK45`` at rtol 1e-8: 3e-9, 10×
 the evaluations). Every :class:`~overact_pin.spacecraft.slew.SlewResult` reports its drift.

@@ -26,7 +26,7 @@ def plot_slews(*results: Any, fig: Figure | None = None) -> Figure:
     """Draw slews (:class:`~overact_pin.spacecraft.slew.SlewResult`) side by side.
 
     Four panels over time: pointing error [deg] (log scale, with the completion tolerance),
-    gimbal rates max_i |δ̇_i| [rad/s] with the rate limit, torque error ‖A δ̇_d − ḣ_d‖ [N·m],
+    gimbal rates max_i ‖δ̇_i‖ [rad/s] with the rate limit, torque error ‖A δ̇_d − ḣ_d‖ [N·m],
     and det(AAᵀ)/h0⁶ (log scale: the singularity measure). The legend gives each run's slew time.
     """
     if not results:

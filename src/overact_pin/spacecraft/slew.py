@@ -11,7 +11,7 @@ The loop, sampled at Ts with zero-order hold (issue 14 §2)::
 At t_k = k Ts: the attitude error and τ_d (:class:`~overact_pin.spacecraft.attitude.AttitudePD`),
 the rotor momentum h = h0 h(δ) of the closed form (:func:`overact_pin.systems.cmg.momentum`),
 ḣ_d = −τ_d − ω × h, the steering law's δ̇, then the **gimbal-rate limit**: if the largest
-|δ̇_i| exceeds the limit (2 rad/s) the whole vector is scaled down to it (the torque keeps its
+‖δ̇_i‖ exceeds the limit (2 rad/s) the whole vector is scaled down to it (the torque keeps its
 direction and loses magnitude); every such sample is reported (``saturated``,
 ``raw_rate_max``). δ̇_d is held over [t_k, t_{k+1}) by the gimbal rate loops
 (:mod:`overact_pin.spacecraft.dynamics`), the rotor loops hold Ω.
@@ -163,7 +163,7 @@ class SlewResult:
     delta_dot_cmd
         (K, 4) gimbal-rate commands after the rate limit [rad/s].
     raw_rate_max
-        (K,) largest |δ̇_i| the steering law asked for before the limit [rad/s].
+        (K,) largest ‖δ̇_i‖ the steering law asked for before the limit [rad/s].
     saturated
         (K,) bool, the rate limit was active.
     torque_error
@@ -176,12 +176,12 @@ class SlewResult:
         First time [s] after which the pointing error stays below ``tolerance_deg``; NaN if
         the run ends before that.
     final_error_deg, min_det_aat, max_gimbal_rate, max_torque_error
-        Error at the end [deg]; min of ``det_aat``; max |δ̇| of the true gimbals [rad/s]; max
+        Error at the end [deg]; min of ``det_aat``; max ‖δ̇‖ of the true gimbals [rad/s]; max
         ``torque_error`` [N·m].
     momentum_drift
-        max_k |H_k − H_0| [N·m·s]: the integrator's error (the exact flow conserves H).
+        max_k ‖H_k − H_0‖ [N·m·s]: the integrator's error (the exact flow conserves H).
     momentum_drift_relative
-        ``momentum_drift`` / |H_0| (NaN if |H_0| < 1e-12 h0, e.g. a start at δ = 0, H = 0).
+        ``momentum_drift`` / ‖H_0‖ (NaN if ‖H_0‖ < 1e-12 h0, e.g. a start at δ = 0, H = 0).
     steering, slew, controller
         Descriptions.
     ts, kw, kr, rate_limit, tolerance_deg, integrator, substeps, rhs_evaluations
