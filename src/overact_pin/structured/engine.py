@@ -1,0 +1,401 @@
+"""Requirement values and subgradients for a parameter vector: the tuner's hot loop.
+
+Everything that does not depend on the parameters is computed once per problem
+(:class:`Engine`): for every model j and every frequency of the grid, the fixed part of each
+frequency-domain requirement with its weights folded in, Z_w = W_out R Q_w W_in,
+Z_u = W_out R Q_u, Y_w = E_w W_in, and the loop part E_u. For a parameter vector x, one
+evaluation is then
+
+    K(jw) = blocks at x,   T_j(jw) = Z_w + Z_u K (I - E_u K)^-1 Y_w,
+
+batched over (models x frequencies) with numpy (no python-control object), the largest peaks
+refined by a vectorised two-round section search in log omega with a final parabolic step,
+and the closed-loop poles of every model (stability, :class:`~.requirements.Poles`).
+
+Subgradients (Apkarian & Noll 2006): at the peak omega_0 of sigma_max(T) with singular vectors
+u, v, d sigma / d x_k = Re(a^H dK_k b) with a = (I - K E_u)^-H Z_u^H u and
+b = (I - E_u K)^-1 Y_w v, and dK_k(jw) from the blocks' matrix derivatives
+dC X + Y dA X + Y dB + dD (X = (jw - A)^-1 B, Y = C (jw - A)^-1). Pole requirements use
+central differences (their value is a few small eigenvalue problems).
+
+Example
+-------
+>>> import control, numpy as np
+>>> from overact_pin.structured.blocks import PI
+>>> from overact_pin.structured.interconnect import Interconnection
+>>> from overact_pin.structured.requirements import Sensitivity
+>>> G = control.tf([10.0], [1.0, 10.0, 0.0], inputs="u", outputs="y")
+>>> net = Interconnection([G, control.summing_junction(["r", "-y"], "e")],
+...                       [PI("K", "e", "u")], inputs=["r"], points=["y"])
+>>> eng = Engine(net, [Sensitivity("y").compile(net)])
+>>> ev = eng.evaluate(np.array([5.0, 6.0]))
+>>> ev.stable, round(float(ev.values[0, 0]), 3)
+(True, 1.393)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple, cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .interconnect import Interconnection
+from .requirements import SS, GainSpec, PoleSpec, pole_values
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+#: Points per decade of the default frequency grid.
+POINTS_PER_DECADE = 30
+# Peaks refined per requirement (models whose grid value is within _REFINE_REL of the max).
+_REFINE_MAX = 12
+_REFINE_REL = 0.05
+_FINE = 4  # the peak search grid is _FINE times denser than the grid
+
+
+class Evaluation(NamedTuple):
+    """Values of every requirement on every model at one parameter vector.
+
+    Attributes
+    ----------
+    values
+        (R, M) normalised values (``inf`` when unstable).
+    alpha
+        (M,) spectral abscissa of each closed loop [rad/s].
+    stable
+        Every model's spectral abscissa <= -eps.
+    peaks
+        (R, M) peak frequency of each frequency-domain value [rad/s] (nan for poles).
+    """
+
+    values: FloatArray
+    alpha: FloatArray
+    stable: bool
+    peaks: FloatArray
+
+
+def weight_frequency(w: SS | None, omega: FloatArray, size: int) -> ComplexArray:
+    """W(jw) (F, size, size) of state-space weight matrices (identity if ``None``)."""
+    if w is None:
+        return np.broadcast_to(np.eye(size, dtype=complex), (omega.size, size, size))
+    A, B, C, D = w
+    g = np.broadcast_to(D, (omega.size, *D.shape)).astype(complex)
+    if A.shape[0]:
+        s = 1j * omega
+        g = g + C @ np.linalg.solve(s[:, None, None] * np.eye(A.shape[0]) - A,
+                                    np.broadcast_to(B, (omega.size, *B.shape)))
+    return g
+
+
+def default_omega(net: Interconnection, specs: Sequence[GainSpec | PoleSpec],
+                  points_per_decade: int = POINTS_PER_DECADE) -> FloatArray:
+    """Log grid [rad/s] spanning three decades beyond the fixed dynamics and weights."""
+    mags: list[float] = []
+    for c in net.components:
+        if c.tau > 0:
+            mags.append(1.0 / c.tau)
+        for j in range(c.n_models):
+            if c.A.shape[1]:
+                mags.extend(np.abs(np.linalg.eigvals(c.A[j])).tolist())
+    for s in specs:
+        if isinstance(s, GainSpec):
+            for w in (s.w_in, s.w_out):
+                if w is not None and w[0].shape[0]:
+                    mags.extend(np.abs(np.linalg.eigvals(w[0])).tolist())
+    for b in net.blocks:
+        a = np.asarray(b.matrices(b.initial)[0], dtype=float)
+        if a.size:
+            mags.extend(np.abs(np.linalg.eigvals(a)).tolist())
+    # integrators (|p| ~ 0 up to rounding) set no scale
+    top = max([m for m in mags if math.isfinite(m)], default=1.0)
+    pos = [m for m in mags if m > 1e-6 * max(top, 1.0) and math.isfinite(m)]
+    lo, hi = (min(pos), max(pos)) if pos else (1.0, 1.0)
+    lo, hi = lo * 1e-3, hi * 1e3
+    n = max(int(math.ceil(np.log10(hi / lo) * points_per_decade)), 16)
+    return np.geomspace(lo, hi, n)
+
+
+def _smax(T: ComplexArray) -> FloatArray:
+    if T.shape[-1] == 1 and T.shape[-2] == 1:
+        return np.asarray(np.abs(T[..., 0, 0]), dtype=float)
+    if T.shape[-1] == 1 or T.shape[-2] == 1:
+        return np.asarray(np.sqrt(np.sum(np.abs(T) ** 2, axis=(-2, -1))), dtype=float)
+    return np.asarray(np.linalg.svd(T, compute_uv=False)[..., 0], dtype=float)
+
+
+class Engine:
+    """Precomputed evaluation of the requirements over the models and a frequency grid.
+
+    Parameters
+    ----------
+    net
+        The interconnection.
+    specs
+        Compiled requirements.
+    omega
+        (F,) frequency grid [rad/s] (default :func:`default_omega`).
+    eps
+        Stability margin: a closed loop counts as stable when its spectral abscissa is
+        <= -eps [rad/s].
+    models
+        Indices of the models of ``net`` to use (default all).
+    """
+
+    def __init__(self, net: Interconnection, specs: Sequence[GainSpec | PoleSpec],
+                 omega: FloatArray | None = None, eps: float = 1e-7,
+                 models: Sequence[int] | NDArray[np.intp] | None = None) -> None:
+        self.net = net
+        self.models: NDArray[np.intp] = (np.arange(net.n_models) if models is None
+                                         else np.asarray(models, dtype=np.intp))
+        self.specs = list(specs)
+        self.eps = float(eps)
+        self.omega = default_omega(net, specs) if omega is None else np.sort(
+            np.asarray(omega, dtype=float))
+        self.logw = np.log(self.omega)
+        self.gain_idx = [i for i, s in enumerate(self.specs) if isinstance(s, GainSpec)]
+        self.pole_idx = [i for i, s in enumerate(self.specs) if isinstance(s, PoleSpec)]
+        M, F = self.models.size, self.omega.size
+        models = np.repeat(np.arange(M), F)
+        om = np.tile(self.omega, M)
+        data = self._data(models, om)
+        self._grid = [tuple(a.reshape(M, F, *a.shape[1:]) for a in d) for d in data[0]]
+        self._Eu = data[1].reshape(M, F, *data[1].shape[1:])
+        # a grid _FINE times denser (log-uniform inside each interval) for the peak search:
+        # coarse index k is fine index _FINE k
+        sub = np.linspace(0.0, 1.0, _FINE + 1)[:-1]
+        lw = self.logw
+        self.fine = np.exp(np.r_[(lw[:-1, None] + np.diff(lw)[:, None] * sub).ravel(), lw[-1]])
+        Ff = self.fine.size
+        fdata = self._data(np.repeat(np.arange(M), Ff), np.tile(self.fine, M))
+        self._fgrid = [tuple(a.reshape(M, Ff, *a.shape[1:]) for a in d) for d in fdata[0]]
+        self._fEu = fdata[1].reshape(M, Ff, *fdata[1].shape[1:])
+
+    # ------------------------------------------------------------------ fixed data
+    def _data(self, models: NDArray[np.intp], omega: FloatArray
+              ) -> tuple[list[tuple[ComplexArray, ComplexArray, ComplexArray]], ComplexArray]:
+        """Per gain spec (Zw, Zu, Yw) and the shared Eu at (model, frequency) pairs."""
+        Qw, Qu, Ew, Eu = self.net.frequency(self.models[models], omega)
+        out = []
+        for i in self.gain_idx:
+            s = cast(GainSpec, self.specs[i])
+            cols = list(s.w_cols)
+            Wo = weight_frequency(s.w_out, omega, s.rows.shape[0])
+            Wi = weight_frequency(s.w_in, omega, len(cols))
+            Zw = Wo @ (s.rows @ Qw[:, :, cols]) @ Wi * s.scale
+            Zu = Wo @ (s.rows @ Qu) * s.scale
+            Yw = Ew[:, :, cols] @ Wi
+            out.append((Zw, Zu, Yw))
+        return out, Eu
+
+    # ------------------------------------------------------------------ evaluation
+    def poles(self, x: FloatArray) -> NDArray[np.complex128]:
+        """Closed-loop poles (M, n) at ``x``."""
+        A = self.net.closed_loop(x, models=self.models)[0]
+        return np.asarray(np.linalg.eigvals(A), dtype=complex)
+
+    def evaluate(self, x: FloatArray, *, refine: bool = True,
+                 force_values: bool = False) -> Evaluation:
+        """Values of every requirement on every model at ``x``.
+
+        Unstable closed loops get ``inf`` values unless ``force_values`` (then the
+        frequency-domain values are the L-infinity values on the grid).
+        """
+        net, R, M = self.net, len(self.specs), self.models.size
+        ev = self.poles(x)
+        alpha = ev.real.max(axis=1) if ev.shape[1] else np.full(M, -math.inf)
+        stable = bool(np.all(alpha <= -self.eps))
+        values = np.full((R, M), np.inf)
+        peaks = np.full((R, M), np.nan)
+        if not stable and not force_values:
+            return Evaluation(values, alpha, False, peaks)
+        for i in self.pole_idx:
+            s = cast(PoleSpec, self.specs[i])
+            values[i] = pole_values(ev, s)
+        if not self.gain_idx:
+            return Evaluation(values, alpha, stable, peaks)
+        K = net.k_frequency(x, self.omega)  # (F, nu, ne)
+        Eu = self._Eu
+        ne = Eu.shape[-2]
+        cands = []
+        with np.errstate(all="ignore"):
+            Minv = np.linalg.inv(np.eye(ne) - Eu @ K)  # (M, F, ne, ne)
+            KM = K @ Minv
+            for k, i in enumerate(self.gain_idx):
+                Zw, Zu, Yw = self._grid[k]
+                T = Zw + Zu @ (KM @ Yw)
+                sv = _smax(T)  # (M, F)
+                sv = np.where(np.isfinite(sv), sv, np.inf)
+                j = np.argmax(sv, axis=1)
+                values[i] = sv[np.arange(M), j]
+                peaks[i] = self.omega[j]
+                if refine:
+                    cands.append(self._candidates(k, sv, values[i]))
+            if refine:
+                self._refine(x, cands, values, peaks)
+        return Evaluation(values, alpha, stable, peaks)
+
+    def _pairs_sigma(self, x: FloatArray, ks: NDArray[np.intp], mods: NDArray[np.intp],
+                     omega: FloatArray) -> FloatArray:
+        """sigma_max of gain spec ``ks[c]`` on local model ``mods[c]`` at ``omega[c]``."""
+        Qw, Qu, Ew, Eu = self.net.frequency(self.models[mods], omega)
+        K = self.net.k_frequency(x, omega)
+        KN = K @ np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ K)
+        out = np.empty(omega.size)
+        for k in np.unique(ks):
+            sel = ks == k
+            s = cast(GainSpec, self.specs[self.gain_idx[int(k)]])
+            cols = list(s.w_cols)
+            w = omega[sel]
+            Wo = weight_frequency(s.w_out, w, s.rows.shape[0])
+            Wi = weight_frequency(s.w_in, w, len(cols))
+            Zw = Wo @ (s.rows @ Qw[sel][:, :, cols]) @ Wi * s.scale
+            Zu = Wo @ (s.rows @ Qu[sel]) * s.scale
+            Yw = Ew[sel][:, :, cols] @ Wi
+            out[sel] = _smax(Zw + Zu @ (KN[sel] @ Yw))
+        return np.where(np.isfinite(out), out, -np.inf)
+
+    def spec_at(self, x: FloatArray, k: int, models: NDArray[np.intp],
+                omega: FloatArray) -> tuple[ComplexArray, ...]:
+        """T, Zu, Yw, Eu, K of gain spec number ``k`` at (model, frequency) pairs."""
+        data, Eu = self._data_one(k, models, omega)
+        Zw, Zu, Yw = data
+        K = self.net.k_frequency(x, omega)
+        ne = Eu.shape[-2]
+        with np.errstate(all="ignore"):
+            T = Zw + Zu @ (K @ np.linalg.solve(np.eye(ne) - Eu @ K, Yw))
+        return T, Zu, Yw, Eu, K
+
+    def _data_one(self, k: int, models: NDArray[np.intp], omega: FloatArray
+                  ) -> tuple[tuple[ComplexArray, ComplexArray, ComplexArray], ComplexArray]:
+        keep = self.gain_idx
+        self.gain_idx = [keep[k]]
+        try:
+            data, Eu = self._data(models, omega)
+        finally:
+            self.gain_idx = keep
+        return data[0], Eu
+
+    def _candidates(self, k: int, sv: FloatArray, vals: FloatArray
+                    ) -> tuple[int, NDArray[np.intp], NDArray[np.intp], FloatArray]:
+        """Near-active local maxima of gain spec ``k``: (k, models, grid indices, values).
+
+        Every local maximum of the grid (any model) within ``_REFINE_REL`` of the largest
+        value is a candidate (at most ``_REFINE_MAX``): at a nonsmooth optimum two peaks are
+        often equal (e.g. a low-frequency plateau and a resonance), and refining only the grid
+        maximum would let the optimiser hide the other one between samples.
+        """
+        top = float(np.max(vals))
+        if not np.isfinite(top):
+            e = np.zeros(0, dtype=np.intp)
+            return k, e, e, np.zeros(0)
+        left = np.concatenate([np.full((sv.shape[0], 1), -np.inf), sv[:, :-1]], axis=1)
+        right = np.concatenate([sv[:, 1:], np.full((sv.shape[0], 1), -np.inf)], axis=1)
+        peak = (sv >= left) & (sv >= right) & (sv >= (1.0 - _REFINE_REL) * top)
+        jj, kk = np.nonzero(peak)
+        order = np.argsort(-sv[jj, kk], kind="stable")[:_REFINE_MAX]
+        return k, jj[order], kk[order], sv[jj[order], kk[order]]
+
+    def _refine(self, x: FloatArray,
+                cands: list[tuple[int, NDArray[np.intp], NDArray[np.intp], FloatArray]],
+                values: FloatArray, peaks: FloatArray) -> None:
+        """Refine the candidate peaks of every spec at once.
+
+        Around each candidate the precomputed grid ``_FINE`` times denser is searched over the
+        two neighbouring intervals, then one parabolic step in log omega through the best fine
+        sample and its neighbours is evaluated exactly; the best value seen is kept (a sampled
+        value is a lower bound of the norm).
+        """
+        if not cands:
+            return
+        ks = np.concatenate([np.full(c[1].size, c[0], dtype=np.intp) for c in cands])
+        if ks.size == 0:
+            return
+        mods = np.concatenate([c[1] for c in cands])
+        kk = np.concatenate([c[2] for c in cands])
+        best = np.concatenate([c[3] for c in cands])
+        Ff = self.fine.size
+        offs = np.arange(-_FINE, _FINE + 1)
+        idx = np.clip(_FINE * kk[:, None] + offs[None, :], 0, Ff - 1)  # (c, S)
+        S = offs.size
+        uniq, inv = np.unique(idx, return_inverse=True)
+        Kf = self.net.k_frequency(x, self.fine[uniq])[inv.reshape(idx.shape)]  # (c, S, nu, ne)
+        f = np.empty(idx.shape)
+        for k in np.unique(ks):
+            sel = np.flatnonzero(ks == k)
+            m, ii = mods[sel][:, None], idx[sel]
+            Zw, Zu, Yw = (a[m, ii] for a in self._fgrid[int(k)])
+            Eu = self._fEu[m, ii]
+            Kc = Kf[sel]
+            T = Zw + Zu @ (Kc @ np.linalg.solve(np.eye(Eu.shape[-2]) - Eu @ Kc, Yw))
+            f[sel] = _smax(T)
+        f = np.where(np.isfinite(f), f, -np.inf)
+        rows = np.arange(ks.size)
+        jb = np.argmax(f, axis=1)
+        lf = np.log(self.fine)
+        better = f[rows, jb] > best
+        best = np.where(better, f[rows, jb], best)
+        bestw = np.where(better, lf[idx[rows, jb]], np.log(self.omega[kk]))
+        jc = np.clip(jb, 1, S - 2)
+        y0, y1, y2 = f[rows, jc - 1], f[rows, jc], f[rows, jc + 1]
+        l0, l1, l2 = lf[idx[rows, jc - 1]], lf[idx[rows, jc]], lf[idx[rows, jc + 1]]
+        # vertex of the parabola through three (possibly unevenly spaced) points
+        d1, d2 = (y1 - y0) / np.where(l1 > l0, l1 - l0, 1.0), (y2 - y1) / np.where(
+            l2 > l1, l2 - l1, 1.0)
+        curv = (d2 - d1) / np.where(l2 > l0, l2 - l0, 1.0)
+        ok = (curv < 0) & np.isfinite(curv) & (l2 > l1) & (l1 > l0)
+        up = np.where(ok, 0.5 * (l0 + l1) - d1 / np.where(ok, 2 * curv, -1.0), l1)
+        up = np.clip(up, l0, l2)
+        if np.any(ok):
+            fp = np.full(ks.size, -np.inf)
+            fp[ok] = self._pairs_sigma(x, ks[ok], mods[ok], np.exp(up[ok]))
+            better = fp > best
+            best = np.where(better, fp, best)
+            bestw = np.where(better, up, bestw)
+        gi = np.array(self.gain_idx)[ks]
+        for c in range(ks.size):
+            i, j = int(gi[c]), int(mods[c])
+            if best[c] > values[i, j]:
+                values[i, j] = best[c]
+                peaks[i, j] = float(np.exp(bestw[c]))
+
+    # ------------------------------------------------------------------ subgradients
+    def gradient(self, x: FloatArray, i: int, j: int, omega0: float) -> FloatArray:
+        """D value / dx (p,) of spec ``i`` on (local) model ``j`` at its peak ``omega0``."""
+        spec = self.specs[i]
+        if isinstance(spec, PoleSpec):
+            return self._fd(lambda z: float(pole_values(self.poles(z)[j:j + 1], spec)[0]), x)
+        k = self.gain_idx.index(i)
+        T, Zu, Yw, Eu, K = (a[0] for a in self.spec_at(x, k, np.array([j]), np.array([omega0])))
+        U, _, Vh = np.linalg.svd(T)
+        uu, vv = U[:, 0], Vh[0].conj()
+        nu = K.shape[0]
+        a = np.linalg.solve((np.eye(nu) - K @ Eu).conj().T, Zu.conj().T @ uu)
+        b = np.linalg.solve(np.eye(Eu.shape[0]) - Eu @ K, Yw @ vv)
+        dK = self.net.k_gradient(x, omega0)  # (p, nu, ne)
+        return np.real(np.einsum("i,pij,j->p", a.conj(), dK, b))
+
+    def _fd(self, fn: object, x: FloatArray) -> FloatArray:
+        f = fn  # a callable of x
+        g = np.zeros(x.size)
+        for k in range(x.size):
+            h = 1e-6 * max(1.0, abs(float(x[k])))
+            xp, xm = x.copy(), x.copy()
+            xp[k] += h
+            xm[k] -= h
+            g[k] = (f(xp) - f(xm)) / (2 * h)  # type: ignore[operator]
+        return g
+
+    def alpha_gradient(self, x: FloatArray) -> tuple[float, FloatArray]:
+        """Worst spectral abscissa max_j alpha_j(x) and its central-difference gradient."""
+
+        def worst(z: FloatArray) -> float:
+            ev = self.poles(z)
+            return float(ev.real.max()) if ev.size else -math.inf
+
+        return worst(x), self._fd(worst, x)
+
+
+__all__ = ["Engine", "Evaluation", "POINTS_PER_DECADE", "default_omega", "weight_frequency"]

@@ -1,0 +1,350 @@
+"""A structured H-infinity problem: the compiled interconnection, its objective and certification.
+
+:class:`StructuredProblem` separates the systems into fixed components and tunable blocks,
+builds the optimisation interconnection (the models of every :class:`~.models.ModelSet`) and
+the certification interconnection (their denser grids), compiles the requirements, and gives
+
+- :meth:`StructuredProblem.objective`: the exact-penalty value and gradient the solver
+  minimises (see :mod:`.solver`);
+- :meth:`StructuredProblem.run_start`: one complete local search (stabilise, BFGS, polish,
+  penalty continuation), a pure function of its start point so that parallel starts are
+  reproducible for any worker count;
+- :meth:`StructuredProblem.certify`: every value recomputed exactly on the certification
+  models: the Bruinsma–Steinbuch H-infinity norm of the closed-loop state space (cross-checked
+  against slycot), or, with delays in the loop, the frequency-exact peak (e^{-j w tau}) on a
+  grid twice as dense with peak refinement, next to the Hamiltonian norm of the Padé loop.
+
+Example
+-------
+>>> import control
+>>> from overact_pin.structured.blocks import PI
+>>> from overact_pin.structured.requirements import Sensitivity
+>>> G = control.tf([10.0], [1.0, 10.0, 0.0], inputs="u", outputs="y")
+>>> prob = StructuredProblem([G, control.summing_junction(["r", "-y"], "e"),
+...                          PI("K", "e", "u", kp=5.0, ki=6.0)], [Sensitivity("y")],
+...                         inputs=["r"], points=["y"])
+>>> prob.param_names, round(float(prob.certify(prob.initial).values[0, 0]), 4)
+(('K.kp', 'K.ki'), 1.3935)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, NamedTuple, cast
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+from ..exceptions import InvalidInput, SolverError
+from .blocks import TunableBlock
+from .engine import Engine, default_omega
+from .interconnect import Interconnection
+from .models import ModelSet
+from .norms import certified_norm, hinf_norm
+from .requirements import GainSpec, PoleSpec, Requirement, pole_values
+from .solver import StartResult, bfgs, polish
+
+FloatArray = NDArray[np.float64]
+
+# Penalty weight of the hard requirements: start, growth and ceiling.
+_MU0 = 10.0
+_MU_MAX = 1e6
+
+
+class Certified(NamedTuple):
+    """Exact values of every requirement on every certification model.
+
+    Attributes
+    ----------
+    values
+        (R, Mc) normalised values (``inf`` for an unstable model).
+    peaks
+        (R, Mc) peak frequencies [rad/s] (nan for pole requirements).
+    cross
+        (R, Mc) independent cross-check: slycot ``ab13dd`` (scaled like the value), or the
+        Padé-loop Hamiltonian norm with delays; nan where none applies.
+    alpha
+        (Mc,) spectral abscissa of every certification closed loop [rad/s].
+    """
+
+    values: FloatArray
+    peaks: FloatArray
+    cross: FloatArray
+    alpha: FloatArray
+
+
+def _series(a: tuple[FloatArray, ...], b: tuple[FloatArray, ...]) -> tuple[FloatArray, ...]:
+    """State space of b(a(.)): a first, then b."""
+    A1, B1, C1, D1 = a
+    A2, B2, C2, D2 = b
+    n1, n2 = A1.shape[0], A2.shape[0]
+    A = np.block([[A1, np.zeros((n1, n2))], [B2 @ C1, A2]])
+    B = np.vstack([B1, B2 @ D1])
+    C = np.hstack([D2 @ C1, C2])
+    return A, B, C, D2 @ D1
+
+
+class StructuredProblem:
+    """Compiled structured H-infinity problem (see the module docstring).
+
+    Parameters
+    ----------
+    systems
+        Fixed components (python-control systems, :class:`~.models.ModelSet`,
+        :class:`~.models.Delay`) and tunable blocks, connected by signal name.
+    requirements
+        :class:`~.requirements.Requirement` s (soft or hard).
+    inputs
+        External input names.
+    points
+        Analysis points (signal names).
+    omega
+        Frequency grid [rad/s] of the optimisation (default: 30 points per decade over three
+        decades beyond the fixed dynamics).
+    eps
+        Stability margin: spectral abscissa <= -eps [rad/s].
+    margin
+        The optimiser aims at hard values <= 1 - margin.
+    """
+
+    def __init__(self, systems: Sequence[Any], requirements: Sequence[Requirement], *,
+                 inputs: Sequence[str] = (), points: Sequence[str] = (),
+                 omega: Any = None, eps: float = 1e-7, margin: float = 1e-4) -> None:
+        systems = list(systems)
+        blocks = [s for s in systems if isinstance(s, TunableBlock)]
+        fixed = [s for s in systems if not isinstance(s, TunableBlock)]
+        reqs = list(requirements)
+        if not reqs:
+            raise InvalidInput("no requirement given", name="requirements", value=reqs)
+        for i, r in enumerate(reqs):
+            if not isinstance(r, Requirement):
+                raise InvalidInput(f"requirements[{i}] = {r!r} is not a Requirement",
+                                   name=f"requirements[{i}]", value=r)
+        labels = [r.label for r in reqs]
+        if len(set(labels)) != len(labels):
+            raise InvalidInput(f"requirement labels {labels} repeat; give distinct name=...",
+                               name="requirements", value=labels)
+        self.net = Interconnection(fixed, blocks, inputs, points)
+        has_dense = any(isinstance(s, ModelSet) and s.certify is not s for s in fixed)
+        self.cert_net = (Interconnection(fixed, blocks, inputs, points, certify=True)
+                         if has_dense else self.net)
+        self.requirements = reqs
+        self.systems_sets = [s for s in fixed if isinstance(s, ModelSet)]
+        self.specs: list[GainSpec | PoleSpec] = [r.compile(self.net) for r in reqs]
+        self.hard_idx = [i for i, r in enumerate(reqs) if r.hard]
+        self.soft_idx = [i for i, r in enumerate(reqs) if not r.hard]
+        if not (math.isfinite(eps) and eps >= 0.0):
+            raise InvalidInput(f"eps = {eps!r}, expected >= 0", name="eps", value=eps)
+        if not 0.0 <= margin < 0.5:
+            raise InvalidInput(f"margin = {margin!r}, expected 0 <= margin < 0.5", name="margin",
+                               value=margin)
+        self.eps, self.target = float(eps), 1.0 - float(margin)
+        if omega is None:
+            self.omega = default_omega(self.net, self.specs)
+        else:
+            w = np.asarray(omega, dtype=float)
+            if w.ndim != 1 or w.size < 2 or not np.all(np.isfinite(w)) or np.any(w <= 0):
+                raise InvalidInput("omega must be a 1-D array of >= 2 finite frequencies > 0 "
+                                   "[rad/s]", name="omega", value=w)
+            self.omega = np.unique(w)
+        self.engines = [Engine(self.net, self.specs, self.omega, self.eps)]
+        self.mu = _MU0
+        self.has_delay = any(c.tau > 0 for c in self.net.components)
+
+    # ------------------------------------------------------------------ parameters
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        """(p,) parameter names."""
+        return self.net.param_names
+
+    @property
+    def initial(self) -> FloatArray:
+        """(p,) initial values of the blocks."""
+        return self.net.initial.copy()
+
+    @property
+    def lower(self) -> FloatArray:
+        """(p,) lower bounds."""
+        return self.net.lower
+
+    @property
+    def upper(self) -> FloatArray:
+        """(p,) upper bounds."""
+        return self.net.upper
+
+    def random_start(self, gen: np.random.Generator) -> FloatArray:
+        """Draw a random start: uniform in finite boxes, else a decade around the initial value."""
+        x0, lo, hi = self.initial, self.lower, self.upper
+        x = np.empty_like(x0)
+        for k in range(x0.size):
+            if np.isfinite(lo[k]) and np.isfinite(hi[k]):
+                x[k] = gen.uniform(lo[k], hi[k])
+            elif x0[k] > 0 and lo[k] >= 0:
+                x[k] = x0[k] * 10.0 ** gen.uniform(-1.0, 1.0)
+            else:
+                x[k] = x0[k] + gen.uniform(-1.0, 1.0) * max(1.0, abs(x0[k]))
+        return np.clip(x, lo, hi)
+
+    # ------------------------------------------------------------------ objective
+    def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, bool]:
+        """Values (R, M), peaks (R, M), spectral abscissae (M,) over every engine; stable."""
+        evs = [e.evaluate(x) for e in self.engines]
+        vals = np.concatenate([e.values for e in evs], axis=1)
+        peaks = np.concatenate([e.peaks for e in evs], axis=1)
+        alpha = np.concatenate([e.alpha for e in evs])
+        return vals, peaks, alpha, all(e.stable for e in evs)
+
+    def measures(self, x: FloatArray) -> tuple[float, float, bool, float]:
+        """(worst soft, worst hard, stable, worst spectral abscissa) at ``x``."""
+        vals, _, alpha, stable = self.evaluate(x)
+        soft = float(vals[self.soft_idx].max()) if self.soft_idx else 0.0
+        hard = float(vals[self.hard_idx].max()) if self.hard_idx else -math.inf
+        return soft, hard, stable, float(alpha.max()) if alpha.size else -math.inf
+
+    def _grad(self, x: FloatArray, vals: FloatArray, peaks: FloatArray,
+              idx: list[int]) -> tuple[float, FloatArray]:
+        sub = vals[idx]
+        r, j = np.unravel_index(int(np.argmax(sub)), sub.shape)
+        i = idx[int(r)]
+        # map the global model index to (engine, local model)
+        value, jj, off = float(sub[r, j]), int(j), 0
+        for e in self.engines:
+            m = e.models.size
+            if jj < m:
+                return value, e.gradient(x, i, jj, float(peaks[i, off + jj]))
+            jj, off = jj - m, off + m
+        raise SolverError("internal: model index out of range")  # pragma: no cover
+
+    def objective(self, x: FloatArray) -> tuple[float, FloatArray | None]:
+        """Exact-penalty value and gradient at ``x`` (``(inf, None)`` if unstable)."""
+        vals, peaks, _, stable = self.evaluate(x)
+        if not stable or not np.all(np.isfinite(vals)):
+            return math.inf, None
+        phi, grad = 0.0, np.zeros(x.size)
+        if self.soft_idx:
+            phi, grad = self._grad(x, vals, peaks, self.soft_idx)
+        if self.hard_idx:
+            h, gh = self._grad(x, vals, peaks, self.hard_idx)
+            if not self.soft_idx:
+                return h, gh
+            if h > self.target:
+                phi += self.mu * (h - self.target)
+                grad = grad + self.mu * gh
+        return phi, grad
+
+    def _alpha(self, x: FloatArray) -> tuple[float, FloatArray | None]:
+        vals = [e.alpha_gradient(x) for e in self.engines]
+        k = int(np.argmax([v[0] for v in vals]))
+        return vals[k]
+
+    # ------------------------------------------------------------------ one start
+    def run_start(self, index: int, x0: FloatArray, max_iter: int = 200) -> StartResult:
+        """Stabilise, minimise, polish and continue the penalty from ``x0``."""
+        lo, hi = self.lower, self.upper
+        hist: list[float] = []
+        calls = 0
+        a0, _ = self._alpha(x0)
+        stab_goal = -max(100.0 * self.eps, 1e-6)
+        if a0 > stab_goal:
+            r = bfgs(self._alpha, x0, lo, hi, max_iter=max_iter, stop=stab_goal)
+            calls += r.evaluations
+            x0 = r.x
+            if r.f > -self.eps:
+                return StartResult(index, x0, False, math.inf, math.inf, math.inf, float(r.f),
+                                   hist, calls)
+        self.mu = _MU0
+        x = x0
+        while True:
+            res = bfgs(self.objective, x, lo, hi, max_iter=max_iter)
+            res = polish(self.objective, res, lo, hi, max_iter=max_iter)
+            hist.extend(res.history)
+            calls += res.evaluations
+            x = res.x
+            soft, hard, stable, alpha = self.measures(x)
+            if not self.soft_idx or hard <= self.target or self.mu >= _MU_MAX:
+                break
+            self.mu *= 10.0
+        return StartResult(index, x, stable, soft, hard, float(res.f), alpha, hist, calls)
+
+    # ------------------------------------------------------------------ certification
+    def closed_loop(self, x: FloatArray, i: int, *, certify: bool = True
+                    ) -> list[tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None]:
+        """Weighted closed-loop state space of requirement ``i`` per model (None: unstable)."""
+        spec = self.specs[i]
+        net = self.cert_net if certify else self.net
+        if not isinstance(spec, GainSpec):
+            raise InvalidInput(f"requirement {spec.label!r} is not a frequency-domain one",
+                               name=spec.label, value=i)
+        A, B, C, D = net.closed_loop(x, spec.w_cols, spec.rows)
+        out: list[tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None] = []
+        for j in range(A.shape[0]):
+            if A.shape[1] and np.max(np.linalg.eigvals(A[j]).real) > -self.eps:
+                out.append(None)
+                continue
+            sys = (A[j], B[j], C[j] * spec.scale, D[j] * spec.scale)
+            if spec.w_in is not None:
+                sys = cast(tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+                           _series(spec.w_in, sys))
+            if spec.w_out is not None:
+                sys = cast(tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+                           _series(sys, spec.w_out))
+            if sys[0].shape[0] and np.max(np.linalg.eigvals(sys[0]).real) > -self.eps:
+                # weight poles on the axis (e.g. 1/S_des ~ 1/s^2) cancelled by zeros of T:
+                # remove the uncontrollable / unobservable modes before the exact norm
+                red = control.minreal(control.ss(*sys), tol=1e-9, verbose=False)
+                sys = (np.asarray(red.A, float), np.asarray(red.B, float),
+                       np.asarray(red.C, float), np.asarray(red.D, float))
+                if sys[0].shape[0] and np.max(np.linalg.eigvals(sys[0]).real) > -self.eps:
+                    raise SolverError(f"{spec.label}: the weighted closed loop keeps a weight "
+                                      "pole on or right of the imaginary axis that the loop "
+                                      "does not cancel; the requirement is unbounded",
+                                      requirement=spec.label)
+            out.append(sys)
+        return out
+
+    def certify(self, x: FloatArray) -> Certified:
+        """Exact values of every requirement on the certification models (module docstring)."""
+        net = self.cert_net
+        x = np.asarray(x, dtype=float)
+        R, Mc = len(self.specs), net.n_models
+        values = np.full((R, Mc), np.inf)
+        peaks = np.full((R, Mc), np.nan)
+        cross = np.full((R, Mc), np.nan)
+        Acl = net.closed_loop(x)[0]
+        ev = np.asarray(np.linalg.eigvals(Acl), dtype=complex)
+        alpha = ev.real.max(axis=1) if ev.shape[1] else np.full(Mc, -math.inf)
+        dense = None
+        if self.has_delay:
+            w = self.omega
+            dense_w = np.geomspace(w[0], w[-1], 2 * w.size)
+            dense = Engine(net, self.specs, dense_w, self.eps).evaluate(x, force_values=True)
+        for i, spec in enumerate(self.specs):
+            if isinstance(spec, PoleSpec):
+                values[i] = pole_values(ev, spec)
+                continue
+            loops = self.closed_loop(x, i)
+            for j, sysj in enumerate(loops):
+                if sysj is None:
+                    continue
+                if dense is not None:
+                    values[i, j], peaks[i, j] = dense.values[i, j], dense.peaks[i, j]
+                    cross[i, j] = hinf_norm(*sysj).value
+                else:
+                    c = certified_norm(*sysj)
+                    values[i, j], peaks[i, j], cross[i, j] = c.value, c.omega_peak, c.slycot
+        return Certified(values, peaks, cross, alpha)
+
+    def add_models(self, models: Sequence[int], omega_extra: Sequence[float] = ()) -> None:
+        """Optimise also on these certification models (and frequencies) from now on."""
+        if len(omega_extra):
+            self.omega = np.unique(np.r_[self.omega, np.asarray(omega_extra, dtype=float)])
+            self.engines = [Engine(e.net, self.specs, self.omega, self.eps, e.models)
+                            for e in self.engines]
+        if len(models):
+            self.engines.append(Engine(self.cert_net, self.specs, self.omega, self.eps,
+                                       list(models)))
+
+
+__all__ = ["Certified", "StructuredProblem"]

@@ -1,0 +1,196 @@
+"""Nonsmooth local solver: BFGS on the max function with a weak Wolfe line search, multi-start.
+
+The problem is min_x max_soft f_i(x) subject to max_hard f_i(x) <= 1 and every closed loop
+stable (spectral abscissa <= -eps), over all models. It is solved as the exact penalty
+
+    Phi(x) = max_soft f(x) + mu * max(0, max_hard f(x) - target),   target = 1 - margin,
+
+with Phi = +inf for an unstable candidate (the line search backs off), and mu raised tenfold
+while the optimum still violates the hard requirements (the continuation ``synthesize_pi``
+uses).
+
+Why BFGS rather than the Apkarian–Noll bundle QP: the objective is a max of smooth pieces
+(one per requirement, model and peak); its gradient exists almost everywhere and is given by
+the peak singular vectors (:meth:`~.engine.Engine.gradient`). BFGS with a weak Wolfe line
+search (Lewis & Overton, "Nonsmooth optimization via quasi-Newton methods", Math. Prog. 2013;
+the engine of HIFOO and GRANSO) builds up the ill-conditioning of the kink automatically and
+converges to nonsmooth minimisers (two equal peaks, a peak equal to a hard bound) without
+identifying the active set; the bundle QP needs that identification and a trust region. The
+final *polish* restarts BFGS from its result with a fresh Hessian until the value stops
+improving (a stalled BFGS usually resumes), which removes the early stops of the inexact
+line search at kinks.
+
+Unstable starts are first stabilised by minimising the worst spectral abscissa (same BFGS,
+central-difference gradient).
+
+Example
+-------
+>>> import numpy as np
+>>> res = bfgs(lambda x: (abs(x[0]) + 2 * abs(x[1]), np.sign(x) * [1, 2]),
+...            np.array([1.3, -0.7]), np.full(2, -10.0), np.full(2, 10.0))
+>>> bool(res.f < 1e-6)
+True
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+Oracle = Callable[[FloatArray], tuple[float, FloatArray | None]]
+
+
+class LocalResult(NamedTuple):
+    """Result of one local BFGS run.
+
+    Attributes
+    ----------
+    x
+        Best point (p,).
+    f
+        Objective there.
+    history
+        Objective after every iteration.
+    evaluations
+        Number of oracle calls.
+    """
+
+    x: FloatArray
+    f: float
+    history: list[float]
+    evaluations: int
+
+
+def _line_search(oracle: Oracle, x: FloatArray, f: float, g: FloatArray, d: FloatArray,
+                 lo_b: FloatArray, hi_b: FloatArray, c1: float = 1e-4, c2: float = 0.9,
+                 max_iter: int = 40) -> tuple[float, FloatArray, float, FloatArray | None, int]:
+    """Weak Wolfe bracketing / bisection (Lewis–Overton); projected on the bounds.
+
+    Returns (t, x_t, f_t, g_t, calls); t = 0 when no decrease was found.
+    """
+    lo, hi, t = 0.0, math.inf, 1.0
+    gd = float(g @ d)
+    best: tuple[float, FloatArray, float, FloatArray | None] = (0.0, x, f, g)
+    calls = 0
+    for _ in range(max_iter):
+        xt = np.clip(x + t * d, lo_b, hi_b)
+        ft, gt = oracle(xt)
+        calls += 1
+        if np.isfinite(ft) and ft < best[2]:
+            best = (t, xt, ft, gt)
+        if not np.isfinite(ft) or gt is None or ft > f + c1 * t * gd:
+            hi = t
+        elif float(gt @ d) < c2 * gd:
+            lo = t
+        else:
+            return t, xt, ft, gt, calls
+        t = 0.5 * (lo + hi) if np.isfinite(hi) else 2.0 * lo
+        if hi - lo < 1e-14 * max(1.0, lo):
+            break
+    return (*best, calls)
+
+
+def bfgs(oracle: Oracle, x0: FloatArray, lower: FloatArray, upper: FloatArray, *,
+         max_iter: int = 200, ftol: float = 1e-10, stop: float = -math.inf) -> LocalResult:
+    """BFGS with a weak Wolfe line search on a nonsmooth function, within box bounds.
+
+    Parameters
+    ----------
+    oracle
+        ``x -> (f, grad)``; ``f = inf`` (grad ``None``) outside the domain.
+    x0
+        (p,) start, with a finite value.
+    lower, upper
+        (p,) bounds (the line search projects on them).
+    max_iter
+        Iterations.
+    ftol
+        Stop when 5 successive iterations improve by less than ``ftol * (1 + |f|)`` in total.
+    stop
+        Stop as soon as ``f <= stop``.
+
+    Returns
+    -------
+    LocalResult
+    """
+    x = np.clip(np.asarray(x0, dtype=float), lower, upper)
+    f, g = oracle(x)
+    calls = 1
+    hist = [f]
+    if not np.isfinite(f) or g is None:
+        return LocalResult(x, f, hist, calls)
+    p = x.size
+    H = np.eye(p)
+    first = True
+    for _ in range(max_iter):
+        if f <= stop:
+            break
+        # projected direction: free the coordinates that sit on a bound and push outward
+        d = -H @ g
+        at_lo, at_hi = (x <= lower) & (d < 0), (x >= upper) & (d > 0)
+        d[at_lo | at_hi] = 0.0
+        if float(g @ d) >= 0.0 or not np.all(np.isfinite(d)):
+            H = np.eye(p)
+            d = -g.copy()
+            d[((x <= lower) & (d < 0)) | ((x >= upper) & (d > 0))] = 0.0
+            if float(g @ d) >= 0.0:
+                break
+        t, xn, fn, gn, c = _line_search(oracle, x, f, g, d, lower, upper)
+        calls += c
+        if t == 0.0 or gn is None:
+            break
+        s, y = xn - x, gn - g
+        sy = float(s @ y)
+        if sy > 1e-12 * float(np.linalg.norm(s) * np.linalg.norm(y)):
+            if first:
+                H = (sy / float(y @ y)) * np.eye(p)
+                first = False
+            rho = 1.0 / sy
+            V = np.eye(p) - rho * np.outer(s, y)
+            H = V @ H @ V.T + rho * np.outer(s, s)
+        x, f, g = xn, fn, gn
+        hist.append(f)
+        if len(hist) > 5 and hist[-6] - hist[-1] < ftol * (1.0 + abs(hist[-1])):
+            break
+        if float(np.linalg.norm(s)) < 1e-14 * (1.0 + float(np.linalg.norm(x))):
+            break
+    return LocalResult(x, f, hist, calls)
+
+
+def polish(oracle: Oracle, res: LocalResult, lower: FloatArray, upper: FloatArray, *,
+           rounds: int = 4, max_iter: int = 200) -> LocalResult:
+    """Restart :func:`bfgs` from ``res`` with a fresh Hessian while it still improves."""
+    hist, calls = list(res.history), res.evaluations
+    x, f = res.x, res.f
+    for _ in range(rounds):
+        r = bfgs(oracle, x, lower, upper, max_iter=max_iter)
+        hist.extend(r.history[1:])
+        calls += r.evaluations
+        if not r.f < f - 1e-12 * (1.0 + abs(f)):
+            break
+        x, f = r.x, r.f
+    return LocalResult(x, f, hist, calls)
+
+
+@dataclass
+class StartResult:
+    """One start of the multi-start search (internal, picklable)."""
+
+    index: int
+    x: FloatArray
+    stable: bool
+    soft: float
+    hard: float
+    phi: float
+    alpha: float
+    history: list[float] = field(default_factory=list)
+    evaluations: int = 0
+
+
+__all__ = ["LocalResult", "StartResult", "bfgs", "polish"]

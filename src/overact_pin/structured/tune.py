@@ -1,0 +1,261 @@
+"""Entry point: tune fixed-structure controllers against soft and hard H-infinity requirements.
+
+:func:`tune_structured` compiles the problem (:class:`~.problem.StructuredProblem`), runs the
+nominal start and ``n_starts - 1`` seeded random starts (in a process pool with ``workers``),
+keeps the best, certifies every value exactly on the denser certification models and, when
+the certification finds a violated hard requirement, adds the offending models (and the peak
+frequencies the grid missed) to the optimisation and polishes again.
+
+Parallel starts are deterministic for any worker count: each start is a pure function of its
+start point, the start points are drawn in the parent from ``rng``, and the best is chosen in
+start order. With the ``spawn`` / ``forkserver`` start methods a worker re-imports the user's
+script, so the call must sit under ``if __name__ == "__main__":``; a call from such a
+re-import is detected and raises an error that says so.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import sys
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from .._validation import positive_int
+from ..exceptions import InfeasibleSpecification, InvalidInput
+from .problem import StructuredProblem
+from .requirements import Requirement
+from .result import StructuredResult
+from .solver import StartResult
+
+_ROUNDS = 4
+
+_WORKER: StructuredProblem | None = None
+
+
+def _init_worker(problem: StructuredProblem) -> None:
+    global _WORKER
+    _WORKER = problem
+
+
+def _run(args: tuple[int, np.ndarray, int]) -> StartResult:
+    index, x0, max_iter = args
+    if _WORKER is None:  # pragma: no cover - set by the initializer
+        raise RuntimeError("worker not initialised")
+    return _WORKER.run_start(index, x0, max_iter)
+
+
+def _guard(workers: int, method: str) -> None:
+    """Refuse a parallel call from a worker that is re-importing the user's ``__main__``."""
+    if workers > 1 and method in ("spawn", "forkserver"):
+        main = sys.modules.get("__main__")
+        if multiprocessing.parent_process() is not None and getattr(
+                main, "__name__", "") == "__mp_main__":
+            raise InvalidInput(
+                "tune_structured(workers=...) was called while a worker process was importing "
+                f"your script (start method {method!r}); put the call under "
+                "'if __name__ == \"__main__\":'", name="workers", value=workers)
+
+
+def _best(starts: Sequence[StartResult], target: float) -> StartResult:
+    feas = [s for s in starts if s.stable and s.hard <= target]
+    if feas:
+        return min(feas, key=lambda s: (s.soft, s.index))
+    stable = [s for s in starts if s.stable]
+    if stable:
+        return min(stable, key=lambda s: (s.hard, s.index))
+    return min(starts, key=lambda s: (s.alpha, s.index))
+
+
+def tune_structured(
+    systems: Sequence[Any],
+    requirements: Sequence[Requirement],
+    *,
+    inputs: Sequence[str] = (),
+    points: Sequence[str] = (),
+    n_starts: int = 4,
+    rng: int | np.random.Generator | None = 0,
+    workers: int = 1,
+    mp_context: str | None = None,
+    omega: Any = None,
+    eps: float = 1e-7,
+    margin: float = 1e-4,
+    max_iter: int = 200,
+    raise_infeasible: bool = True,
+) -> StructuredResult:
+    """Tune the blocks of a named-signal block diagram against H-infinity requirements.
+
+    Minimises the worst soft requirement subject to every hard requirement <= 1, on every
+    model, with every closed loop stable (spectral abscissa <= -eps).
+
+    Parameters
+    ----------
+    systems
+        Fixed components (python-control systems with named signals, e.g. plants and
+        ``control.summing_junction`` s; :class:`~.models.ModelSet` s; :class:`~.models.Delay` s)
+        and tunable blocks (:mod:`.blocks`), connected by signal name.
+    requirements
+        :mod:`.requirements` objects, each ``hard=True`` or soft.
+    inputs
+        External input signal names.
+    points
+        Analysis points (signal names) for S, T and margins.
+    n_starts
+        Starts: the blocks' initial values, then ``n_starts - 1`` random ones.
+    rng
+        Seed or generator of the random starts; same seed, same result, for any ``workers``.
+    workers
+        Processes for the starts (1: in this process).
+    mp_context
+        Start method of the pool (default: multiprocessing's default).
+    omega
+        Optimisation frequency grid [rad/s] (default 30 points per decade).
+    eps
+        Stability margin [rad/s].
+    margin
+        The optimiser aims at hard values <= 1 - margin.
+    max_iter
+        BFGS iterations per local run.
+    raise_infeasible
+        Raise :class:`~overact_pin.exceptions.InfeasibleSpecification` when no stable design
+        meets the hard requirements (otherwise return the result with ``feasible=False``).
+
+    Returns
+    -------
+    StructuredResult
+
+    Raises
+    ------
+    InvalidInput, UnknownName
+        Bad systems, signals, blocks, bounds or requirements (the message names the item).
+    InfeasibleSpecification
+        No start stabilises every model, or the hard requirements are not met; carries
+        ``best`` (the best worst hard value, or the best spectral abscissa) and ``result``.
+
+    Example
+    -------
+    >>> import control
+    >>> from overact_pin.structured import PI, Sensitivity, ComplementarySensitivity
+    >>> G = control.tf([10.0], [1.0, 10.0, 0.0], inputs="u", outputs="y")
+    >>> s = control.tf("s")
+    >>> res = tune_structured(
+    ...     [G, control.summing_junction(["r", "-y"], "e"), PI("K", "e", "u")],
+    ...     [Sensitivity("y", max_gain=s**2 / (s**2 + 4.2 * s + 9)),
+    ...      ComplementarySensitivity("y", bound=1.5, hard=True)],
+    ...     inputs=["r"], points=["y"], n_starts=2)
+    >>> res.feasible, round(res.soft_value, 3)
+    (True, 1.42)
+    """
+    n_starts = positive_int(n_starts, "n_starts")
+    workers = positive_int(workers, "workers")
+    max_iter = positive_int(max_iter, "max_iter")
+    try:
+        gen = np.random.default_rng(rng)
+    except (TypeError, ValueError) as e:
+        raise InvalidInput(f"rng = {rng!r}, expected an int seed, a numpy Generator or None",
+                           name="rng", value=rng) from e
+    ctx = multiprocessing.get_context(mp_context)
+    _guard(workers, ctx.get_start_method())
+    prob = StructuredProblem(systems, requirements, inputs=inputs, points=points, omega=omega,
+                             eps=eps, margin=margin)
+    x_starts = [prob.initial] + [prob.random_start(gen) for _ in range(n_starts - 1)]
+    tasks = [(i, x, max_iter) for i, x in enumerate(x_starts)]
+    if workers > 1 and n_starts > 1:
+        with ProcessPoolExecutor(max_workers=min(workers, n_starts), mp_context=ctx,
+                                 initializer=_init_worker, initargs=(prob,)) as pool:
+            starts = list(pool.map(_run, tasks))
+    else:
+        starts = [prob.run_start(*t) for t in tasks]
+    best = _best(starts, prob.target)
+    history = [tuple(s.history) for s in starts]
+    if not best.stable:
+        raise InfeasibleSpecification(
+            f"no start stabilises every model: the best worst spectral abscissa reached is "
+            f"{best.alpha:.6g} rad/s (> -eps = {-prob.eps:g}) over {n_starts} starts",
+            requirement="stability", best=best.alpha)
+    x = best.x
+    rounds = 0
+    for rounds in range(1, _ROUNDS + 1):  # noqa: B007 - the count is reported
+        cert = prob.certify(x)
+        vals = cert.values
+        bad_models = set(np.flatnonzero(cert.alpha > -prob.eps).tolist())
+        for i in prob.hard_idx:
+            bad_models |= set(np.flatnonzero(vals[i] > 1.0).tolist())
+        if not bad_models or rounds == _ROUNDS:
+            break
+        # optimise on the violating models too, with the peaks the grid missed
+        extra_w = [float(cert.peaks[i, j]) for i in prob.hard_idx for j in bad_models
+                   if np.isfinite(cert.peaks[i, j]) and cert.peaks[i, j] > 0]
+        prob.add_models(sorted(bad_models), extra_w)
+        r = prob.run_start(best.index, x, max_iter)
+        history.append(tuple(r.history))
+        if r.stable:
+            x = r.x
+    result = _result(prob, x, cert, starts, best.index, history, rounds)
+    if raise_infeasible and not result.feasible:
+        what = ("unstable at some certification model"
+                if np.any(result.spectral_abscissa > -prob.eps) else
+                f"the worst hard requirement value is {result.hard_value:.6g} > 1")
+        worst = int(np.argmax(vals[prob.hard_idx].max(axis=1))) if prob.hard_idx else 0
+        raise InfeasibleSpecification(
+            f"hard requirements not met: {what} (requirement "
+            f"{result.labels[prob.hard_idx[worst]] if prob.hard_idx else 'stability'!r})",
+            requirement=result.labels[prob.hard_idx[worst]] if prob.hard_idx else "stability",
+            best=result.hard_value, result=result)
+    return result
+
+
+def _result(prob: StructuredProblem, x: np.ndarray, cert: Any, starts: Sequence[StartResult],
+            best: int, history: list[tuple[float, ...]], rounds: int) -> StructuredResult:
+    vals = cert.values
+    soft = float(vals[prob.soft_idx].max()) if prob.soft_idx else 0.0
+    hard = float(vals[prob.hard_idx].max()) if prob.hard_idx else -math.inf
+    stable = bool(np.all(cert.alpha <= -prob.eps))
+    blocks = {}
+    for b, sl in zip(prob.net.blocks, prob.net.param_slices, strict=True):
+        blocks[b.name] = b.system(x[sl])
+    labels = tuple(s.label for s in prob.specs)
+    opt = prob.engines[0].evaluate(x).values
+    model_labels = _model_labels(prob)
+    return StructuredResult(
+        blocks=blocks,
+        parameters={n: float(v) for n, v in zip(prob.param_names, x, strict=True)},
+        x=np.array(x, dtype=float),
+        labels=labels,
+        hard=tuple(r.hard for r in prob.requirements),
+        values=vals,
+        peak_omega=cert.peaks,
+        cross_check=cert.cross,
+        worst_model=tuple(int(np.argmax(v)) for v in vals),
+        model_labels=model_labels,
+        soft_value=soft,
+        hard_value=hard,
+        feasible=stable and (hard <= 1.0),
+        spectral_abscissa=cert.alpha,
+        optimised_values=opt,
+        history=tuple(history),
+        start_values=np.array([[s.soft, s.hard, float(s.stable)] for s in starts]),
+        best_start=best,
+        rounds=rounds,
+        problem=prob,
+    )
+
+
+def _model_labels(prob: StructuredProblem) -> tuple[dict[str, float], ...]:
+    from .models import ModelSet
+
+    Mc = prob.cert_net.n_models
+    labs: list[dict[str, float]] = [{} for _ in range(Mc)]
+    for s in prob.systems_sets:
+        if isinstance(s, ModelSet):
+            cert = s.certify
+            if len(cert) == Mc:
+                for j in range(Mc):
+                    labs[j].update(cert.labels[j])
+    return tuple(labs)
+
+
+__all__ = ["tune_structured"]
