@@ -92,7 +92,12 @@ def weight_frequency(w: SS | None, omega: FloatArray, size: int) -> ComplexArray
 
 def default_omega(net: Interconnection, specs: Sequence[GainSpec | PoleSpec],
                   points_per_decade: int = POINTS_PER_DECADE) -> FloatArray:
-    """Log grid [rad/s] spanning three decades beyond the fixed dynamics and weights."""
+    """Log grid [rad/s] spanning three decades beyond the fixed dynamics and weights.
+
+    ``points_per_decade`` from 1e-3 times the slowest to 1e3 times the fastest non-zero pole
+    of the fixed components, weights and initial blocks, plus one point per decade for three
+    more decades below.
+    """
     mags: list[float] = []
     for c in net.components:
         if c.tau > 0:
@@ -115,7 +120,8 @@ def default_omega(net: Interconnection, specs: Sequence[GainSpec | PoleSpec],
     lo, hi = (min(pos), max(pos)) if pos else (1.0, 1.0)
     lo, hi = lo * 1e-3, hi * 1e3
     n = max(int(math.ceil(np.log10(hi / lo) * points_per_decade)), 16)
-    return np.geomspace(lo, hi, n)
+    # three sparse decades further down catch low-frequency plateaus (e.g. ||S/S_des|| at DC)
+    return np.r_[lo * np.array([1e-3, 1e-2, 1e-1]), np.geomspace(lo, hi, n)]
 
 
 def _smax(T: ComplexArray) -> FloatArray:

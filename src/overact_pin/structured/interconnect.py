@@ -161,6 +161,7 @@ class Interconnection:
         self._nyf, self._nu, self._nw, self._nq = nyf, nu, nw, nq
         self._ne = len(self.e_names)
         self._build_state_space()
+        self.has_delay = any(c.tau > 0 for c in comps)
         # --- parameters
         self.param_names = tuple(n for b in self.blocks for n in b.param_names)
         if len(set(self.param_names)) != len(self.param_names):
@@ -179,6 +180,8 @@ class Interconnection:
         self._uslices = [slice(int(a), int(b)) for a, b in zip(u_off[:-1], u_off[1:],
                                                               strict=True)]
         self.n_k_states = int(sum(b.n_states for b in self.blocks))
+        self._jac_key = b""
+        self._jac: list[tuple[Any, ...]] = []
 
     # ------------------------------------------------------------------ signal rows
     def row(self, signal: str, what: str) -> FloatArray:
@@ -260,6 +263,15 @@ class Interconnection:
         """
         k = omega.size
         s = 1j * omega
+        if not self.has_delay:  # one solve with P's state space
+            nw = self._nw
+            rhs = np.concatenate([self.Bw[models], self.Bu[models]], axis=2)
+            X = (np.linalg.solve(s[:, None, None] * np.eye(self.n_x) - self.A[models], rhs)
+                 if self.n_x else rhs.astype(complex))
+            Q = self.Cq[models] @ X
+            E = self.Ce[models] @ X
+            return (Q[..., :nw] + self.Dqw[models], Q[..., nw:] + self.Dqu[models],
+                    E[..., :nw] + self.Dew[models], E[..., nw:] + self.Deu[models])
         Hff, HfK, Hfw, HKf, HKK, HKw = self._H
         nyf, nuf = self._nyf, Hff.shape[0]
         G = np.zeros((k, nyf, nuf), dtype=complex)
@@ -317,11 +329,16 @@ class Interconnection:
     def k_gradient(self, x: FloatArray, omega: float) -> ComplexArray:
         """dK(j omega)/dx (p, nu, ne) at one frequency."""
         s = 1j * omega
+        key = x.tobytes()
+        if self._jac_key != key:
+            self._jac = [b.jacobian(x[ps]) for b, ps in zip(self.blocks, self.param_slices,
+                                                              strict=True)]
+            self._jac_key = key
         out = np.zeros((x.size, self._nu, self._ne), dtype=complex)
-        for b, ps, es, us in zip(self.blocks, self.param_slices, self._eslices, self._uslices,
-                                 strict=True):
+        for b, ps, es, us, jac in zip(self.blocks, self.param_slices, self._eslices,
+                                      self._uslices, self._jac, strict=True):
             a, bb, c, _ = (np.asarray(m, dtype=float) for m in b.matrices(x[ps]))
-            dA, dB, dC, dD = b.jacobian(x[ps])
+            dA, dB, dC, dD = jac
             g = dD.astype(complex)
             n = a.shape[0]
             if n:

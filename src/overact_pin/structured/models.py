@@ -76,6 +76,12 @@ def _ss_matrices(sys: Any, what: str) -> tuple[FloatArray, ...]:
         raise InvalidInput(f"{what} = {sys!r} is not a python-control LTI system, a ModelSet, "
                            "a Delay or a tunable block", name=what, value=sys)
     if isinstance(sys, control.TransferFunction) and not all(
+            np.all(np.isfinite(np.asarray(c, dtype=float)))
+            for row in (*sys.num, *sys.den) for c in row):
+        # checked before the conversion: slycot's td04ad does not return on NaN coefficients
+        raise InvalidInput(f"{what}: the transfer function has non-finite coefficients (NaN "
+                           "or inf)", name=what, value=sys)
+    if isinstance(sys, control.TransferFunction) and not all(
             len(np.trim_zeros(d[j], "f")) >= len(np.trim_zeros(n[j], "f"))
             for n, d in zip(sys.num, sys.den, strict=True) for j in range(len(d))):
         raise InvalidInput(f"{what}: improper transfer function, expected a proper system",

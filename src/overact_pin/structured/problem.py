@@ -49,7 +49,7 @@ from .solver import StartResult, bfgs, polish
 FloatArray = NDArray[np.float64]
 
 # Penalty weight of the hard requirements: start, growth and ceiling.
-_MU0 = 10.0
+_MU0 = 100.0
 _MU_MAX = 1e6
 
 
@@ -240,8 +240,13 @@ class StructuredProblem:
         return vals[k]
 
     # ------------------------------------------------------------------ one start
-    def run_start(self, index: int, x0: FloatArray, max_iter: int = 200) -> StartResult:
-        """Stabilise, minimise, polish and continue the penalty from ``x0``."""
+    def run_start(self, index: int, x0: FloatArray, max_iter: int = 200, *,
+                  final: bool = True) -> StartResult:
+        """Stabilise, minimise and continue the penalty from ``x0``.
+
+        With ``final`` the local search is polished (:func:`~.solver.polish`) to full
+        accuracy; without, it stops at a relative progress of 1e-6 (the screening of starts).
+        """
         lo, hi = self.lower, self.upper
         hist: list[float] = []
         calls = 0
@@ -257,8 +262,10 @@ class StructuredProblem:
         self.mu = _MU0
         x = x0
         while True:
-            res = bfgs(self.objective, x, lo, hi, max_iter=max_iter)
-            res = polish(self.objective, res, lo, hi, max_iter=max_iter)
+            res = bfgs(self.objective, x, lo, hi, max_iter=max_iter,
+                       ftol=1e-10 if final else 1e-6)
+            if final:
+                res = polish(self.objective, res, lo, hi, max_iter=max_iter)
             hist.extend(res.history)
             calls += res.evaluations
             x = res.x

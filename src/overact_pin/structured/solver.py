@@ -164,7 +164,7 @@ def bfgs(oracle: Oracle, x0: FloatArray, lower: FloatArray, upper: FloatArray, *
 
 
 def polish(oracle: Oracle, res: LocalResult, lower: FloatArray, upper: FloatArray, *,
-           rounds: int = 4, max_iter: int = 200) -> LocalResult:
+           rounds: int = 3, max_iter: int = 200) -> LocalResult:
     """Restart :func:`bfgs` from ``res`` with a fresh Hessian while it still improves."""
     hist, calls = list(res.history), res.evaluations
     x, f = res.x, res.f
@@ -172,7 +172,7 @@ def polish(oracle: Oracle, res: LocalResult, lower: FloatArray, upper: FloatArra
         r = bfgs(oracle, x, lower, upper, max_iter=max_iter)
         hist.extend(r.history[1:])
         calls += r.evaluations
-        if not r.f < f - 1e-12 * (1.0 + abs(f)):
+        if not r.f < f - 1e-10 * (1.0 + abs(f)):
             break
         x, f = r.x, r.f
     return LocalResult(x, f, hist, calls)

@@ -45,7 +45,7 @@ def _run(args: tuple[int, np.ndarray, int]) -> StartResult:
     index, x0, max_iter = args
     if _WORKER is None:  # pragma: no cover - set by the initializer
         raise RuntimeError("worker not initialised")
-    return _WORKER.run_start(index, x0, max_iter)
+    return _WORKER.run_start(index, x0, max_iter, final=False)
 
 
 def _guard(workers: int, method: str) -> None:
@@ -168,9 +168,12 @@ def tune_structured(
                                  initializer=_init_worker, initargs=(prob,)) as pool:
             starts = list(pool.map(_run, tasks))
     else:
-        starts = [prob.run_start(*t) for t in tasks]
+        starts = [prob.run_start(*t, final=False) for t in tasks]
     best = _best(starts, prob.target)
     history = [tuple(s.history) for s in starts]
+    if best.stable:  # polish the best start to full accuracy
+        best = prob.run_start(best.index, best.x, max_iter, final=True)
+        history.append(tuple(best.history))
     if not best.stable:
         raise InfeasibleSpecification(
             f"no start stabilises every model: the best worst spectral abscissa reached is "
