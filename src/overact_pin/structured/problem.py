@@ -251,8 +251,8 @@ class StructuredProblem:
         hist: list[float] = []
         calls = 0
         a0, _ = self._alpha(x0)
-        stab_goal = -max(100.0 * self.eps, 1e-6)
-        if a0 > stab_goal:
+        stab_goal = -10.0 * max(self.eps, 1e-12)
+        if a0 > -self.eps:
             r = bfgs(self._alpha, x0, lo, hi, max_iter=max_iter, stop=stab_goal)
             calls += r.evaluations
             x0 = r.x

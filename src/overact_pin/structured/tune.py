@@ -187,8 +187,8 @@ def tune_structured(
         bad_models = set(np.flatnonzero(cert.alpha > -prob.eps).tolist())
         for i in prob.hard_idx:
             bad_models |= set(np.flatnonzero(vals[i] > 1.0).tolist())
-        if not bad_models or rounds == _ROUNDS:
-            break
+        if not bad_models or rounds == _ROUNDS or best.hard > prob.target:
+            break  # met, out of rounds, or not met even where optimised: no new information
         # optimise on the violating models too, with the peaks the grid missed
         extra_w = [float(cert.peaks[i, j]) for i in prob.hard_idx for j in bad_models
                    if np.isfinite(cert.peaks[i, j]) and cert.peaks[i, j] > 0]

@@ -1,0 +1,178 @@
+"""tune_structured against brute force, the paper's synthesize_pi, exact norms; bad problems."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+from _bisection import bisection_norm
+from scipy.optimize import minimize
+
+from overact_pin.exceptions import InfeasibleSpecification, InvalidInput, UnknownName
+from overact_pin.hinf import synthesize_pi
+from overact_pin.structured import (
+    PI,
+    ComplementarySensitivity,
+    Gain,
+    ModelSet,
+    Sensitivity,
+    WeightedGain,
+    tune_structured,
+)
+from overact_pin.structured.paper import gains, synthesize_pi_structured
+
+XI, WD, T1, T2, TMAX = 0.7, 3.0, 10.0, 10.0, 1.2
+
+
+def s_des():
+    s = control.tf("s")
+    return s**2 / (s**2 + 2 * XI * WD * s + WD**2)
+
+
+# ----------------------------------------------------------------------------- brute force
+def brute_values(kp, ki, w):
+    """gamma = ||S/S_des|| and ||T|| for PI gains (arrays) by direct evaluation on j w."""
+    s = 1j * w
+    chi = s**3 + T2 * s**2 + T1 * kp[:, None] * s + T1 * ki[:, None]
+    gam = np.abs((s + T2) * (s**2 + 2 * XI * WD * s + WD**2) / chi).max(axis=1)
+    gam = np.maximum(gam, T2 * WD**2 / (T1 * ki))  # the DC limit of S/S_des
+    tt = np.abs(T1 * (kp[:, None] * s + ki[:, None]) / chi).max(axis=1)
+    stable = (kp > 0) & (ki > 0) & (T2 * kp > ki)  # Routh
+    return np.where(stable, gam, np.inf), np.where(stable, tt, np.inf)
+
+
+def test_two_parameters_against_brute_force():
+    res = tune_structured([control.tf([T1], [1.0, T2, 0.0], inputs="u", outputs="y"),
+                           control.summing_junction(["r", "-y"], "e"), PI("K", "e", "u")],
+                          [Sensitivity("y", max_gain=s_des()),
+                           ComplementarySensitivity("y", bound=TMAX, hard=True)],
+                          inputs=["r"], points=["y"], n_starts=3, rng=1)
+    w = np.logspace(-3, 3, 6000)
+    kp, ki = np.meshgrid(np.logspace(-1, 2, 80), np.logspace(-1.5, 2.5, 80), indexing="ij")
+    gam, tt = brute_values(kp.ravel(), ki.ravel(), w)
+    gam = np.where(tt <= TMAX, gam, np.inf)
+    i = int(np.argmin(gam))
+
+    def penalised(z):
+        g, t = brute_values(np.array([np.exp(z[0])]), np.array([np.exp(z[1])]), w)
+        return g[0] + 1e4 * max(0.0, t[0] - TMAX)
+
+    pol = minimize(penalised, np.log([kp.ravel()[i], ki.ravel()[i]]), method="Nelder-Mead",
+                   options={"xatol": 1e-10, "fatol": 1e-12, "maxfev": 4000})
+    best = min(pol.fun, gam[i])
+    assert res.feasible and res.value("T at y") <= 1.0
+    assert res.soft_value == pytest.approx(best, rel=1e-3)
+    assert res.soft_value >= best * (1 - 1e-3)  # no better than the optimum (certified)
+    np.testing.assert_allclose(list(res.parameters.values()), np.exp(pol.x), rtol=2e-2)
+
+
+# ----------------------------------------------------------------------------- the paper
+PAPER_CASES = [((10.0, 10.0), (10.0, 10.0), 0.66),
+               pytest.param((10.0, 10.0), (10.0, 10.0), 0.8, marks=pytest.mark.slow),
+               ((8.0, 12.0), (8.0, 12.0), 0.66),
+               pytest.param((8.0, 12.0), (12.0, 16.0), 0.66, marks=pytest.mark.slow)]
+
+
+@pytest.fixture(scope="module")
+def box_a():
+    return synthesize_pi_structured((8.0, 12.0), (8.0, 12.0), 0.66)
+
+
+@pytest.mark.parametrize(("t1b", "t2b", "c"), PAPER_CASES)
+def test_paper_problem_gives_synthesize_pi_gains(t1b, t2b, c, box_a):
+    ours = box_a if (t1b, t2b, c) == ((8.0, 12.0), (8.0, 12.0), 0.66) else \
+        synthesize_pi_structured(t1b, t2b, c)
+    ref = synthesize_pi(t1b, t2b, c)
+    assert ours.feasible and ref.feasible
+    np.testing.assert_allclose(gains(ours), [ref.kp, ref.ki], rtol=1e-3)
+    assert ours.soft_value == pytest.approx(ref.gamma_perf, rel=1e-5)
+    assert ours.value("coupling") / c == pytest.approx(ref.gamma_coupling, rel=1e-4)
+
+
+def test_reported_norms_are_exact(box_a):
+    """Every certified value against an independent closed form + bisection (1e-6)."""
+    kp, ki = gains(box_a)
+    assert len(box_a.model_labels) == 49
+    for j, lab in enumerate(box_a.model_labels):
+        t1, t2 = lab["t1"], lab["t2"]
+        chi = [1.0, t2, t1 * kp, t1 * ki]
+        perf = control.ss(control.tf(np.polymul([1.0, t2], [1.0, 2 * XI * WD, WD**2]), chi))
+        tc = control.ss(control.tf([t2, t1 * kp, t1 * ki], chi))
+        assert box_a.values[0, j] == pytest.approx(bisection_norm(perf.A, perf.B, perf.C,
+                                                                  perf.D), rel=1e-6)
+        assert box_a.values[1, j] == pytest.approx(0.66 * bisection_norm(tc.A, tc.B, tc.C,
+                                                                         tc.D), rel=1e-6)
+    assert box_a.values[0].max() == box_a.soft_value
+    assert box_a.worst_model[1] == int(np.argmax(box_a.values[1]))
+
+
+# ----------------------------------------------------------------------------- bad problems
+def loop_systems(block):
+    return [control.tf([1.0], [1.0, -1.0], inputs="u", outputs="y"),
+            control.summing_junction(["r", "-y"], "e"), block]
+
+
+def test_no_start_stabilises():
+    k = Gain("K", "e", "u", initial=[[0.2]], lower=0.0, upper=0.5)  # pole at 1 - k >= 0.5
+    with pytest.raises(InfeasibleSpecification, match="no start stabilises") as err:
+        tune_structured(loop_systems(k), [Sensitivity("y")], inputs=["r"], points=["y"],
+                        n_starts=2)
+    assert err.value.best == pytest.approx(0.5, abs=1e-6)
+
+
+def test_hard_requirement_that_cannot_be_met():
+    # ||S|| >= 1 at high frequency for a strictly proper loop: ||S||_inf <= 0.9 is impossible
+    with pytest.raises(InfeasibleSpecification, match="hard requirements not met") as err:
+        tune_structured(loop_systems(Gain("K", "e", "u", initial=[[3.0]])),
+                        [Sensitivity("y", bound=0.9, hard=True), WeightedGain("r", "u")],
+                        inputs=["r"], points=["y"], n_starts=1)
+    assert err.value.best >= 1.0 / 0.9 * (1 - 1e-9)
+    assert err.value.result.feasible is False
+
+
+def test_unknown_requirement_signal_names_the_item():
+    with pytest.raises(UnknownName, match=r"gain r -> yy: unknown signal 'yy'"):
+        tune_structured(loop_systems(PI("K", "e", "u")), [WeightedGain("r", "yy")],
+                        inputs=["r"])
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    (dict(n_starts=0), r"n_starts = 0"), (dict(workers=0), r"workers = 0"),
+    (dict(rng="x"), r"rng = 'x'"), (dict(margin=0.7), r"margin = 0.7"),
+    (dict(omega=[1.0, -2.0]), r"omega must be"),
+])
+def test_invalid_settings(kwargs, match):
+    with pytest.raises(InvalidInput, match=match):
+        tune_structured(loop_systems(Gain("K", "e", "u", initial=[[3.0]])), [Sensitivity("y")],
+                        inputs=["r"], points=["y"], **kwargs)
+
+
+# ----------------------------------------------------------------------------- determinism
+def small_problem():
+    plants = ModelSet([control.tf([k], [1.0, 2.0, 0.0], inputs="u", outputs="y")
+                       for k in (2.0, 3.0)])
+    return ([plants, control.summing_junction(["r", "-y"], "e"), PI("K", "e", "u")],
+            [Sensitivity("y", max_gain=control.tf([2.0, 0.0], [1.0, 1.0])),
+             ComplementarySensitivity("y", bound=1.3, hard=True)])
+
+
+def test_same_seed_same_result_for_any_worker_count():
+    systems, reqs = small_problem()
+    a = tune_structured(systems, reqs, inputs=["r"], points=["y"], n_starts=3, rng=5)
+    b = tune_structured(systems, reqs, inputs=["r"], points=["y"], n_starts=3,
+                        rng=np.random.default_rng(5), workers=2)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.values, b.values)
+    assert a.feasible and len(a.history) == 4  # 3 starts + the polish of the best
+
+
+def test_result_blocks_and_plot():
+    systems, reqs = small_problem()
+    res = tune_structured(systems, reqs, inputs=["r"], points=["y"], n_starts=1)
+    k = res.blocks["K"]
+    assert isinstance(k, control.StateSpace) and k.input_labels == ["e"]
+    kp, ki = res.parameters["K.kp"], res.parameters["K.ki"]
+    assert complex(k(2j)) == pytest.approx(kp + ki / 2j)
+    assert res.optimised_values.shape == (2, 2) and res.values.shape == (2, 2)
+    fig = res.plot()
+    assert len(fig.axes) == 2 and all(len(ax.lines) >= 3 for ax in fig.axes)
