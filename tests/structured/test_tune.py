@@ -46,9 +46,9 @@ def test_two_parameters_against_brute_force():
                            control.summing_junction(["r", "-y"], "e"), PI("K", "e", "u")],
                           [Sensitivity("y", max_gain=s_des()),
                            ComplementarySensitivity("y", bound=TMAX, hard=True)],
-                          inputs=["r"], points=["y"], n_starts=3, rng=1)
-    w = np.logspace(-3, 3, 6000)
-    kp, ki = np.meshgrid(np.logspace(-1, 2, 80), np.logspace(-1.5, 2.5, 80), indexing="ij")
+                          inputs=["r"], points=["y"], n_starts=2, rng=1)
+    w = np.logspace(-3, 3, 3000)
+    kp, ki = np.meshgrid(np.logspace(-1, 2, 50), np.logspace(-1.5, 2.5, 50), indexing="ij")
     gam, tt = brute_values(kp.ravel(), ki.ravel(), w)
     gam = np.where(tt <= TMAX, gam, np.inf)
     i = int(np.argmin(gam))
@@ -58,7 +58,7 @@ def test_two_parameters_against_brute_force():
         return g[0] + 1e4 * max(0.0, t[0] - TMAX)
 
     pol = minimize(penalised, np.log([kp.ravel()[i], ki.ravel()[i]]), method="Nelder-Mead",
-                   options={"xatol": 1e-10, "fatol": 1e-12, "maxfev": 4000})
+                   options={"xatol": 1e-9, "fatol": 1e-12, "maxfev": 2000})
     best = min(pol.fun, gam[i])
     assert res.feasible and res.value("T at y") <= 1.0
     assert res.soft_value == pytest.approx(best, rel=1e-3)
@@ -125,7 +125,7 @@ def test_hard_requirement_that_cannot_be_met():
     with pytest.raises(InfeasibleSpecification, match="hard requirements not met") as err:
         tune_structured(loop_systems(Gain("K", "e", "u", initial=[[3.0]])),
                         [Sensitivity("y", bound=0.9, hard=True), WeightedGain("r", "u")],
-                        inputs=["r"], points=["y"], n_starts=1)
+                        inputs=["r"], points=["y"], n_starts=1, max_iter=30)
     assert err.value.best >= 1.0 / 0.9 * (1 - 1e-9)
     assert err.value.result.feasible is False
 

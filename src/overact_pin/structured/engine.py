@@ -49,7 +49,7 @@ FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 
 #: Points per decade of the default frequency grid.
-POINTS_PER_DECADE = 30
+POINTS_PER_DECADE = 20
 # Peaks refined per requirement (models whose grid value is within _REFINE_REL of the max).
 _REFINE_MAX = 12
 _REFINE_REL = 0.05
@@ -129,6 +129,12 @@ def _smax(T: ComplexArray) -> FloatArray:
         return np.asarray(np.abs(T[..., 0, 0]), dtype=float)
     if T.shape[-1] == 1 or T.shape[-2] == 1:
         return np.asarray(np.sqrt(np.sum(np.abs(T) ** 2, axis=(-2, -1))), dtype=float)
+    if T.shape[-1] == 2 or T.shape[-2] == 2:  # closed form: largest eigenvalue of the 2x2 Gram
+        G = T.conj().swapaxes(-1, -2) @ T if T.shape[-1] == 2 else T @ T.conj().swapaxes(-1, -2)
+        a, d = G[..., 0, 0].real, G[..., 1, 1].real
+        b2 = np.abs(G[..., 0, 1]) ** 2
+        return np.asarray(np.sqrt(0.5 * (a + d) + np.sqrt(0.25 * (a - d) ** 2 + b2)),
+                          dtype=float)
     return np.asarray(np.linalg.svd(T, compute_uv=False)[..., 0], dtype=float)
 
 

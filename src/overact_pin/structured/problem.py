@@ -101,8 +101,8 @@ class StructuredProblem:
     points
         Analysis points (signal names).
     omega
-        Frequency grid [rad/s] of the optimisation (default: 30 points per decade over three
-        decades beyond the fixed dynamics).
+        Frequency grid [rad/s] of the optimisation (default: 20 points per decade over three
+        decades beyond the fixed dynamics, searched 4 times denser around the peaks).
     eps
         Stability margin: spectral abscissa <= -eps [rad/s].
     margin
@@ -263,7 +263,7 @@ class StructuredProblem:
         x = x0
         while True:
             res = bfgs(self.objective, x, lo, hi, max_iter=max_iter,
-                       ftol=1e-10 if final else 1e-6)
+                       ftol=1e-9 if final else 1e-6)
             if final:
                 res = polish(self.objective, res, lo, hi, max_iter=max_iter)
             hist.extend(res.history)
@@ -342,6 +342,10 @@ class StructuredProblem:
                     c = certified_norm(*sysj)
                     values[i, j], peaks[i, j], cross[i, j] = c.value, c.omega_peak, c.slycot
         return Certified(values, peaks, cross, alpha)
+
+    def restrict(self, models: Sequence[int]) -> None:
+        """Optimise on these models of the optimisation set only (an active set)."""
+        self.engines = [Engine(self.net, self.specs, self.omega, self.eps, list(models))]
 
     def add_models(self, models: Sequence[int], omega_extra: Sequence[float] = ()) -> None:
         """Optimise also on these certification models (and frequencies) from now on."""

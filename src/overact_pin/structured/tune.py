@@ -32,6 +32,15 @@ from .result import StructuredResult
 from .solver import StartResult
 
 _ROUNDS = 4
+# A certification model whose soft value exceeds the optimised one by this (relative) joins the
+# optimisation (the optimised values are sampled lower bounds accurate to ~1e-6 or better).
+_SOFT_TOL = 1e-4
+# Models per requirement in the initial active set (the worst at the nominal start).
+_ACTIVE_PER_REQUIREMENT = 2
+# Iterations of the screening runs from every start (the best is then polished).
+_SCREEN_ITER = 60
+# Before the polish, models within this fraction of a requirement's worst value join the set.
+_NEAR = 0.03
 
 _WORKER: StructuredProblem | None = None
 
@@ -85,6 +94,7 @@ def tune_structured(
     margin: float = 1e-4,
     max_iter: int = 200,
     raise_infeasible: bool = True,
+    active: bool | None = None,
 ) -> StructuredResult:
     """Tune the blocks of a named-signal block diagram against H-infinity requirements.
 
@@ -112,7 +122,7 @@ def tune_structured(
     mp_context
         Start method of the pool (default: multiprocessing's default).
     omega
-        Optimisation frequency grid [rad/s] (default 30 points per decade).
+        Optimisation frequency grid [rad/s] (default 20 points per decade).
     eps
         Stability margin [rad/s].
     margin
@@ -122,6 +132,11 @@ def tune_structured(
     raise_infeasible
         Raise :class:`~overact_pin.exceptions.InfeasibleSpecification` when no stable design
         meets the hard requirements (otherwise return the result with ``feasible=False``).
+    active
+        Optimise on an active set of models (default: when there are more than 8): the two
+        worst models per requirement at the nominal start; every certification model that
+        violates a hard requirement or exceeds the optimised soft value then joins it and
+        the design is polished again, so the result is certified on all models.
 
     Returns
     -------
@@ -162,7 +177,12 @@ def tune_structured(
     prob = StructuredProblem(systems, requirements, inputs=inputs, points=points, omega=omega,
                              eps=eps, margin=margin)
     x_starts = [prob.initial] + [prob.random_start(gen) for _ in range(n_starts - 1)]
-    tasks = [(i, x, max_iter) for i, x in enumerate(x_starts)]
+    n_models = prob.net.n_models
+    if active is None:
+        active = n_models > 8
+    if active and n_models > 2:
+        prob.restrict(_active_set(prob, x_starts[0]))
+    tasks = [(i, x, min(max_iter, _SCREEN_ITER)) for i, x in enumerate(x_starts)]
     if workers > 1 and n_starts > 1:
         with ProcessPoolExecutor(max_workers=min(workers, n_starts), mp_context=ctx,
                                  initializer=_init_worker, initargs=(prob,)) as pool:
@@ -172,6 +192,8 @@ def tune_structured(
     best = _best(starts, prob.target)
     history = [tuple(s.history) for s in starts]
     if best.stable:  # polish the best start to full accuracy
+        if len(prob.engines[0].models) < n_models:
+            prob.restrict(_near_active(prob, best.x, prob.engines[0].models))
         best = prob.run_start(best.index, best.x, max_iter, final=True)
         history.append(tuple(best.history))
     if not best.stable:
@@ -187,6 +209,11 @@ def tune_structured(
         bad_models = set(np.flatnonzero(cert.alpha > -prob.eps).tolist())
         for i in prob.hard_idx:
             bad_models |= set(np.flatnonzero(vals[i] > 1.0).tolist())
+        soft_seen = best.soft
+        if prob.soft_idx and np.isfinite(soft_seen):
+            # a model outside the active set that is worse for the soft objective
+            for i in prob.soft_idx:
+                bad_models |= set(np.flatnonzero(vals[i] > soft_seen * (1 + _SOFT_TOL)).tolist())
         if not bad_models or rounds == _ROUNDS or best.hard > prob.target:
             break  # met, out of rounds, or not met even where optimised: no new information
         # optimise on the violating models too, with the peaks the grid missed
@@ -197,6 +224,7 @@ def tune_structured(
         history.append(tuple(r.history))
         if r.stable:
             x = r.x
+            best = r
     result = _result(prob, x, cert, starts, best.index, history, rounds)
     if raise_infeasible and not result.feasible:
         what = ("unstable at some certification model"
@@ -209,6 +237,31 @@ def tune_structured(
             requirement=result.labels[prob.hard_idx[worst]] if prob.hard_idx else "stability",
             best=result.hard_value, result=result)
     return result
+
+
+def _active_set(prob: StructuredProblem, x0: np.ndarray) -> list[int]:
+    """The worst models per requirement at ``x0`` (all models if the start is unstable)."""
+    from .engine import Engine
+
+    ev = Engine(prob.net, prob.specs, prob.omega, prob.eps).evaluate(x0, force_values=True)
+    vals = np.where(np.isfinite(ev.values), ev.values, np.finfo(float).max)
+    chosen: set[int] = {int(np.argmax(ev.alpha))}
+    for i in range(vals.shape[0]):
+        chosen |= set(np.argsort(-vals[i], kind="stable")[:_ACTIVE_PER_REQUIREMENT].tolist())
+    return sorted(chosen)
+
+
+def _near_active(prob: StructuredProblem, x: np.ndarray, current: np.ndarray) -> list[int]:
+    """``current`` plus every model within ``_NEAR`` of a requirement's worst value at ``x``."""
+    from .engine import Engine
+
+    ev = Engine(prob.net, prob.specs, prob.omega, prob.eps).evaluate(x, force_values=True)
+    chosen = set(current.tolist()) | set(np.flatnonzero(ev.alpha > -prob.eps).tolist())
+    for i in range(ev.values.shape[0]):
+        v = ev.values[i]
+        if np.all(np.isfinite(v)):
+            chosen |= set(np.flatnonzero(v >= (1 - _NEAR) * v.max()).tolist())
+    return sorted(chosen)
 
 
 def _result(prob: StructuredProblem, x: np.ndarray, cert: Any, starts: Sequence[StartResult],

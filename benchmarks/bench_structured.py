@@ -1,0 +1,166 @@
+"""Benchmark of overact_pin.structured: the general tuner against today's tools.
+
+Run: ``python benchmarks/bench_structured.py [--repeats N]``. Prints:
+
+1. the paper's PI problem (box [8, 12]^2, c_max = 0.66) through the general tool
+   (:func:`overact_pin.structured.paper.synthesize_pi_structured`) against today's
+   :func:`overact_pin.hinf.synthesize_pi`, alternated within each repeat (target ratio <= 1.5);
+2. a 10-parameter MIMO problem (2x2 decoupling gain + two PIDs with a fixed derivative filter)
+   on the coupled model of spec §5 over 27 models (t1, t2, c grid 3 x 3 x 3), with 2 workers
+   (target <= 10 s);
+3. the objective evaluation of one candidate of that problem (every requirement on every model:
+   grid, peak refinement, stability) against a loop over the same models of python-control
+   ``frequency_response`` on the same grid + ``control.norm`` per requirement, with the closed
+   loops built by ``control.interconnect`` per candidate (as an optimiser must) and prebuilt
+   (target >= 20x).
+
+Every figure is the median of ``--repeats`` runs; the machine load (1-minute load average over
+the core count) is printed with them, since other jobs share the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import control
+import numpy as np
+
+from overact_pin.hinf import synthesize_pi
+from overact_pin.structured import PID, Gain, Margins, ModelSet, Sensitivity, tune_structured
+from overact_pin.structured.paper import synthesize_pi_structured
+from overact_pin.structured.problem import StructuredProblem
+
+BOX = ((8.0, 12.0), (8.0, 12.0))
+C_PAPER = 0.66
+
+
+def coupled(t1, t2, c):
+    Cc = np.array([[1.0, c], [c, 1.0]])
+    A = np.block([[-t2 * Cc, np.zeros((2, 2))], [np.eye(2), np.zeros((2, 2))]])
+    B = np.vstack([t1 * Cc, np.zeros((2, 2))])
+    C = np.hstack([np.zeros((2, 2)), np.eye(2)])
+    return control.ss(A, B, C, np.zeros((2, 2)), inputs=["u1", "u2"], outputs=["y1", "y2"])
+
+
+def err():
+    return control.ss([], np.zeros((0, 4)), np.zeros((2, 0)), [[1, 0, -1, 0], [0, 1, 0, -1]],
+                      inputs=["r1", "r2", "y1", "y2"], outputs=["e1", "e2"])
+
+
+def mimo_problem():
+    s = control.tf("s")
+    plants = ModelSet.grid(coupled, {"t1": (8.0, 12.0), "t2": (8.0, 12.0), "c": (-0.5, 0.5)},
+                           points=3, certify_points=None)
+    blocks = [Gain("D", ["v1", "v2"], ["u1", "u2"]),
+              PID("K1", "e1", "v1", kp=1.0, ki=0.5, kd=0.01, tf=0.01),
+              PID("K2", "e2", "v2", kp=1.0, ki=0.5, kd=0.01, tf=0.01)]
+    reqs = [Sensitivity(("y1", "y2"), max_gain=s**2 / (s**2 + 4.2 * s + 9)),
+            Margins("u1", gain_margin=6.0, phase_margin=45.0, hard=True),
+            Margins("u2", gain_margin=6.0, phase_margin=45.0, hard=True)]
+    kw = dict(inputs=["r1", "r2"], points=["y1", "y2", "u1", "u2"])
+    return [plants, err(), *blocks], reqs, kw
+
+
+def load() -> str:
+    la = os.getloadavg()[0]
+    return f"load {la:.2f} on {os.cpu_count()} cores"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    r = args.repeats
+
+    # 1. the paper's problem
+    t_gen, t_old = [], []
+    for _ in range(r):
+        t0 = time.perf_counter()
+        new = synthesize_pi_structured(*BOX, C_PAPER)
+        t_gen.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        old = synthesize_pi(*BOX, C_PAPER)
+        t_old.append(time.perf_counter() - t0)
+    g, o = statistics.median(t_gen), statistics.median(t_old)
+    print(f"paper PI problem ({load()}):")
+    print(f"  general tool   {g:7.3f} s  gains {new.parameters['K.kp']:.5f} "
+          f"{new.parameters['K.ki']:.5f}  gamma {new.soft_value:.7f}")
+    print(f"  synthesize_pi  {o:7.3f} s  gains {old.kp:.5f} {old.ki:.5f}  "
+          f"gamma {old.gamma_perf:.7f}")
+    print(f"  ratio general / synthesize_pi = {g / o:.2f} (target <= 1.5)")
+
+    # 2. the MIMO problem over 27 models, 2 workers
+    systems, reqs, kw = mimo_problem()
+    t_m = []
+    for _ in range(r):
+        t0 = time.perf_counter()
+        res = tune_structured(systems, reqs, n_starts=4, rng=0, workers=2, **kw)
+        t_m.append(time.perf_counter() - t0)
+    print(f"MIMO, {res.x.size} parameters, {res.values.shape[1]} models, 2 workers, 4 starts "
+          f"({load()}): {statistics.median(t_m):.2f} s (target <= 10 s); feasible "
+          f"{res.feasible}, soft {res.soft_value:.4f}, hard {res.hard_value:.4f}")
+
+    # 3. objective evaluation per candidate
+    prob = StructuredProblem(systems, reqs, **kw)
+    x = res.x
+    eng = prob.engines[0]
+    omega = eng.omega
+    labels = [m for m in systems[0].labels]
+
+    def build():
+        blocks = [b.system(x[sl]) for b, sl in zip(prob.net.blocks, prob.net.param_slices,
+                                                   strict=True)]
+        out = []
+        for lab in labels:
+            G = coupled(**lab)
+            for k in (1, 2):  # S at u_k for the margins, plus S at y for the template
+                inj = control.summing_junction([f"u{k}c", f"d{k}"], f"u{k}")
+                D = blocks[0].copy()
+                D.output_labels = ["u1c" if k == 1 else "u1", "u2c" if k == 2 else "u2"]
+                out.append(control.interconnect([G, err(), D, blocks[1], blocks[2], inj],
+                                                inplist=[f"d{k}"], outlist=[f"u{k}"]))
+            injy = control.ss([], np.zeros((0, 4)), np.zeros((2, 0)),
+                              [[1, 1, 0, 0], [0, 0, 1, 1]], inputs=["y1c", "dy1", "y2c", "dy2"],
+                              outputs=["y1", "y2"])
+            Gy = G.copy()
+            Gy.output_labels = ["y1c", "y2c"]
+            out.append(control.interconnect([Gy, err(), blocks[0], blocks[1], blocks[2], injy],
+                                            inplist=["dy1", "dy2"], outlist=["y1", "y2"]))
+        return out
+
+    def baseline(systems_cl):
+        worst = 0.0
+        for sysc in systems_cl:
+            fr = control.frequency_response(sysc, omega)
+            worst = max(worst, float(np.max(np.abs(fr.magnitude))))
+            worst = max(worst, float(control.norm(sysc, "inf")))
+        return worst
+
+    pre = build()
+    times: dict[str, list[float]] = {"ours": [], "pc_built": [], "pc_prebuilt": []}
+    for _ in range(r):
+        t0 = time.perf_counter()
+        for _ in range(20):
+            eng.evaluate(x)
+        times["ours"].append((time.perf_counter() - t0) / 20)
+        t0 = time.perf_counter()
+        baseline(build())
+        times["pc_built"].append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        baseline(pre)
+        times["pc_prebuilt"].append(time.perf_counter() - t0)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    print(f"objective per candidate, {len(labels)} models x {len(reqs)} requirements, "
+          f"{omega.size} frequencies ({load()}):")
+    print(f"  ours (grid + refinement + poles)       {med['ours'] * 1e3:8.2f} ms")
+    print(f"  python-control, built per candidate    {med['pc_built'] * 1e3:8.2f} ms  "
+          f"ratio {med['pc_built'] / med['ours']:.1f}x (target >= 20x)")
+    print(f"  python-control, prebuilt systems       {med['pc_prebuilt'] * 1e3:8.2f} ms  "
+          f"ratio {med['pc_prebuilt'] / med['ours']:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
