@@ -24,6 +24,7 @@ import argparse
 import os
 import statistics
 import time
+import warnings
 
 import control
 import numpy as np
@@ -70,6 +71,8 @@ def load() -> str:
 
 
 def main() -> None:
+    # the closed loops built for the baseline leave r1, r2 unused: python-control warns
+    warnings.filterwarnings("ignore", message="Unused input", category=UserWarning)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
@@ -108,7 +111,7 @@ def main() -> None:
     x = res.x
     eng = prob.engines[0]
     omega = eng.omega
-    labels = [m for m in systems[0].labels]
+    labels = list(systems[0].labels)
 
     def build():
         blocks = [b.system(x[sl]) for b, sl in zip(prob.net.blocks, prob.net.param_slices,

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import difflib
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -270,8 +270,10 @@ class Interconnection:
                  if self.n_x else rhs.astype(complex))
             Q = self.Cq[models] @ X
             E = self.Ce[models] @ X
-            return (Q[..., :nw] + self.Dqw[models], Q[..., nw:] + self.Dqu[models],
-                    E[..., :nw] + self.Dew[models], E[..., nw:] + self.Deu[models])
+            out = (Q[..., :nw] + self.Dqw[models], Q[..., nw:] + self.Dqu[models],
+                   E[..., :nw] + self.Dew[models], E[..., nw:] + self.Deu[models])
+            return cast(tuple[ComplexArray, ComplexArray, ComplexArray, ComplexArray],
+                        tuple(np.asarray(a, dtype=complex) for a in out))
         Hff, HfK, Hfw, HKf, HKK, HKw = self._H
         nyf, nuf = self._nyf, Hff.shape[0]
         G = np.zeros((k, nyf, nuf), dtype=complex)

@@ -41,7 +41,7 @@ from .tune import tune_structured
 
 
 def axis_plant(t1: float, t2: float) -> control.StateSpace:
-    """The per-axis plant with inputs (u, w) and outputs (y, z) (module docstring).
+    """Return the per-axis plant with inputs (u, w) and outputs (y, z) (module docstring).
 
     Example
     -------

@@ -66,8 +66,8 @@ def plot_requirements(result: StructuredResult, *, omega: Any = None, ncols: int
         kind = "hard" if result.hard[i] else "soft"
         ax.set_title(f"{result.labels[i]} ({kind}): {result.values[i].max():.4g}", fontsize=9)
         spec = prob.specs[i] if prob is not None else None
-        if isinstance(spec, PoleSpec):
-            ev = np.linalg.eigvals(prob.cert_net.closed_loop(result.x)[0]) if prob else []
+        if isinstance(spec, PoleSpec) and prob is not None:
+            ev = np.linalg.eigvals(prob.cert_net.closed_loop(result.x)[0]).ravel()
             for e in ev:
                 ax.plot(e.real, e.imag, "x", color="C0", ms=4)
             if spec.min_decay > 0:

@@ -240,7 +240,7 @@ def tune_structured(
 
 
 def _active_set(prob: StructuredProblem, x0: np.ndarray) -> list[int]:
-    """The worst models per requirement at ``x0`` (all models if the start is unstable)."""
+    """Return the worst models per requirement at ``x0`` and the least stable one."""
     from .engine import Engine
 
     ev = Engine(prob.net, prob.specs, prob.omega, prob.eps).evaluate(x0, force_values=True)
@@ -252,7 +252,7 @@ def _active_set(prob: StructuredProblem, x0: np.ndarray) -> list[int]:
 
 
 def _near_active(prob: StructuredProblem, x: np.ndarray, current: np.ndarray) -> list[int]:
-    """``current`` plus every model within ``_NEAR`` of a requirement's worst value at ``x``."""
+    """Return ``current`` plus every model within ``_NEAR`` of a worst value at ``x``."""
     from .engine import Engine
 
     ev = Engine(prob.net, prob.specs, prob.omega, prob.eps).evaluate(x, force_values=True)
