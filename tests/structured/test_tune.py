@@ -13,7 +13,9 @@ from overact_pin.hinf import synthesize_pi
 from overact_pin.structured import (
     PI,
     ComplementarySensitivity,
+    Delay,
     Gain,
+    Margins,
     ModelSet,
     Sensitivity,
     WeightedGain,
@@ -176,3 +178,23 @@ def test_result_blocks_and_plot():
     assert res.optimised_values.shape == (2, 2) and res.values.shape == (2, 2)
     fig = res.plot()
     assert len(fig.axes) == 2 and all(len(ax.lines) >= 3 for ax in fig.axes)
+
+
+# ----------------------------------------------------------------------------- delays
+def test_delay_in_the_loop_is_frequency_exact():
+    """A PI on 1/(s+1) with a 0.3 s delay: the certified margin value uses e^{-j w tau}."""
+    tau = 0.3
+    systems = [control.tf([1.0], [1.0, 1.0], inputs="ud", outputs="y"),
+               Delay(tau, "u", "ud"), control.summing_junction(["r", "-y"], "e"),
+               PI("K", "e", "u", kp=0.5, ki=0.5)]
+    res = tune_structured(systems, [Sensitivity("u", bound=1.6, hard=True),
+                                    Margins("u", disk_margin=0.6)],
+                          inputs=["r"], points=["u"], n_starts=1)
+    kp, ki = res.parameters["K.kp"], res.parameters["K.ki"]
+    w = np.logspace(-3, 3, 400001)
+    L = (kp + ki / (1j * w)) * np.exp(-1j * w * tau) / (1j * w + 1.0)
+    S = 1.0 / (1.0 + L)
+    assert res.values[0, 0] == pytest.approx(np.abs(S).max() / 1.6, rel=1e-6)
+    assert res.values[1, 0] == pytest.approx(0.6 * np.abs(S - 0.5).max(), rel=1e-6)
+    assert np.isfinite(res.cross_check[0, 0])  # the Padé loop's Hamiltonian norm, alongside
+    assert res.cross_check[0, 0] == pytest.approx(res.values[0, 0], rel=1e-3)
