@@ -198,3 +198,38 @@ def test_delay_in_the_loop_is_frequency_exact():
     assert res.values[1, 0] == pytest.approx(0.6 * np.abs(S - 0.5).max(), rel=1e-6)
     assert np.isfinite(res.cross_check[0, 0])  # the Padé loop's Hamiltonian norm, alongside
     assert res.cross_check[0, 0] == pytest.approx(res.values[0, 0], rel=1e-3)
+
+
+# ----------------------------------------------------------------------------- spawned workers
+SCRIPT = '''
+import control
+from overact_pin.structured import PI, Sensitivity, tune_structured
+
+def run():
+    G = control.tf([10.0], [1.0, 10.0, 0.0], inputs="u", outputs="y")
+    res = tune_structured([G, control.summing_junction(["r", "-y"], "e"), PI("K", "e", "u")],
+                          [Sensitivity("y")], inputs=["r"], points=["y"], n_starts=2,
+                          workers=2, mp_context="spawn")
+    print("feasible", res.feasible)
+
+{call}
+'''
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("guarded", [True, False])
+def test_spawned_workers_need_the_main_guard(tmp_path, guarded):
+    import os
+    import subprocess
+    import sys
+
+    call = 'if __name__ == "__main__":\n    run()' if guarded else "run()"
+    script = tmp_path / "user_script.py"
+    script.write_text(SCRIPT.format(call=call))
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=600, env=os.environ.copy(), cwd=tmp_path, check=False)
+    if guarded:
+        assert out.returncode == 0 and "feasible True" in out.stdout, out.stderr
+    else:
+        assert out.returncode != 0
+        assert "if __name__ == \"__main__\":" in out.stderr and "SolverError" in out.stderr

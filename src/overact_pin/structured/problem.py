@@ -130,11 +130,12 @@ class StructuredProblem:
         has_dense = any(isinstance(s, ModelSet) and s.certify is not s for s in fixed)
         self.cert_net = (Interconnection(fixed, blocks, inputs, points, certify=True)
                          if has_dense else self.net)
-        self.requirements = reqs
-        self.systems_sets = [s for s in fixed if isinstance(s, ModelSet)]
+        # only plain data is kept (python-control systems do not pickle: spawned workers)
+        self.hard_flags = tuple(bool(r.hard) for r in reqs)
+        self.cert_labels = self._labels(fixed)
         self.specs: list[GainSpec | PoleSpec] = [r.compile(self.net) for r in reqs]
-        self.hard_idx = [i for i, r in enumerate(reqs) if r.hard]
-        self.soft_idx = [i for i, r in enumerate(reqs) if not r.hard]
+        self.hard_idx = [i for i, h in enumerate(self.hard_flags) if h]
+        self.soft_idx = [i for i, h in enumerate(self.hard_flags) if not h]
         if not (math.isfinite(eps) and eps >= 0.0):
             raise InvalidInput(f"eps = {eps!r}, expected >= 0", name="eps", value=eps)
         if not 0.0 <= margin < 0.5:
@@ -152,6 +153,15 @@ class StructuredProblem:
         self.engines = [Engine(self.net, self.specs, self.omega, self.eps)]
         self.mu = _MU0
         self.has_delay = any(c.tau > 0 for c in self.net.components)
+
+    def _labels(self, fixed: Sequence[Any]) -> tuple[dict[str, float], ...]:
+        Mc = self.cert_net.n_models
+        labs: list[dict[str, float]] = [{} for _ in range(Mc)]
+        for s in fixed:
+            if isinstance(s, ModelSet) and len(s.certify) == Mc:
+                for j in range(Mc):
+                    labs[j].update(s.certify.labels[j])
+        return tuple(labs)
 
     # ------------------------------------------------------------------ parameters
     @property

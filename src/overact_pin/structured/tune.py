@@ -20,12 +20,13 @@ import multiprocessing
 import sys
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import numpy as np
 
 from .._validation import positive_int
-from ..exceptions import InfeasibleSpecification, InvalidInput
+from ..exceptions import InfeasibleSpecification, InvalidInput, SolverError
 from .problem import StructuredProblem
 from .requirements import Requirement
 from .result import StructuredResult
@@ -146,6 +147,9 @@ def tune_structured(
     ------
     InvalidInput, UnknownName
         Bad systems, signals, blocks, bounds or requirements (the message names the item).
+    SolverError
+        A worker process died (with spawn / forkserver, typically a script without the
+        ``if __name__ == "__main__":`` guard: the message says so).
     InfeasibleSpecification
         No start stabilises every model, or the hard requirements are not met; carries
         ``best`` (the best worst hard value, or the best spectral abscissa) and ``result``.
@@ -184,9 +188,18 @@ def tune_structured(
         prob.restrict(_active_set(prob, x_starts[0]))
     tasks = [(i, x, min(max_iter, _SCREEN_ITER)) for i, x in enumerate(x_starts)]
     if workers > 1 and n_starts > 1:
-        with ProcessPoolExecutor(max_workers=min(workers, n_starts), mp_context=ctx,
-                                 initializer=_init_worker, initargs=(prob,)) as pool:
-            starts = list(pool.map(_run, tasks))
+        try:
+            with ProcessPoolExecutor(max_workers=min(workers, n_starts), mp_context=ctx,
+                                     initializer=_init_worker, initargs=(prob,)) as pool:
+                starts = list(pool.map(_run, tasks))
+        except BrokenProcessPool as e:
+            method = ctx.get_start_method()
+            hint = (f" With the start method {method!r} every worker re-imports your script: if it calls "
+                    "tune_structured at import, put the call under "
+                    "'if __name__ == \"__main__\":'."
+                    if method in ("spawn", "forkserver") else "")
+            raise SolverError(f"a worker process of tune_structured died.{hint}",
+                              workers=workers, start_method=method) from e
     else:
         starts = [prob.run_start(*t, final=False) for t in tasks]
     best = _best(starts, prob.target)
@@ -275,13 +288,13 @@ def _result(prob: StructuredProblem, x: np.ndarray, cert: Any, starts: Sequence[
         blocks[b.name] = b.system(x[sl])
     labels = tuple(s.label for s in prob.specs)
     opt = prob.engines[0].evaluate(x).values
-    model_labels = _model_labels(prob)
+    model_labels = prob.cert_labels
     return StructuredResult(
         blocks=blocks,
         parameters={n: float(v) for n, v in zip(prob.param_names, x, strict=True)},
         x=np.array(x, dtype=float),
         labels=labels,
-        hard=tuple(r.hard for r in prob.requirements),
+        hard=prob.hard_flags,
         values=vals,
         peak_omega=cert.peaks,
         cross_check=cert.cross,
@@ -298,20 +311,6 @@ def _result(prob: StructuredProblem, x: np.ndarray, cert: Any, starts: Sequence[
         rounds=rounds,
         problem=prob,
     )
-
-
-def _model_labels(prob: StructuredProblem) -> tuple[dict[str, float], ...]:
-    from .models import ModelSet
-
-    Mc = prob.cert_net.n_models
-    labs: list[dict[str, float]] = [{} for _ in range(Mc)]
-    for s in prob.systems_sets:
-        if isinstance(s, ModelSet):
-            cert = s.certify
-            if len(cert) == Mc:
-                for j in range(Mc):
-                    labs[j].update(cert.labels[j])
-    return tuple(labs)
 
 
 __all__ = ["tune_structured"]
