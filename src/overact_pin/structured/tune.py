@@ -194,8 +194,8 @@ def tune_structured(
                 starts = list(pool.map(_run, tasks))
         except BrokenProcessPool as e:
             method = ctx.get_start_method()
-            hint = (f" With the start method {method!r} every worker re-imports your script: if it calls "
-                    "tune_structured at import, put the call under "
+            hint = (f" With the start method {method!r} every worker re-imports your script: "
+                    "if it calls tune_structured at import, put the call under "
                     "'if __name__ == \"__main__\":'."
                     if method in ("spawn", "forkserver") else "")
             raise SolverError(f"a worker process of tune_structured died.{hint}",
