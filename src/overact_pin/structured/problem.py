@@ -273,7 +273,7 @@ class StructuredProblem:
         x = x0
         while True:
             res = bfgs(self.objective, x, lo, hi, max_iter=max_iter,
-                       ftol=1e-9 if final else 1e-6)
+                       ftol=1e-8 if final else 1e-6)
             if final:
                 res = polish(self.objective, res, lo, hi, max_iter=max_iter)
             hist.extend(res.history)

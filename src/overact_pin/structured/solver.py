@@ -172,7 +172,7 @@ def polish(oracle: Oracle, res: LocalResult, lower: FloatArray, upper: FloatArra
         r = bfgs(oracle, x, lower, upper, max_iter=max_iter)
         hist.extend(r.history[1:])
         calls += r.evaluations
-        if not r.f < f - 1e-10 * (1.0 + abs(f)):
+        if not r.f < f - 1e-8 * (1.0 + abs(f)):
             break
         x, f = r.x, r.f
     return LocalResult(x, f, hist, calls)
