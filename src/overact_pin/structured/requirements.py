@@ -388,16 +388,16 @@ class Poles(Requirement):
     """Closed-loop pole location: decay rate, damping and natural frequency limits.
 
     Value: max over poles of max(min_decay / -Re(p), min_damping / zeta(p),
-    |p| / max_frequency) (<= 1 when met).
+    ‖p‖ / max_frequency) (<= 1 when met).
 
     Parameters
     ----------
     min_decay
         Minimum decay rate -Re(p) [1/s] (>= 0).
     min_damping
-        Minimum damping ratio zeta = -Re(p) / |p| (in [0, 1)).
+        Minimum damping ratio zeta = -Re(p) / ‖p‖ (in [0, 1)).
     max_frequency
-        Maximum natural frequency |p| [rad/s].
+        Maximum natural frequency ‖p‖ [rad/s].
 
     Example
     -------
