@@ -47,6 +47,7 @@ _LAZY: dict[str, str] = {
     "Robot": "robot",
     "RobotSpec": "robot_spec",
     "SearchSpace": "tuning",
+    "StructuredResult": "structured",
     "Step": "references",
     "Trajectory": "references",
     "TuningResult": "tuning",
@@ -61,6 +62,7 @@ _LAZY: dict[str, str] = {
     "simulate_kinematic": "kinematic",
     "synthesize_pi": "hinf",
     "tune_allocator": "tuning",
+    "tune_structured": "structured",
     "workspace_radius": "robot_spec",
 }
 
@@ -77,6 +79,7 @@ if TYPE_CHECKING:  # static analysers see the real imports
     from .references import Ramp, Step, Trajectory
     from .robot import Robot
     from .robot_spec import RobotSpec, workspace_radius
+    from .structured import StructuredResult, tune_structured
     from .tuning import SearchSpace, TuningResult, tune_allocator
     from .viewer import show
 
@@ -117,6 +120,7 @@ __all__ = [
     "RobotModelError",
     "RobotSpec",
     "SearchSpace",
+    "StructuredResult",
     "SolverError",
     "Step",
     "Trajectory",
@@ -134,5 +138,6 @@ __all__ = [
     "simulate_kinematic",
     "synthesize_pi",
     "tune_allocator",
+    "tune_structured",
     "workspace_radius",
 ]
