@@ -35,14 +35,14 @@ The loop of paper Fig 3/10, with the true dynamics of paper §2 in place of the 
 Three models of the joint motion (``dynamics``):
 
 - ``"rigid"`` (default): the true rigid-body dynamics under the low-level controller, integrated
-  with scipy's RK45 method (Dormand–Prince 5(4)) over each sampling interval: the right-hand
+  with a Dormand–Prince 5(4) pair over each sampling interval: the right-hand
   side jumps at every sample, where ``q̇_d`` changes, so each interval is its own initial-value
-  problem (an integrator stepping across samples would smear the jump). The default drives
-  scipy's RK45 tableau and step-size control directly, because building a ``solve_ivp`` solver
-  for each of the 100 intervals per simulated second costs more than the dynamics; it takes the
-  same steps as ``solve_ivp(method="RK45")`` to the last bit (tested), and
-  ``integrator="solve_ivp:RK45"`` (or any other ``solve_ivp`` method) goes through
-  ``solve_ivp`` itself;
+  problem (an integrator stepping across samples would smear the jump). The default is this
+  package's own Dormand–Prince integrator (:func:`overact_pin.dopri.dopri5`), because building a
+  ``solve_ivp`` solver for each of the 100 intervals per simulated second costs more than the
+  dynamics; it is the method and step-size control of ``solve_ivp(method="RK45")`` and takes the
+  same steps (tested), and ``integrator="solve_ivp:RK45"`` (or any other ``solve_ivp`` method)
+  goes through ``solve_ivp`` itself;
 - ``"lag"``: the exact zero-order-hold solution of ``q̈ = k_w(q̇_d − q̇)`` (the closed form of the
   low-level loop with an exact model): ``q̇(t_k + s) = q̇_d + (q̇_k − q̇_d) e^{−k_w s}``;
 - ``"kinematic"``: the allocator's design model ``q_{k+1} = q_k + Ts q̇_d`` (spec §1).
@@ -74,10 +74,11 @@ from typing import TYPE_CHECKING, Any, Literal
 import control
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import RK45, solve_ivp
+from scipy.integrate import solve_ivp
 
 from ._io import load_dataclass, save_dataclass
 from ._validation import FloatArray, as_array, positive
+from .dopri import dopri5
 from .exceptions import InvalidInput, OveractError, SolverError, UnknownName
 from .open_loop import MOTION_THRESHOLD
 from .references import Reference, as_reference
@@ -90,8 +91,8 @@ if TYPE_CHECKING:
 
 #: The joint-motion models of :func:`simulate_closed_loop`.
 DYNAMICS: tuple[str, ...] = ("rigid", "lag", "kinematic")
-#: Integrators accepted for ``dynamics="rigid"``: ``"RK45"`` (scipy's RK45 stepped by
-#: :func:`_dopri5`; ``"dopri5"`` is the same), ``"solve_ivp:RK45"`` and the other ``solve_ivp``
+#: Integrators accepted for ``dynamics="rigid"``: ``"RK45"`` (Dormand–Prince 5(4) by
+#: :func:`overact_pin.dopri.dopri5`; ``"dopri5"`` is the same), ``"solve_ivp:RK45"`` and the other ``solve_ivp``
 #: methods (through ``solve_ivp``).
 INTEGRATORS: tuple[str, ...] = ("RK45", "dopri5", "solve_ivp:RK45", "DOP853", "RK23", "Radau",
                                 "BDF", "LSODA")
@@ -334,62 +335,6 @@ class _RigidBody:
         return np.concatenate((v, self._forward(q, v, tau)))
 
 
-# scipy's Dormand–Prince 5(4) pair (the tableau of scipy.integrate.RK45) and the step-size
-# constants of scipy/integrate/_ivp/rk.py, so that "dopri5" takes the same steps as "RK45"
-_DP_A, _DP_B, _DP_C, _DP_E = RK45.A, RK45.B, RK45.C, RK45.E
-_DP_EXPONENT = -1.0 / (RK45.error_estimator_order + 1)
-_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
-_TOO_SMALL_STEP = "Required step size is less than spacing between numbers."
-
-
-def _dopri5(rhs: Callable[[float, FloatArray], FloatArray], y: FloatArray, t0: float,
-            t1: float, rtol: float, atol: float) -> tuple[FloatArray, int]:
-    """Integrate with the RK45 algorithm of scipy from ``(t0, y)`` to ``t1`` (first step t1 − t0).
-
-    A line-by-line transcription of ``scipy.integrate.RK45`` (``rk_step`` and
-    ``RungeKutta._step_impl``, max_step = ∞) without its per-call set-up: the same steps, the
-    same result to round-off (tested against ``solve_ivp``).
-    """
-    A, B, C, E = _DP_A, _DP_B, _DP_C, _DP_E
-    K = np.empty((7, y.size))
-    root_size = y.size ** 0.5
-    f = rhs(t0, y)
-    nfev = 1
-    t, h_abs = t0, t1 - t0
-    while t < t1:
-        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
-        h_abs = max(h_abs, min_step)
-        rejected = False
-        while True:
-            if h_abs < min_step:
-                raise SolverError(f"dopri5 failed at t = {t:.9g} s: {_TOO_SMALL_STEP}", t=t,
-                                  method="dopri5")
-            t_new = min(t + h_abs, t1)
-            h = t_new - t
-            h_abs = abs(h)
-            K[0] = f
-            for s in range(1, 6):
-                K[s] = rhs(t + C[s] * h, y + np.dot(K[:s].T, A[s, :s]) * h)
-            y_new = y + h * np.dot(K[:-1].T, B)
-            f_new = rhs(t + h, y_new)
-            K[-1] = f_new
-            nfev += 6
-            scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
-            error_norm = float(np.linalg.norm(np.dot(K.T, E) * h / scale)) / root_size
-            if not math.isfinite(error_norm):  # a stage derivative or the state overflowed
-                raise SolverError(f"the RK45 integration diverged at t = {t:.9g} s (non-finite "
-                                  "state or derivative)", t=t, method="RK45")
-            if error_norm < 1:
-                factor = (_MAX_FACTOR if error_norm == 0
-                          else min(_MAX_FACTOR, _SAFETY * error_norm ** _DP_EXPONENT))
-                h_abs *= min(1.0, factor) if rejected else factor
-                break
-            h_abs *= max(_MIN_FACTOR, _SAFETY * error_norm ** _DP_EXPONENT)
-            rejected = True
-        t, y, f = t_new, y_new, f_new
-    return y, nfev
-
-
 def _finite(rhs: Callable[[float, FloatArray], FloatArray]
             ) -> Callable[[float, FloatArray], FloatArray]:
     """Wrap ``rhs`` to raise :class:`SolverError` on a non-finite derivative.
@@ -411,14 +356,14 @@ def _integrate(rhs: Callable[[float, FloatArray], FloatArray], x: FloatArray, t0
                t1: float, method: str, rtol: float, atol: float) -> tuple[FloatArray, int]:
     """Integrate ``rhs`` from ``(t0, x)`` to ``t1``; return ``(x1, nfev)``.
 
-    ``method`` is ``"RK45"``/``"dopri5"`` (:func:`_dopri5`), or a ``solve_ivp`` method,
+    ``method`` is ``"RK45"``/``"dopri5"`` (:func:`~overact_pin.dopri.dopri5`), or a ``solve_ivp`` method,
     optionally prefixed ``"solve_ivp:"``. The first step tried is the whole interval (the
     step-size control shortens it as needed), which saves the initial-step estimate on every
     interval. A non-finite derivative raises :class:`SolverError` ("diverged") at once.
     """
     try:
         if method in ("RK45", "dopri5"):
-            return _dopri5(rhs, x, t0, t1, rtol, atol)
+            return dopri5(rhs, x, t0, t1, rtol=rtol, atol=atol)
         sol = solve_ivp(_finite(rhs), (t0, t1), x, method=method.removeprefix("solve_ivp:"),
                         rtol=rtol, atol=atol, first_step=t1 - t0)
     except OveractError as e:
@@ -577,6 +522,7 @@ def simulate_closed_loop(
     controller: Any,
     reference: Reference | Callable[[float], Any],
     duration: float,
+    *,
     kw: float = DEFAULT_KW,
     model_error: float | ArrayLike | None = None,
     integrator: str = "RK45",
@@ -586,7 +532,6 @@ def simulate_closed_loop(
     delay: float = 0.0,
     rng: int | np.random.Generator | None = None,
     q0: ArrayLike | None = None,
-    *,
     feedforward: bool = False,
     dynamics: Literal["rigid", "lag", "kinematic"] = "rigid",
     discretization: str = "tustin",
@@ -620,10 +565,10 @@ def simulate_closed_loop(
         for all: the model is ``robot.with_inertia_scale(1 + model_error)``. ``None`` = exact.
         Only with ``dynamics="rigid"``.
     integrator
-        How ``dynamics="rigid"`` integrates each interval: ``"RK45"`` (default): scipy's RK45
-        method (Dormand–Prince 5(4), scipy's tableau and step-size control) stepped without
-        building a ``solve_ivp`` solver per interval — the same steps and result as
-        ``solve_ivp(method="RK45")`` (tested bit for bit), ~25 % less time (``"dopri5"`` is an
+        How ``dynamics="rigid"`` integrates each interval: ``"RK45"`` (default): this
+        package's Dormand–Prince 5(4) (:func:`overact_pin.dopri.dopri5`, the method and
+        step-size control of scipy's RK45) stepped without building a ``solve_ivp`` solver per
+        interval — the same steps as ``solve_ivp(method="RK45")`` (tested), ~25 % less time (``"dopri5"`` is an
         alias); ``"solve_ivp:RK45"``: the same through ``solve_ivp``; or another ``solve_ivp``
         method: ``"DOP853"``, ``"RK23"``, ``"Radau"``, ``"BDF"``, ``"LSODA"``. The first step
         tried is the whole interval; failures raise :class:`SolverError` with scipy's message.

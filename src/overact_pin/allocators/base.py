@@ -192,6 +192,9 @@ class Allocator(abc.ABC):
     name: ClassVar[str] = ""
     #: The parameter dataclass type.
     Params: ClassVar[type[AllocatorParams]] = NoParams
+    #: Attributes :meth:`_setup` derives (bound methods, buffers and their views, modules): not
+    #: pickled, rebuilt by :meth:`_setup` on unpickling. Each subclass lists its own.
+    _derived: ClassVar[tuple[str, ...]] = ()
 
     def __init__(
         self,
@@ -214,19 +217,17 @@ class Allocator(abc.ABC):
         self.ts = positive(ts, "ts")
         self.params = make_params(type(self), params, overrides).resolve(robot)
         self._q0: FloatArray | None = None
-        before = set(self.__dict__)
         self._setup()
-        self._setup_keys = tuple(sorted(set(self.__dict__) - before))
         self.reset(robot.neutral)
 
     def __getstate__(self) -> dict[str, Any]:
-        """Return the pickled state: all but what :meth:`_setup` derived.
+        """Return the pickled state: all but the attributes listed in :attr:`_derived`.
 
         Views into buffers, bound methods and modules are rebuilt on unpickling; the state
         (e.g. the EKF's v, P) survives.
         """
         state = self.__dict__.copy()
-        for key in self._setup_keys:
+        for key in self._derived:
             state.pop(key, None)
         return state
 

@@ -122,6 +122,8 @@ class DLS(Allocator):
     Params: ClassVar[type[AllocatorParams]] = DLSParams
     params: DLSParams
 
+    _derived: ClassVar[tuple[str, ...]] = ("_hot",)
+
     def _setup(self) -> None:
         p = self.params
         m = self.m

@@ -65,6 +65,7 @@ from .base import (
     det_rows,
     det_small,
 )
+from .linalg import cholesky_flags
 
 BoolArray = NDArray[np.bool_]
 
@@ -425,7 +426,8 @@ def certify_covariances(P: FloatArray, bound: FloatArray, cond_limit: float) -> 
     inside the margins: a cleared row gets the same verdict as from its eigenvalues. A row
     that is not cleared is undecided (it may still pass): evaluate the rule on it.
 
-    The factorisation runs on the whole batch in one LAPACK call (:func:`_cholesky_flags`).
+    The factorisation runs on the whole batch at once
+    (:func:`~overact_pin.allocators.linalg.cholesky_flags`).
     Like ``eigvalsh``, it reads only the lower triangle of P.
 
     Parameters
@@ -463,28 +465,8 @@ def certify_covariances(P: FloatArray, bound: FloatArray, cond_limit: float) -> 
         every = bool(cand.all())
         M = P.copy() if every else P[cand]
         np.einsum("bii->bi", M)[...] -= (rel * tr if every else rel * tr[cand])[:, None]
-        out[cand] = _cholesky_flags(M)
+        out[cand] = cholesky_flags(M)
     return out
-
-
-def _cholesky_flags(M: FloatArray) -> BoolArray:
-    """Per-row success (B,) of the LAPACK Cholesky factorisation of symmetric (B, N, N).
-
-    ``numpy.linalg.cholesky`` raises for the whole stack if one matrix fails; then numpy's
-    underlying gufunc, which fills a failed matrix with NaN, gives the rows (if this numpy does
-    not expose it, no row is reported as factorised: the test is only ever sufficient).
-    """
-    try:
-        np.linalg.cholesky(M)
-        return np.ones(M.shape[0], dtype=bool)
-    except np.linalg.LinAlgError:
-        pass
-    gufunc = getattr(getattr(np.linalg, "_umath_linalg", None), "cholesky_lo", None)
-    if gufunc is None:
-        return np.zeros(M.shape[0], dtype=bool)
-    with np.errstate(all="ignore"):
-        L = gufunc(M, signature="d->d")
-    return cast(BoolArray, np.isfinite(np.einsum("bii->b", L)))
 
 
 class EKF(Allocator):
@@ -527,6 +509,8 @@ class EKF(Allocator):
     name: ClassVar[str] = "ekf"
     Params: ClassVar[type[AllocatorParams]] = EKFParams
     params: EKFParams
+
+    _derived: ClassVar[tuple[str, ...]] = ("_st", "_hot")
 
     def _setup(self) -> None:
         p = self.params

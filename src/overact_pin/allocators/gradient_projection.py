@@ -133,6 +133,8 @@ class GradientProjection(Allocator):
     Params: ClassVar[type[AllocatorParams]] = GPParams
     params: GPParams
 
+    _derived: ClassVar[tuple[str, ...]] = ("_kin",)
+
     def _setup(self) -> None:
         self._kin = self.robot.kinematics
 

@@ -96,6 +96,8 @@ class PseudoInverse(Allocator):
     Params: ClassVar[type[AllocatorParams]] = PinvParams
     params: PinvParams
 
+    _derived: ClassVar[tuple[str, ...]] = ("_jac",)
+
     def _setup(self) -> None:
         self._jac = self.robot.jacobian
 

@@ -153,6 +153,8 @@ class QPAllocator(Allocator):
         _require_qp()  # fail before validating anything else
         super().__init__(robot, ts, params, **overrides)
 
+    _derived: ClassVar[tuple[str, ...]] = ("_qpsolvers", "_jac", "_qmax")
+
     def _setup(self) -> None:
         self._qpsolvers = _require_qp()
         self._jac = self.robot.jacobian

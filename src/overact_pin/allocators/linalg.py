@@ -1,0 +1,101 @@
+"""Small dense linear algebra on stacks of matrices that numpy does not offer per row.
+
+``numpy.linalg.cholesky`` factorises a stack (B, N, N) in one call but raises for the whole stack
+when one matrix is not positive definite. The EKF's stability certificate
+(:func:`~overact_pin.allocators.ekf.certify_covariances`) needs the per-row answer, so this
+module holds a vectorised Cholesky–Banachiewicz factorisation over the batch (a Python loop over
+the N ≤ 20 columns, numpy over the B rows).
+
+Example
+-------
+>>> import numpy as np
+>>> M = np.stack([np.eye(2), -np.eye(2), [[4.0, 2.0], [2.0, 5.0]]])
+>>> cholesky_flags(M).tolist()
+[True, False, True]
+"""
+
+from __future__ import annotations
+
+from typing import cast
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validation import FloatArray
+
+BoolArray = NDArray[np.bool_]
+
+__all__ = ["cholesky_lower", "cholesky_flags"]
+
+
+def cholesky_lower(M: FloatArray) -> tuple[FloatArray, BoolArray]:
+    """Lower Cholesky factors of a stack of symmetric matrices and which rows succeeded.
+
+    Reads only the lower triangle of each matrix (like LAPACK ``dpotrf`` with ``uplo="L"`` and
+    ``numpy.linalg.cholesky``). A matrix is factorised when every pivot is positive and finite;
+    the factor of a failed row is NaN.
+
+    Parameters
+    ----------
+    M
+        Symmetric matrices (B, N, N).
+
+    Returns
+    -------
+    L, ok
+        Lower-triangular factors (B, N, N) with ``L Lᵀ = M`` where ``ok``; ``ok`` (B,) bool.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> L, ok = cholesky_lower(np.array([[[4.0, 2.0], [2.0, 5.0]]]))
+    >>> L[0].tolist(), ok.tolist()
+    ([[2.0, 0.0], [1.0, 2.0]], [True])
+    """
+    M = np.asarray(M, dtype=float)
+    B, N = M.shape[0], M.shape[-1]
+    L = np.zeros_like(M)
+    ok = np.ones(B, dtype=bool)
+    with np.errstate(all="ignore"):
+        for j in range(N):
+            row = L[:, j, :j]  # (B, j)
+            d = M[:, j, j] - np.einsum("bk,bk->b", row, row)
+            ok &= d > 0.0  # False for NaN too
+            ok &= np.isfinite(d)
+            ljj = np.sqrt(np.where(ok, d, 1.0))
+            L[:, j, j] = ljj
+            if j + 1 < N:
+                below = M[:, j + 1:, j] - np.einsum("bik,bk->bi", L[:, j + 1:, :j], row)
+                L[:, j + 1:, j] = below / ljj[:, None]
+    L[~ok] = np.nan
+    return L, ok
+
+
+def cholesky_flags(M: FloatArray) -> BoolArray:
+    """Per-row success (B,) of the Cholesky factorisation of a stack of symmetric matrices.
+
+    One ``numpy.linalg.cholesky`` call when every row is positive definite (the common case);
+    otherwise :func:`cholesky_lower` gives the rows.
+
+    Parameters
+    ----------
+    M
+        Symmetric matrices (B, N, N); only the lower triangle is read.
+
+    Returns
+    -------
+    numpy.ndarray
+        (B,) bool: True where the matrix is (numerically) positive definite.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cholesky_flags(np.stack([np.eye(3), np.diag([1.0, -1.0, 1.0])])).tolist()
+    [True, False]
+    """
+    try:
+        np.linalg.cholesky(M)
+        return np.ones(M.shape[0], dtype=bool)
+    except np.linalg.LinAlgError:
+        pass
+    return cast(BoolArray, cholesky_lower(M)[1])
