@@ -429,6 +429,7 @@ def test_bad_input(robot: Robot, kwargs, error, match) -> None:
 
 
 def test_allocator_of_another_robot_is_rejected(robot: Robot, panda: Robot) -> None:
-    with pytest.raises(InvalidInput, match="allocator is for n = 7, m = 3"):
+    with pytest.raises(InvalidInput, match="allocator is built for a robot with "
+                       "n = 7, m = 3; robot 'planar_3r' has n = 3"):
         simulate_closed_loop(robot, make_allocator("pinv", panda), PAPER_PI,
                              Ramp.from_angle(0.0), 0.05)

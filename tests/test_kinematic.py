@@ -91,7 +91,8 @@ def test_plot_planar_and_3d(planar, panda, q0):
     ({"ydot_d_fn": lambda t, y: np.array([np.nan, 0.0])}, InvalidInput,
      r"ydot_d_fn\(t, y\) contains non-finite"),
     ({"allocator": "ekff"}, UnknownName, r"unknown allocator 'ekff'"),
-    ({"allocator": 3}, InvalidInput, r"allocator is a int, expected an Allocator"),
+    ({"allocator": 3}, InvalidInput, r"allocator = 3, expected an Allocator, an "
+     r"allocator name .* got a int"),
 ])
 def test_invalid_input(planar, q0, kwargs, error, match):
     args = {"robot": planar, "allocator": "pinv", "q0": q0, "ydot_d_fn": np.array([0.1, 0.0]),
@@ -102,5 +103,6 @@ def test_invalid_input(planar, q0, kwargs, error, match):
 
 
 def test_allocator_of_another_robot(planar, panda, q0):
-    with pytest.raises(InvalidInput, match=r"built for a robot with n = 7, m = 3"):
+    with pytest.raises(InvalidInput, match=r"allocator is built for a robot with n = 7, "
+                       r"m = 3; robot 'planar_3r' has n = 3"):
         simulate_kinematic(planar, make_allocator("pinv", panda), q0, np.zeros(2), 0.1)

@@ -321,7 +321,8 @@ def test_invalid_inputs(planar, panda):
     suite = ManeuverSuite(n_directions=2)
     with pytest.raises(InvalidInput, match=r"allocator ts = 0.02 s differs from the suite's"):
         evaluate_open_loop(planar, make_allocator("pinv", planar, ts=0.02), suite)
-    with pytest.raises(InvalidInput, match=r"allocator is built for n = 7, m = 3"):
+    with pytest.raises(InvalidInput, match=r"allocator_or_params is built for a robot with "
+                       r"n = 7, m = 3; robot 'planar_3r' has n = 3, m = 2"):
         evaluate_open_loop(planar, make_allocator("pinv", panda), suite)
     with pytest.raises(InvalidInput, match=r"suite q0 has 3 entries, robot 'panda' has n = 7"):
         evaluate_open_loop(panda, "pinv", suite)

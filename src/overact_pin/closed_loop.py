@@ -78,6 +78,7 @@ from scipy.integrate import solve_ivp
 
 from ._io import load_dataclass, save_dataclass
 from ._validation import FloatArray, as_array, positive
+from .allocators.resolve import resolve_allocator
 from .dopri import dopri5
 from .exceptions import InvalidInput, OveractError, SolverError, UnknownName
 from .open_loop import MOTION_THRESHOLD
@@ -87,13 +88,13 @@ from .robot import Robot
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from .allocators.base import Allocator
+    from .allocators.base import Allocator, AllocatorParams
 
 #: The joint-motion models of :func:`simulate_closed_loop`.
 DYNAMICS: tuple[str, ...] = ("rigid", "lag", "kinematic")
 #: Integrators accepted for ``dynamics="rigid"``: ``"RK45"`` (Dormand–Prince 5(4) by
-#: :func:`overact_pin.dopri.dopri5`; ``"dopri5"`` is the same), ``"solve_ivp:RK45"`` and the other ``solve_ivp``
-#: methods (through ``solve_ivp``).
+#: :func:`overact_pin.dopri.dopri5`; ``"dopri5"`` is the same), ``"solve_ivp:RK45"`` and the
+#: other ``solve_ivp`` methods (through ``solve_ivp``).
 INTEGRATORS: tuple[str, ...] = ("RK45", "dopri5", "solve_ivp:RK45", "DOP853", "RK23", "Radau",
                                 "BDF", "LSODA")
 #: :func:`control.c2d` methods accepted to discretise a continuous-time outer-loop controller.
@@ -356,10 +357,10 @@ def _integrate(rhs: Callable[[float, FloatArray], FloatArray], x: FloatArray, t0
                t1: float, method: str, rtol: float, atol: float) -> tuple[FloatArray, int]:
     """Integrate ``rhs`` from ``(t0, x)`` to ``t1``; return ``(x1, nfev)``.
 
-    ``method`` is ``"RK45"``/``"dopri5"`` (:func:`~overact_pin.dopri.dopri5`), or a ``solve_ivp`` method,
-    optionally prefixed ``"solve_ivp:"``. The first step tried is the whole interval (the
-    step-size control shortens it as needed), which saves the initial-step estimate on every
-    interval. A non-finite derivative raises :class:`SolverError` ("diverged") at once.
+    ``method`` is ``"RK45"``/``"dopri5"`` (:func:`~overact_pin.dopri.dopri5`), or a
+    ``solve_ivp`` method, optionally prefixed ``"solve_ivp:"``. The first step tried is the
+    whole interval (the step-size control shortens it as needed), which saves the initial-step
+    estimate on every interval. A non-finite derivative raises :class:`SolverError` ("diverged") at once.
     """
     try:
         if method in ("RK45", "dopri5"):
@@ -490,25 +491,6 @@ def _choice(value: Any, name: str, valid: tuple[str, ...]) -> str:
     return str(value)
 
 
-def _allocator(allocator: Any, robot: Robot) -> Allocator:
-    if isinstance(allocator, str):
-        from .allocators import make_allocator
-
-        return make_allocator(allocator, robot)
-    if not all(hasattr(allocator, a) for a in ("reset", "step", "ts")):
-        raise InvalidInput(
-            f"allocator = {allocator!r}, expected an Allocator (reset, step, ts) or a registry "
-            "name such as 'ekf'", name="allocator", value=allocator,
-        )
-    a_n, a_m = getattr(allocator, "n", robot.n), getattr(allocator, "m", robot.m)
-    if (a_n, a_m) != (robot.n, robot.m):
-        raise InvalidInput(
-            f"allocator is for n = {a_n}, m = {a_m}, the robot has n = {robot.n}, m = {robot.m}",
-            name="allocator", value=(a_n, a_m),
-        )
-    return allocator
-
-
 def _default_q0(robot: Robot) -> FloatArray:
     from .maneuvers import ManeuverSuite
 
@@ -518,7 +500,7 @@ def _default_q0(robot: Robot) -> FloatArray:
 # ---------------------------------------------------------------------- the simulation
 def simulate_closed_loop(
     robot: Robot,
-    allocator: Allocator | str,
+    allocator: Allocator | AllocatorParams | str,
     controller: Any,
     reference: Reference | Callable[[float], Any],
     duration: float,
@@ -547,7 +529,9 @@ def simulate_closed_loop(
         The true robot (its masses and inertias are the truth).
     allocator
         An :class:`~overact_pin.allocators.base.Allocator` (reset to ``q0`` here; its ``ts`` is
-        the sampling period of the whole loop) or a registry name (``"ekf"``, ``"pinv"``...).
+        the sampling period of the whole loop), a registry name (``"ekf"``, ``"pinv"``...) or a
+        parameter dataclass (``EKFParams``...; built with Ts = 0.01 s), or any object with
+        ``reset``, ``step`` and ``ts``: :func:`overact_pin.allocators.resolve_allocator`.
     controller
         The outer loop ``K``: a python-control ``TransferFunction``/``StateSpace`` (SISO applied
         per axis, or m × m), continuous (discretised with ``discretization``) or discrete with
@@ -568,10 +552,10 @@ def simulate_closed_loop(
         How ``dynamics="rigid"`` integrates each interval: ``"RK45"`` (default): this
         package's Dormand–Prince 5(4) (:func:`overact_pin.dopri.dopri5`, the method and
         step-size control of scipy's RK45) stepped without building a ``solve_ivp`` solver per
-        interval — the same steps as ``solve_ivp(method="RK45")`` (tested), ~25 % less time (``"dopri5"`` is an
-        alias); ``"solve_ivp:RK45"``: the same through ``solve_ivp``; or another ``solve_ivp``
-        method: ``"DOP853"``, ``"RK23"``, ``"Radau"``, ``"BDF"``, ``"LSODA"``. The first step
-        tried is the whole interval; failures raise :class:`SolverError` with scipy's message.
+        interval — the same steps as ``solve_ivp(method="RK45")`` (tested), ~25 % less time
+        (``"dopri5"`` is an alias); ``"solve_ivp:RK45"``: the same through ``solve_ivp``; or
+        another ``solve_ivp`` method: ``"DOP853"``, ``"RK23"``, ``"Radau"``, ``"BDF"``,
+        ``"LSODA"``. The first step tried is the whole interval; failures raise :class:`SolverError` with scipy's message.
     rtol, atol
         Integration tolerances (state: q [rad] and q̇ [rad/s]); the defaults keep the output
         within ~3e-7 m of a tight reference on the planar arm.
@@ -632,7 +616,7 @@ def simulate_closed_loop(
     dynamics = _choice(dynamics, "dynamics", DYNAMICS)  # type: ignore[assignment]
     integrator = _choice(integrator, "integrator", INTEGRATORS)
     discretization = _choice(discretization, "discretization", DISCRETIZATIONS)
-    alloc = _allocator(allocator, robot)
+    alloc = resolve_allocator(robot, allocator, protocol=True)
     ts = positive(alloc.ts, "allocator.ts")
     kw = positive(kw, "kw")
     duration = positive(duration, "duration")

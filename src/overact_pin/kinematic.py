@@ -29,7 +29,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._validation import FloatArray, as_array, as_vector, positive
-from .allocators.base import Allocator, checked_vector
+from .allocators.base import Allocator, AllocatorParams, checked_vector
+from .allocators.resolve import resolve_allocator
 from .exceptions import InvalidInput
 from .robot import Robot
 
@@ -137,7 +138,7 @@ class _Stored:
 
 def simulate_kinematic(
     robot: Robot,
-    allocator: Allocator | str,
+    allocator: Allocator | AllocatorParams | str,
     q0: Any,
     ydot_d_fn: Command,
     duration: float,
@@ -150,7 +151,8 @@ def simulate_kinematic(
         The robot.
     allocator
         An allocator built for ``robot`` (it is reset to ``q0``; its ``ts`` is the sampling
-        period), or a registry name (built with its defaults and Ts = 0.01 s).
+        period), a registry name or a parameter dataclass such as ``EKFParams`` (built with
+        Ts = 0.01 s); the rules of :func:`overact_pin.allocators.resolve_allocator`.
     q0
         Initial joint angles (n,) [rad].
     ydot_d_fn
@@ -182,18 +184,7 @@ def simulate_kinematic(
     >>> np.round(res.y[-1], 2).tolist()                # escapes the stretched singularity
     [0.32, 0.01]
     """
-    if isinstance(allocator, str):
-        from .allocators import make_allocator
-
-        allocator = make_allocator(allocator, robot)
-    elif not isinstance(allocator, Allocator):
-        raise InvalidInput(f"allocator is a {type(allocator).__name__}, expected an Allocator or "
-                           "a registry name", name="allocator", value=allocator)
-    if allocator.n != robot.n or allocator.m != robot.m:
-        raise InvalidInput(
-            f"the allocator was built for a robot with n = {allocator.n}, m = {allocator.m}; "
-            f"robot {robot.name!r} has n = {robot.n}, m = {robot.m}",
-            name="allocator", value=(allocator.n, allocator.m))
+    allocator = resolve_allocator(robot, allocator)
     n, m, ts = robot.n, robot.m, allocator.ts
     q0 = as_vector(q0, "q0", n)
     duration = positive(duration, "duration")

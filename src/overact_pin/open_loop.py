@@ -383,6 +383,10 @@ def resolve_allocator(
 ) -> Allocator:
     """Return an :class:`Allocator` from an instance, a registry name or a parameter dataclass.
 
+    Kept for compatibility: the rules are those of
+    :func:`overact_pin.allocators.resolve_allocator` (the one resolver of every simulation
+    entry point), with the suite's ``ts``.
+
     Raises
     ------
     InvalidInput
@@ -390,45 +394,9 @@ def resolve_allocator(
     UnknownName
         An unknown allocator name or parameter type.
     """
-    from . import allocators
+    from .allocators.resolve import resolve_allocator as resolve
 
-    spec = allocator_or_params
-    if isinstance(spec, Allocator):
-        if spec.n != robot.n or spec.m != robot.m:
-            raise InvalidInput(
-                f"allocator is built for n = {spec.n}, m = {spec.m}, robot {robot.name!r} has "
-                f"n = {robot.n}, m = {robot.m}", name="allocator", value=spec,
-            )
-        if spec.ts != ts:
-            raise InvalidInput(f"allocator ts = {spec.ts} s differs from the suite's ts = {ts} s",
-                               name="ts", value=spec.ts)
-        return spec
-    if isinstance(spec, str):
-        return allocators.make_allocator(spec, robot, ts=ts)
-    if isinstance(spec, AllocatorParams):
-        return allocators.make_allocator(_name_for_params(spec), robot, ts=ts, params=spec)
-    raise InvalidInput(
-        f"allocator_or_params = {spec!r}, expected an Allocator, an allocator name or a "
-        "parameter dataclass (e.g. EKFParams)", name="allocator_or_params", value=spec,
-    )
-
-
-def _name_for_params(params: AllocatorParams) -> str:
-    """Return the registry name of the allocator taking parameters of ``type(params)``."""
-    from . import allocators
-
-    names = allocators.available_allocators()
-    for name in names:
-        try:
-            cls = allocators.allocator_class(name)
-        except (ImportError, SolverError):  # an optional allocator that is not installed
-            continue
-        if cls.Params is type(params):
-            return name
-    raise UnknownName(
-        f"no allocator takes parameters of type {type(params).__name__}; allocators: "
-        f"{', '.join(names)}", name=type(params).__name__, valid=names,
-    )
+    return resolve(robot, allocator_or_params, ts=ts, name="allocator_or_params")
 
 
 # ---------------------------------------------------------------------- simulation core

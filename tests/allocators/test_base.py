@@ -331,3 +331,38 @@ def test_pickle_keeps_state_and_rebuilds_buffers(planar, q0, name):
         np.testing.assert_array_equal(batch.step(Q, np.tile(u, (2, 1)), kin),
                                       batch_twin.step(Q, np.tile(u, (2, 1)), kin))
         q = q + alloc.ts * a
+
+
+# ---------------------------------------------------------------------- one resolver
+def test_every_entry_point_accepts_the_same_allocator_forms(planar, q0):
+    """A name, a parameter dataclass and an instance mean the same allocator everywhere."""
+    from overact_pin.allocators import EKFParams, resolve_allocator
+    from overact_pin.closed_loop import simulate_closed_loop
+    from overact_pin.kinematic import simulate_kinematic
+    from overact_pin.references import Ramp
+
+    forms = ["ekf", EKFParams(), make_allocator("ekf", planar)]
+    for form in forms:
+        assert resolve_allocator(planar, form).name == "ekf"
+    kin = [simulate_kinematic(planar, f, q0, np.array([0.2, 0.1]), 0.1).q for f in forms]
+    cl = [simulate_closed_loop(planar, f, None, Ramp.from_angle(0.3), 0.05).q for f in forms]
+    for runs in (kin, cl):
+        for other in runs[1:]:
+            np.testing.assert_array_equal(other, runs[0])
+
+
+def test_resolver_rejects_with_one_message(planar, panda):
+    from overact_pin.allocators import resolve_allocator
+
+    with pytest.raises(InvalidInput, match=r"allocator = 3, expected an Allocator"):
+        resolve_allocator(planar, 3)
+    with pytest.raises(InvalidInput, match=r"built for a robot with n = 7, m = 3"):
+        resolve_allocator(planar, make_allocator("pinv", panda))
+    with pytest.raises(InvalidInput, match=r"ts = 0.02 s differs"):
+        resolve_allocator(planar, make_allocator("pinv", planar, ts=0.02), ts=0.01)
+    with pytest.raises(UnknownName, match=r"valid names: dls, ekf"):
+        resolve_allocator(planar, "ekff")
+    duck = type("Duck", (), {"ts": 0.01, "reset": lambda s, q: None, "step": lambda s, q, u: q})()
+    with pytest.raises(InvalidInput, match="expected an Allocator"):
+        resolve_allocator(planar, duck)
+    assert resolve_allocator(planar, duck, protocol=True) is duck

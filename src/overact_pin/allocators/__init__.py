@@ -48,6 +48,7 @@ from .ekf import EKF, BatchEKF, EKFParams
 from .gradient_projection import GPParams, GradientProjection
 from .pinv import PinvParams, PseudoInverse
 from .qp import QPParams, qp_available
+from .resolve import allocator_name_for, resolve_allocator
 
 #: Registry: name → ``"module:Class"`` (imported on use, so a missing optional dependency of one
 #: allocator never breaks the others).
@@ -139,8 +140,10 @@ __all__ = [
     "PseudoInverse",
     "QPParams",
     "allocator_class",
+    "allocator_name_for",
     "available_allocators",
     "make_allocator",
     "make_params",
     "qp_available",
+    "resolve_allocator",
 ]
