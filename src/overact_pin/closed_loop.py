@@ -360,7 +360,8 @@ def _integrate(rhs: Callable[[float, FloatArray], FloatArray], x: FloatArray, t0
     ``method`` is ``"RK45"``/``"dopri5"`` (:func:`~overact_pin.dopri.dopri5`), or a
     ``solve_ivp`` method, optionally prefixed ``"solve_ivp:"``. The first step tried is the
     whole interval (the step-size control shortens it as needed), which saves the initial-step
-    estimate on every interval. A non-finite derivative raises :class:`SolverError` ("diverged") at once.
+    estimate on every interval. A non-finite derivative raises :class:`SolverError`
+    ("diverged") at once.
     """
     try:
         if method in ("RK45", "dopri5"):
@@ -555,7 +556,8 @@ def simulate_closed_loop(
         interval — the same steps as ``solve_ivp(method="RK45")`` (tested), ~25 % less time
         (``"dopri5"`` is an alias); ``"solve_ivp:RK45"``: the same through ``solve_ivp``; or
         another ``solve_ivp`` method: ``"DOP853"``, ``"RK23"``, ``"Radau"``, ``"BDF"``,
-        ``"LSODA"``. The first step tried is the whole interval; failures raise :class:`SolverError` with scipy's message.
+        ``"LSODA"``. The first step tried is the whole interval; failures raise
+        :class:`SolverError` (with scipy's message when from ``solve_ivp``).
     rtol, atol
         Integration tolerances (state: q [rad] and q̇ [rad/s]); the defaults keep the output
         within ~3e-7 m of a tight reference on the planar arm.
