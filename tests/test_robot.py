@@ -642,3 +642,24 @@ def test_errors_carry_their_data(tmp_path):
 def test_module_examples_run():
     result = doctest.testmod(robot_module, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 5 and result.failed == 0
+
+
+def test_robot_is_immutable_after_construction(planar):
+    """Every attribute is set by the constructor; variants are new robots."""
+    with pytest.raises(AttributeError, match="Robot is immutable: cannot set 'name'"):
+        planar.name = "other"
+    with pytest.raises(AttributeError, match="immutable"):
+        del planar.model
+    heavy = planar.with_inertia_scale([2.0, 1.0, 1.0])
+    assert (heavy.name, heavy.output_name, heavy.m) == (planar.name, planar.output_name, 2)
+    with pytest.raises(AttributeError, match="immutable"):
+        heavy.output_name = "position"
+
+
+def test_constructors_set_the_name_without_mutation():
+    assert Robot.from_urdf(shipped_urdf("planar_3r"), "ee", output="xy", name="arm").name == "arm"
+    panda = Robot.from_example_robot_data("panda", "panda_hand_tcp", label="franka")
+    assert panda.name == "franka"
+    twin = pickle.loads(pickle.dumps(panda.with_inertia_scale(np.full(7, 1.5))))
+    assert twin.name == "franka"
+    np.testing.assert_array_equal(twin.inertia_scale, np.full(7, 1.5))

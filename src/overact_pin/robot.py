@@ -172,6 +172,12 @@ class Robot:
         A label for reports.
     source
         How to rebuild this robot (used for pickling to worker processes).
+    inertia_scale
+        The per-link scale already applied to ``model``'s inertias (:meth:`with_inertia_scale`
+        records it so that a pickled copy rebuilds the same model); ``None`` = unscaled.
+
+    A robot is immutable: every attribute is set by the constructor, and assigning one raises
+    ``AttributeError`` (variants are new robots: :meth:`with_inertia_scale`).
 
     Example
     -------
@@ -190,7 +196,11 @@ class Robot:
         collision_model: pin.GeometryModel | None = None,
         name: str | None = None,
         source: tuple[str, dict[str, Any]] | None = None,
+        inertia_scale: Sequence[float] | None = None,
     ) -> None:
+        self._inertia_scale = (None if inertia_scale is None
+                               else tuple(float(x) for x in inertia_scale))
+        self._output = output
         self.model = model
         self.data = model.createData()
         self.visual_model = visual_model
@@ -240,6 +250,20 @@ class Robot:
         self._crba_full = bool(np.array_equal(probe, probe.T) and np.any(np.tril(probe, -1)))
         self._tril = np.tril_indices(self._nv, -1)
         self._prepare_batch()
+        self._frozen = True
+
+    _frozen = False
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        """Set attributes during construction only: a built robot is immutable."""
+        if self._frozen:
+            raise AttributeError(f"Robot is immutable: cannot set {key!r} (build a new robot, "
+                                 "e.g. with_inertia_scale)")
+        object.__setattr__(self, key, value)
+
+    def __delattr__(self, key: str) -> None:
+        """Refuse: a built robot is immutable."""
+        raise AttributeError(f"Robot is immutable: cannot delete {key!r}")
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -253,10 +277,7 @@ class Robot:
         >>> Robot.planar_3r().joint_names
         ['joint1', 'joint2', 'joint3']
         """
-        path = shipped_urdf("planar_3r")
-        robot = cls.from_urdf(path, "ee", output="xy")
-        robot.name = "planar_3r"
-        return robot
+        return cls.from_urdf(shipped_urdf("planar_3r"), "ee", output="xy", name="planar_3r")
 
     @classmethod
     def from_urdf(
@@ -267,6 +288,7 @@ class Robot:
         *,
         package_dirs: Sequence[str | os.PathLike[str]] | None = None,
         load_geometry: bool = True,
+        name: str | None = None,
     ) -> Robot:
         """Build a robot from a URDF file path or a URDF XML string.
 
@@ -283,6 +305,8 @@ class Robot:
         load_geometry
             Load visual/collision geometry for the viewer; a missing mesh is a warning and the
             robot is still built without it.
+        name
+            The robot's label; ``None`` = the file's stem (or the model's name for XML text).
 
         Raises
         ------
@@ -325,17 +349,20 @@ class Robot:
                 "load_geometry": load_geometry,
             },
         )
-        name = Path(path).stem if path else model.name
+        if name is None:
+            name = Path(path).stem if path else model.name
         return cls(model, ee_frame, output, visual_model=visual, collision_model=collision,
                    name=name, source=source)
 
     @classmethod
     def from_example_robot_data(
-        cls, name: str, ee_frame: str, output: OutputSpec = "position"
+        cls, name: str, ee_frame: str, output: OutputSpec = "position", *,
+        label: str | None = None,
     ) -> Robot:
         """Load a robot shipped by ``example-robot-data-loaders`` (offline), e.g. ``"panda"``.
 
         Joints outside the end-effector's chain (e.g. Panda's fingers) are locked at neutral.
+        The robot's :attr:`name` is ``label``, by default ``name``.
 
         Raises
         ------
@@ -381,7 +408,7 @@ class Robot:
         )
         source = ("erd", {"name": name, "ee_frame": ee_frame, "output": output})
         return cls(model, ee_frame, output, visual_model=visual, collision_model=collision,
-                   name=name, source=source)
+                   name=name if label is None else label, source=source)
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickle by rebuilding from the source description (for worker processes)."""
@@ -390,8 +417,6 @@ class Robot:
                 "this Robot was built from a bare Pinocchio model and cannot be pickled"
             )
         return (_rebuild, (self._source, self.name, self._inertia_scale))
-
-    _inertia_scale: tuple[float, ...] | None = None
 
     def with_inertia_scale(self, scale: Sequence[float] | FloatArray) -> Robot:
         """Return a copy whose link masses and inertias are multiplied by ``scale`` (n,).
@@ -419,12 +444,10 @@ class Robot:
             model.inertias[j] = pin.Inertia(
                 inertia.mass * s[i], inertia.lever.copy(), inertia.inertia * s[i]
             )
-        robot = Robot(model, self.ee_frame, self.rows, visual_model=self.visual_model,
-                      collision_model=self.collision_model, name=self.name, source=self._source)
-        robot.output_name = self.output_name
         total = s if self._inertia_scale is None else s * np.asarray(self._inertia_scale)
-        robot._inertia_scale = tuple(float(x) for x in total)
-        return robot
+        return Robot(model, self.ee_frame, self._output, visual_model=self.visual_model,
+                     collision_model=self.collision_model, name=self.name, source=self._source,
+                     inertia_scale=tuple(float(x) for x in total))
 
     @property
     def inertia_scale(self) -> FloatArray:
@@ -999,8 +1022,8 @@ class Robot:
 def _rebuild(source: tuple[str, dict[str, Any]], name: str,
              scale: tuple[float, ...] | None) -> Robot:
     kind, kw = source
-    robot = Robot.from_urdf(**kw) if kind == "urdf" else Robot.from_example_robot_data(**kw)
-    robot.name = name
+    robot = (Robot.from_urdf(**kw, name=name) if kind == "urdf"
+             else Robot.from_example_robot_data(**kw, label=name))
     return robot.with_inertia_scale(scale) if scale is not None else robot
 
 

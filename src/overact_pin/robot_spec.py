@@ -116,9 +116,7 @@ class RobotSpec:
                                                  output=output)
         if self.output is None or self.output == "xy":
             return Robot.planar_3r()
-        robot = Robot.from_urdf(shipped_urdf(self.builtin), "ee", output=output)
-        robot.name = self.builtin
-        return robot
+        return Robot.from_urdf(shipped_urdf(self.builtin), "ee", output=output, name=self.builtin)
 
     def initial_configuration(self, robot: Robot) -> FloatArray:
         """Return the manoeuvres' start configuration (n,) [rad].
