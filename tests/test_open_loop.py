@@ -379,7 +379,9 @@ def test_evaluate_batch_screened_monitor_gives_the_eigenvalue_verdict(planar, mo
 
     monkeypatch.setattr(ekf.BatchEKF, "screened_monitor", counted)
     fast = evaluate_batch(planar, params, suite)
-    monkeypatch.delattr(ekf.BatchEKF, "screened_monitor")
+    # the exact monitor: health ignores the bound, so every row gets its eigenvalues
+    monkeypatch.setattr(ekf.BatchEKF, "health",
+                        lambda self, **_: ekf.Health.from_record(self.monitor()))
     exact = evaluate_batch(planar, params, suite)
     assert sum(calls) > 0  # the screen was used and cleared rows
     assert 0 < fast.feasible.sum() < len(params)  # both verdicts occur

@@ -52,6 +52,8 @@ import numpy as np
 
 from ._validation import FloatArray
 from .allocators.base import Allocator, AllocatorParams, BatchAllocator
+from .allocators.health import BoolArray, Health
+from .allocators.resolve import resolve_allocator as resolve
 from .exceptions import InvalidInput, SolverError, UnknownName
 from .maneuvers import ManeuverSuite
 from .robot import Robot
@@ -394,8 +396,6 @@ def resolve_allocator(
     UnknownName
         An unknown allocator name or parameter type.
     """
-    from .allocators.resolve import resolve_allocator as resolve
-
     return resolve(robot, allocator_or_params, ts=ts, name="allocator_or_params")
 
 
@@ -433,46 +433,16 @@ class _Runs:
 
 
 def _covariance_scale(params: Sequence[AllocatorParams]) -> FloatArray:
-    """Per-row ``max(Qd ∪ P0)`` of an EKF-like allocator (NaN for others: no bound)."""
-    out = np.full(len(params), np.nan)
-    for i, p in enumerate(params):
-        diag = [np.max(v) for v in (getattr(p, "qd", None), getattr(p, "p0", None))
-                if v is not None]
-        if diag:
-            out[i] = float(max(diag))
-    return out
+    """Per-row scale of the covariance growth bound (NaN: no bound; ``covariance_scale``)."""
+    return np.array([p.covariance_scale() for p in params], dtype=np.float64)
 
 
-def _monitor_ok(
-    mon: dict[str, Any], scale: FloatArray
-) -> tuple[FloatArray | None, FloatArray | None, np.ndarray | None]:
-    """``(p_eig_min, p_eig_max, ok)`` of one step from a monitor dict (``None`` if absent).
+def _verdict(health: Health, scale: FloatArray) -> BoolArray | None:
+    """Return the stability verdict of one step (spec §2) at this module's limits.
 
-    ``ok``: P finite, λ_min(P) > λ_max(P) / ``P_COND_LIMIT`` (numerically positive definite)
-    and λ_max(P) ≤ ``P_GROWTH_LIMIT × scale`` (bounded) (spec §2). A row the monitor marks
-    ``certified`` (``BatchEKF.screened_monitor``: a sufficient test proved that its eigenvalues
-    pass, so they were not computed) passes that eigenvalue rule; ``finite`` still applies.
+    :meth:`Health.verdict` with λ_max ≤ ``P_GROWTH_LIMIT × scale``, condition ≤ ``P_COND_LIMIT``.
     """
-    if not mon:
-        return None, None, None
-    lo = mon.get("p_eig_min")
-    hi = mon.get("p_eig_max")
-    fin = mon.get("finite")
-    ok: np.ndarray | None = None
-    if lo is not None and hi is not None:
-        lo = np.asarray(lo, dtype=np.float64)
-        hi = np.asarray(hi, dtype=np.float64)
-        with np.errstate(invalid="ignore"):
-            ok = (lo > hi / P_COND_LIMIT) & (hi > 0.0)
-            ok &= ~(hi > P_GROWTH_LIMIT * scale)  # NaN scale: no upper bound
-            ok &= np.isfinite(lo) & np.isfinite(hi)
-        cert = mon.get("certified")
-        if cert is not None:
-            ok |= np.asarray(cert, dtype=bool)
-    if fin is not None:
-        fin = np.asarray(fin, dtype=bool)
-        ok = fin if ok is None else ok & fin
-    return lo, hi, ok
+    return health.verdict(P_GROWTH_LIMIT * scale, P_COND_LIMIT)
 
 
 def _simulate_batch(
@@ -486,9 +456,10 @@ def _simulate_batch(
 ) -> _Runs:
     """Lock-step simulation of ``len(directions)`` manoeuvres from ``q0`` (the hot loop).
 
-    Without ``record`` only the monitor's verdict is needed: a batch offering
-    ``screened_monitor`` (the EKF) computes eigenvalues of P only for the rows its sufficient
-    test does not clear (same verdict), and ``p_eig_min``/``p_eig_max`` stay NaN.
+    Without ``record`` only the monitor's verdict is needed: the batch's
+    :meth:`~overact_pin.allocators.base.BatchAllocator.health` is asked with the bound, so a
+    batch that can certify rows (the EKF) computes eigenvalues of P only for the others (same
+    verdict), and ``p_eig_min``/``p_eig_max`` stay NaN.
     """
     R, n, m = len(directions), robot.n, robot.m
     K, ts = suite.n_steps_max, suite.ts
@@ -499,7 +470,6 @@ def _simulate_batch(
     Q = np.repeat(q0[None, :], R, axis=0)
     batch.reset(Q)
     scale = _covariance_scale(batch.params)
-    screened = None if record else getattr(batch, "screened_monitor", None)
     kin = robot.kinematics_batch(Q)
     Y = kin[0]
     if record:
@@ -525,11 +495,12 @@ def _simulate_batch(
             break
         with np.errstate(all="ignore"):
             Qn = Q + ts * batch.step(Q, cmd, kin)
-        if screened is None:
-            lo, hi, mon_ok = _monitor_ok(batch.monitor(), scale)
-        else:
-            _, _, mon_ok = _monitor_ok(screened(P_GROWTH_LIMIT * scale, P_COND_LIMIT), scale)
-            lo = hi = None  # eigenvalues not recorded
+        health = (batch.health() if record
+                  else batch.health(bound=P_GROWTH_LIMIT * scale, cond_limit=P_COND_LIMIT))
+        mon_ok = _verdict(health, scale)
+        lo, hi = health.p_eig_min, health.p_eig_max
+        if health.certified is not None:  # screened: eigenvalues not recorded
+            lo = hi = None
         if lo is not None and hi is not None:
             have_monitor = True
             p_lo[idx] = np.fmin(p_lo[idx], lo)
@@ -606,7 +577,9 @@ def _simulate_reference(
                     qn = q + ts * alloc.step(q, cmd)
             except SolverError:  # the single filter raises where the batch returns NaN
                 qn = np.full(n, np.nan)
-            lo, hi, mon_ok = _monitor_ok(_last_monitor(alloc), scale)
+            health = alloc.health()
+            mon_ok = _verdict(health, scale)
+            lo, hi = health.p_eig_min, health.p_eig_max
             if lo is not None and hi is not None:
                 have_monitor = True
                 p_lo, p_hi = np.fmin(p_lo, float(lo[0])), np.fmax(p_hi, float(hi[0]))
@@ -632,12 +605,6 @@ def _simulate_reference(
         out.p_eig_min[:] = np.nan
         out.p_eig_max[:] = np.nan
     return out
-
-
-def _last_monitor(alloc: Allocator) -> dict[str, Any]:
-    """Return the single allocator's per-step record at its last step, as (1,) arrays."""
-    mon = alloc.monitor()
-    return {k: np.asarray(v).reshape(-1)[-1:] for k, v in mon.items() if np.size(v)}
 
 
 __all__ = [

@@ -327,13 +327,13 @@ def test_batch_without_per_step_eigenvalues(planar, q0):
 
 # ---------------------------------------------------------------- certified stability verdict
 def _rule(P, bound):
-    """The monitor's eigenvalue verdict (open_loop._monitor_ok) per row of P (B, N, N)."""
+    """The monitor's eigenvalue verdict (Health.verdict) per row of P (B, N, N)."""
+    from overact_pin.allocators import Health
     from overact_pin.allocators.ekf import _eig_extremes
-    from overact_pin.open_loop import P_GROWTH_LIMIT, _monitor_ok
+    from overact_pin.open_loop import P_COND_LIMIT
 
     lo, hi, fin = _eig_extremes(P)
-    return _monitor_ok({"p_eig_min": lo, "p_eig_max": hi, "finite": fin},
-                       bound / P_GROWTH_LIMIT)[2]
+    return Health(p_eig_min=lo, p_eig_max=hi, finite=fin).verdict(bound, P_COND_LIMIT)
 
 
 def _spd(rng, eigenvalues):

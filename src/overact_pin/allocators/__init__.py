@@ -46,6 +46,7 @@ from .base import (
 from .dls import DLS, DLSParams
 from .ekf import EKF, BatchEKF, EKFParams
 from .gradient_projection import GPParams, GradientProjection
+from .health import Health
 from .pinv import PinvParams, PseudoInverse
 from .qp import QPParams, qp_available
 from .resolve import allocator_name_for, resolve_allocator
@@ -134,6 +135,7 @@ __all__ = [
     "BatchAllocator",
     "BatchEKF",
     "GradientProjection",
+    "Health",
     "LoopBatch",
     "NoParams",
     "PinvParams",

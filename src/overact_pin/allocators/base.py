@@ -60,6 +60,7 @@ from scipy.linalg import lapack
 from .._validation import FloatArray, as_array, as_vector, positive, positive_int
 from ..exceptions import InvalidInput, UnknownName
 from ..robot import Robot
+from .health import Health
 
 #: The paper's allocator sampling period [s] (paper §3.1, spec §2: Ts = 0.01 s).
 DEFAULT_TS = 0.01
@@ -80,6 +81,14 @@ class AllocatorParams:
     def resolve(self, robot: Robot) -> AllocatorParams:
         """Return these parameters made explicit for ``robot`` (default: unchanged)."""
         return self
+
+    def covariance_scale(self) -> float:
+        """Scale [state units²] of the stability monitor's growth bound on the covariance.
+
+        The monitor accepts λ_max(P) up to a multiple of this scale (spec §2); NaN (the default,
+        allocators without a covariance) means no bound.
+        """
+        return math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form (lists instead of arrays), for JSON."""
@@ -328,6 +337,12 @@ class Allocator(abc.ABC):
         batch.reset(np.broadcast_to(self.robot.neutral, (len(rows), self.n)))
         return batch
 
+    def health(self) -> Health:
+        """Return the :class:`Health` of the last step (B = 1), read from :meth:`monitor`."""
+        mon = self.monitor()
+        return Health.from_record({k: np.asarray(v).reshape(-1)[-1:] for k, v in mon.items()
+                                   if np.size(v)})
+
     def monitor(self) -> dict[str, Any]:
         """Per-step health record (the EKF's covariance eigenvalues); empty if none."""
         return {}
@@ -407,6 +422,24 @@ class BatchAllocator(abc.ABC):
     def monitor(self) -> dict[str, FloatArray]:
         """Per-row health at the last step (e.g. ``{"p_eig_min": (B,), "p_eig_max": (B,)}``)."""
         return {}
+
+    def health(self, *, bound: FloatArray | None = None,
+               cond_limit: float | None = None) -> Health:
+        """Return the :class:`Health` of every row at the last step.
+
+        Parameters
+        ----------
+        bound, cond_limit
+            When given, the caller needs only the verdict of
+            :meth:`Health.verdict(bound, cond_limit) <Health.verdict>`: a batch may then skip
+            work for rows it can certify (``certified``; their eigenvalues are NaN). The
+            default reads :meth:`monitor` and ignores them.
+
+        Returns
+        -------
+        Health
+        """
+        return Health.from_record(self.monitor())
 
 
 class LoopBatch(BatchAllocator):

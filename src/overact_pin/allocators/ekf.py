@@ -65,6 +65,7 @@ from .base import (
     det_rows,
     det_small,
 )
+from .health import Health
 from .linalg import cholesky_flags
 
 BoolArray = NDArray[np.bool_]
@@ -203,6 +204,11 @@ class EKFParams(AllocatorParams):
                     f"for robot {robot.name!r} (n = {n}, m = {m})",
                     name=name, value=len(val))
         return dataclasses.replace(self, qd=qd, rd=rd)
+
+    def covariance_scale(self) -> float:
+        """``max(Qd ∪ P0)`` [state units²]: the scale of the monitor's growth bound (spec §2)."""
+        diag = [np.max(v) for v in (self.qd, self.p0) if v is not None]
+        return float(max(diag)) if diag else math.nan
 
     @property
     def p0_diagonal(self) -> tuple[float, ...] | None:
@@ -747,6 +753,17 @@ class BatchEKF(BatchAllocator):
             out["worst_p_eig_min"] = self._worst_lo.copy()
             out["worst_p_eig_max"] = self._worst_hi.copy()
         return out
+
+    def health(self, *, bound: FloatArray | None = None,
+               cond_limit: float | None = None) -> Health:
+        """Return the rows' :class:`Health`; screened when ``bound`` and ``cond_limit`` are given.
+
+        With both given, :meth:`screened_monitor` (eigenvalues only for the rows
+        :func:`certify_covariances` does not clear, same verdict); otherwise :meth:`monitor`.
+        """
+        if bound is None or cond_limit is None:
+            return Health.from_record(self.monitor())
+        return Health.from_record(self.screened_monitor(bound, cond_limit))
 
     def screened_monitor(self, bound: FloatArray, cond_limit: float) -> dict[str, FloatArray]:
         """:meth:`monitor` at the last step, with eigenvalues only where a verdict needs them.
