@@ -7,6 +7,7 @@ expected.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -16,6 +17,48 @@ from numpy.typing import ArrayLike, NDArray
 from .exceptions import InvalidInput
 
 FloatArray = NDArray[np.float64]
+
+_F64 = np.dtype(np.float64)
+_isfinite = math.isfinite
+
+
+def is_finite_float64(x: Any, shape: tuple[int, ...]) -> bool:
+    """Tell whether ``x`` is a float64 ndarray of ``shape`` whose entries are all finite.
+
+    The hot-path input check of the package (sub-microsecond for a small clean ndarray): the
+    sum of float entries is finite iff every entry is (NaN and ±inf propagate). An overflow of
+    finite entries gives ``False``; callers then run the full check (:func:`as_array`), which
+    accepts the array. Never raises.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> is_finite_float64(np.zeros(3), (3,)), is_finite_float64(np.array([1.0, np.nan]), (2,))
+    (True, False)
+    """
+    return (x.__class__ is np.ndarray and x.shape == shape and x.dtype is _F64
+            and _isfinite(sum(x.tolist())))
+
+
+def is_finite_float64_rows(X: Any, width: int) -> bool:
+    """Tell whether ``X`` is a float64 ndarray (B, ``width``) whose entries are all finite.
+
+    The batch form of :func:`is_finite_float64` (one vectorised sum).
+    """
+    return (X.__class__ is np.ndarray and X.ndim == 2 and X.shape[1] == width
+            and X.dtype is _F64 and _isfinite(float(X.sum())))
+
+
+def checked_vector(x: Any, name: str, size: int) -> FloatArray:
+    """``x`` as a finite float64 vector of length ``size`` — fast when it already is one.
+
+    The hot-path version of :func:`as_vector`: a clean ndarray (:func:`is_finite_float64`) is
+    returned as is (no copy, ~0.3 µs); anything else goes through the full check, which raises
+    :class:`~overact_pin.exceptions.InvalidInput` naming the value.
+    """
+    if is_finite_float64(x, (size,)):
+        return x
+    return as_vector(x, name, size)
 
 
 def as_array(

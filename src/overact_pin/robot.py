@@ -44,7 +44,6 @@ Example
 
 from __future__ import annotations
 
-import math
 import os
 import warnings
 from collections.abc import Callable, Sequence
@@ -56,7 +55,7 @@ from typing import Any, Literal
 import numpy as np
 import pinocchio as pin
 
-from ._validation import FloatArray, as_array, as_vector
+from ._validation import FloatArray, as_array, as_vector, is_finite_float64, is_finite_float64_rows
 from .exceptions import InvalidInput, RobotFileNotFound, RobotModelError, UnknownName
 
 OutputSpec = Literal["xy", "position"] | Sequence[int]
@@ -74,8 +73,7 @@ _UNALIGNED = {
 }
 
 # Hot-path aliases (a module-global lookup is cheaper than two attribute lookups).
-_F64 = np.dtype(np.float64)
-_isfinite = math.isfinite
+_plain = is_finite_float64  # the package's one fast input check (_validation)
 _LWA = pin.LOCAL_WORLD_ALIGNED
 _compute_joint_jacobians = pin.computeJointJacobians
 _compute_joint_hessians = pin.computeJointKinematicHessians
@@ -558,8 +556,7 @@ class Robot:
         The sum of a float vector is finite iff every entry is (NaN and ±inf propagate; an
         overflow of finite entries only sends the vector to the full check, which passes it).
         """
-        if (x.__class__ is np.ndarray and x.shape == self._shape and x.dtype is _F64
-                and _isfinite(sum(x.tolist()))):
+        if _plain(x, self._shape):
             return x
         return as_vector(x, name, self._n)
 
@@ -594,8 +591,7 @@ class Robot:
         >>> (Robot.planar_3r().jacobian(np.zeros(3)).round(12) + 0.0).tolist()
         [[0.0, 0.0, 0.0], [1.2, 0.8, 0.4]]
         """
-        if not (q.__class__ is np.ndarray and q.shape == self._shape and q.dtype is _F64
-                and _isfinite(sum(q.tolist()))):
+        if not _plain(q, self._shape):
             q = as_vector(q, "q", self._n)
         if not self._identity_q:
             q = self._pin_q(q)
@@ -621,8 +617,7 @@ class Robot:
         >>> (H[:, 2, 2].round(12) + 0.0).tolist()  # -l3 u3 (spec §0)
         [-0.4, 0.0]
         """
-        if not (q.__class__ is np.ndarray and q.shape == self._shape and q.dtype is _F64
-                and _isfinite(sum(q.tolist()))):
+        if not _plain(q, self._shape):
             q = as_vector(q, "q", self._n)
         if not self._identity_q:
             q = self._pin_q(q)
@@ -844,8 +839,7 @@ class Robot:
         return Y, J, H
 
     def _batch_input(self, Q: Any) -> FloatArray:
-        if (Q.__class__ is np.ndarray and Q.ndim == 2 and Q.shape[1] == self._n
-                and Q.dtype is _F64 and _isfinite(float(Q.sum()))):
+        if is_finite_float64_rows(Q, self._n):
             return Q
         return as_array(Q, "Q", (None, self._n))
 
@@ -915,8 +909,7 @@ class Robot:
         >>> float(Robot.planar_3r().mass_matrix(np.zeros(3))[0, 0].round(12))  # 3 kg, 1.2 m
         1.44
         """
-        if not (q.__class__ is np.ndarray and q.shape == self._shape and q.dtype is _F64
-                and _isfinite(sum(q.tolist()))):
+        if not _plain(q, self._shape):
             q = as_vector(q, "q", self._n)
         if not self._identity_q:
             q = self._pin_q(q)
@@ -928,9 +921,7 @@ class Robot:
     def nonlinear_effects(self, q: Any, v: Any) -> FloatArray:
         """Coriolis, centrifugal and gravity torques C(q, v) v + g(q) (n,) [N m]."""
         shape = self._shape
-        if (q.__class__ is np.ndarray and v.__class__ is np.ndarray and q.shape == shape
-                and v.shape == shape and q.dtype is _F64 and v.dtype is _F64
-                and _isfinite(sum(q.tolist()) + sum(v.tolist())) and self._identity_q):
+        if self._identity_q and _plain(q, shape) and _plain(v, shape):
             return _nle(self.model, self.data, q, v)
         return _nle(self.model, self.data, *self._state(q, v))
 
@@ -946,11 +937,8 @@ class Robot:
     def _plain_triple(self, q: Any, v: Any, w: Any) -> bool:
         """Tell whether ``q, v, w`` can go straight to Pinocchio: finite float64 (n,) arrays."""
         shape = self._shape
-        return (q.__class__ is np.ndarray and v.__class__ is np.ndarray
-                and w.__class__ is np.ndarray and q.shape == shape and v.shape == shape
-                and w.shape == shape and q.dtype is _F64 and v.dtype is _F64
-                and w.dtype is _F64 and self._identity_q
-                and _isfinite(sum(q.tolist()) + sum(v.tolist()) + sum(w.tolist())))
+        return (self._identity_q and _plain(q, shape) and _plain(v, shape)
+                and _plain(w, shape))
 
     def forward_dynamics(self, q: Any, v: Any, tau: Any) -> FloatArray:
         """Joint accelerations q̈ = M⁻¹(τ − C v − g) (n,) [rad/s²] (Pinocchio's ABA)."""

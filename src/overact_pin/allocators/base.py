@@ -57,7 +57,14 @@ from typing import Any, ClassVar, cast
 import numpy as np
 from scipy.linalg import lapack
 
-from .._validation import FloatArray, as_array, as_vector, positive, positive_int
+from .._validation import (
+    FloatArray,
+    as_array,
+    as_vector,
+    checked_vector,
+    positive,
+    positive_int,
+)
 from ..exceptions import InvalidInput, UnknownName
 from ..robot import Robot
 from .health import Health
@@ -66,9 +73,6 @@ from .health import Health
 DEFAULT_TS = 0.01
 
 Kinematics = tuple[FloatArray, FloatArray, FloatArray]
-
-_F64 = np.dtype(np.float64)
-
 
 @dataclasses.dataclass(frozen=True)
 class AllocatorParams:
@@ -100,25 +104,6 @@ class AllocatorParams:
 @dataclasses.dataclass(frozen=True)
 class NoParams(AllocatorParams):
     """Parameters of an allocator that has none."""
-
-
-def checked_vector(x: Any, name: str, size: int) -> FloatArray:
-    """``x`` as a finite float64 vector of length ``size`` — fast when it already is one.
-
-    The hot-path version of :func:`~overact_pin._validation.as_vector`: a float64 ndarray of the
-    right shape whose sum is finite (NaN and ±inf propagate through a sum; an overflow of finite
-    entries only sends the vector to the full check, which passes it) is returned as is (no
-    copy, ~0.3 µs); anything else goes through the full check, which raises
-    :class:`~overact_pin.exceptions.InvalidInput` naming the value.
-    """
-    if (
-        x.__class__ is np.ndarray
-        and x.dtype is _F64
-        and x.shape == (size,)
-        and math.isfinite(sum(x.tolist()))
-    ):
-        return x
-    return as_vector(x, name, size)
 
 
 def det_small(M: FloatArray) -> Any:

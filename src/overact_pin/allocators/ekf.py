@@ -48,7 +48,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Any, ClassVar, cast
+from typing import Any, ClassVar, NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -475,6 +475,42 @@ def certify_covariances(P: FloatArray, bound: FloatArray, cond_limit: float) -> 
     return out
 
 
+class _HotPath(NamedTuple):
+    """Constants, buffers and views of the single filter's step (a tuple: unpacks at C speed).
+
+    Names and order are those :meth:`EKF._step` unpacks; built once by :meth:`EKF._setup`.
+    """
+
+    n: int
+    a: FloatArray  # (N,) diagonal of A
+    aa: FloatArray  # (N, N) a aᵀ
+    Qm: FloatArray  # (N, N) diag(Qd)
+    Rm: FloatArray  # (N, N) diag(Rd)
+    sqrt_rd: FloatArray  # (N,) √Rd
+    vm: FloatArray  # (N,) prior state buffer
+    vm3: FloatArray  # view: its v3 block (m,)
+    cw: float  # ½ Ts: B w = [0; 0; ½ Ts ẏ_d]
+    inv_ts: float  # 1 / Ts
+    gain: float  # κ gain g
+    expo: float  # κ exponent e
+    on: float  # 1.0 with κ, 0.0 without
+    C: FloatArray  # (N, N) preallocated C
+    Ct: FloatArray  # view Cᵀ
+    C_J: FloatArray  # view: −J block (m, n)
+    C_H: FloatArray  # view: −½H block (m, n)
+    C_diag: FloatArray  # view: diagonal of −2 diag(v1⁻) (n,)
+    zbuf: FloatArray  # (N,) z − [0; v1∘v1; 0]
+    z1: FloatArray  # its m1 block view (m,)
+    z2: FloatArray  # m2 block (n,)
+    z3: FloatArray  # m3 block (n,)
+    eye: FloatArray  # (N, N) identity
+    X: FloatArray  # (N, 2N) factored Joseph form
+    X_L: FloatArray  # view X[:, :N]
+    X_K: FloatArray  # view X[:, N:]
+    Xt: FloatArray  # view Xᵀ
+    kinematics: Any  # the robot's bound kinematics method
+
+
 class EKF(Allocator):
     """The paper's EKF allocator (spec §2) for one simulation.
 
@@ -529,7 +565,7 @@ class EKF(Allocator):
         zbuf = np.zeros(N)  # z − [0; v1∘v1; 0]
         vm = np.zeros(N)  # prior state (rewritten every step)
         qd, rd = np.array(p.qd, dtype=float), np.array(p.rd, dtype=float)  # resolved: sized
-        self._hot: tuple[Any, ...] = (
+        self._hot = _HotPath(
             n, st.a, st.aa, np.diag(qd), np.diag(rd), np.sqrt(rd), vm, vm[2 * n:],
             0.5 * self.ts, 1.0 / self.ts, p.kappa_gain, p.kappa_exponent,
             1.0 if p.kappa else 0.0, C, C.T, C_J, C_H, C_diag, zbuf, zbuf[:m], zbuf[m:m + n],
