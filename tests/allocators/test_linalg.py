@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from overact_pin.allocators import linalg
 from overact_pin.allocators.linalg import cholesky_flags, cholesky_lower
 
 
@@ -59,3 +60,11 @@ def test_all_positive_definite_uses_one_call_and_agrees() -> None:
     M = A @ np.swapaxes(A, 1, 2) + np.eye(5)
     assert cholesky_flags(M).all()
     assert cholesky_lower(M)[1].all()
+
+
+@pytest.mark.parametrize("budget", [0, 3, 1000])
+def test_bisection_and_the_own_factorisation_agree_at_any_budget(monkeypatch, budget):
+    rng = np.random.default_rng(budget)
+    M = random_stack(rng, 257, 8)
+    monkeypatch.setattr(linalg, "BISECT_BUDGET", budget)
+    np.testing.assert_array_equal(cholesky_flags(M), per_row(M) & np.isfinite(M).all(axis=(1, 2)))

@@ -16,8 +16,6 @@ Example
 
 from __future__ import annotations
 
-from typing import cast
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -25,7 +23,7 @@ from .._validation import FloatArray
 
 BoolArray = NDArray[np.bool_]
 
-__all__ = ["cholesky_lower", "cholesky_flags"]
+__all__ = ["BISECT_BUDGET", "cholesky_flags", "cholesky_lower"]
 
 
 def cholesky_lower(M: FloatArray) -> tuple[FloatArray, BoolArray]:
@@ -71,11 +69,18 @@ def cholesky_lower(M: FloatArray) -> tuple[FloatArray, BoolArray]:
     return L, ok
 
 
+#: Failed sub-stacks :func:`cholesky_flags` splits in two before it factorises the rest with
+#: :func:`cholesky_lower` (bisection isolates a few failing rows in ~2 log2(B) LAPACK calls).
+BISECT_BUDGET = 24
+
+
 def cholesky_flags(M: FloatArray) -> BoolArray:
     """Per-row success (B,) of the Cholesky factorisation of a stack of symmetric matrices.
 
-    One ``numpy.linalg.cholesky`` call when every row is positive definite (the common case);
-    otherwise :func:`cholesky_lower` gives the rows.
+    One ``numpy.linalg.cholesky`` call when every row is positive definite (the common case).
+    Otherwise the failing sub-stacks are bisected with further ``numpy.linalg.cholesky`` calls
+    (the answer of LAPACK itself; few failing rows cost a few calls), and what is left after
+    :data:`BISECT_BUDGET` splits is factorised by :func:`cholesky_lower`.
 
     Parameters
     ----------
@@ -85,7 +90,7 @@ def cholesky_flags(M: FloatArray) -> BoolArray:
     Returns
     -------
     numpy.ndarray
-        (B,) bool: True where the matrix is (numerically) positive definite.
+        (B,) bool: True where the matrix is finite and (numerically) positive definite.
 
     Examples
     --------
@@ -93,9 +98,29 @@ def cholesky_flags(M: FloatArray) -> BoolArray:
     >>> cholesky_flags(np.stack([np.eye(3), np.diag([1.0, -1.0, 1.0])])).tolist()
     [True, False]
     """
-    try:
-        np.linalg.cholesky(M)
-        return np.ones(M.shape[0], dtype=bool)
-    except np.linalg.LinAlgError:
-        pass
-    return cast(BoolArray, cholesky_lower(M)[1])
+    B = M.shape[0]
+    finite = np.isfinite(M).all(axis=(-2, -1))  # LAPACK "factorises" an infinite diagonal
+    ok = np.zeros(B, dtype=bool)
+    pending = [(0, B)]
+    rest: list[tuple[int, int]] = []
+    splits = 0
+    while pending:
+        a, b = pending.pop()
+        try:
+            np.linalg.cholesky(M[a:b])
+            ok[a:b] = True
+            continue
+        except np.linalg.LinAlgError:
+            pass
+        if b - a == 1:
+            continue
+        if splits >= BISECT_BUDGET:
+            rest.append((a, b))
+            continue
+        splits += 1
+        mid = (a + b) // 2
+        pending += [(mid, b), (a, mid)]
+    if rest:
+        idx = np.concatenate([np.arange(a, b) for a, b in rest])
+        ok[idx] = cholesky_lower(M[idx])[1]
+    return ok & finite
