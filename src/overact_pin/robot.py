@@ -44,7 +44,6 @@ Example
 
 from __future__ import annotations
 
-import math
 import os
 import warnings
 from collections.abc import Callable, Sequence
@@ -56,7 +55,7 @@ from typing import Any, Literal
 import numpy as np
 import pinocchio as pin
 
-from ._validation import FloatArray, as_array, as_vector
+from ._validation import FloatArray, as_array, as_vector, is_finite_float64, is_finite_float64_rows
 from .exceptions import InvalidInput, RobotFileNotFound, RobotModelError, UnknownName
 
 OutputSpec = Literal["xy", "position"] | Sequence[int]
@@ -74,8 +73,7 @@ _UNALIGNED = {
 }
 
 # Hot-path aliases (a module-global lookup is cheaper than two attribute lookups).
-_F64 = np.dtype(np.float64)
-_isfinite = math.isfinite
+_plain = is_finite_float64  # the package's one fast input check (_validation)
 _LWA = pin.LOCAL_WORLD_ALIGNED
 _compute_joint_jacobians = pin.computeJointJacobians
 _compute_joint_hessians = pin.computeJointKinematicHessians
@@ -172,6 +170,12 @@ class Robot:
         A label for reports.
     source
         How to rebuild this robot (used for pickling to worker processes).
+    inertia_scale
+        The per-link scale already applied to ``model``'s inertias (:meth:`with_inertia_scale`
+        records it so that a pickled copy rebuilds the same model); ``None`` = unscaled.
+
+    A robot is immutable: every attribute is set by the constructor, and assigning one raises
+    ``AttributeError`` (variants are new robots: :meth:`with_inertia_scale`).
 
     Example
     -------
@@ -190,7 +194,11 @@ class Robot:
         collision_model: pin.GeometryModel | None = None,
         name: str | None = None,
         source: tuple[str, dict[str, Any]] | None = None,
+        inertia_scale: Sequence[float] | None = None,
     ) -> None:
+        self._inertia_scale = (None if inertia_scale is None
+                               else tuple(float(x) for x in inertia_scale))
+        self._output = output
         self.model = model
         self.data = model.createData()
         self.visual_model = visual_model
@@ -240,6 +248,20 @@ class Robot:
         self._crba_full = bool(np.array_equal(probe, probe.T) and np.any(np.tril(probe, -1)))
         self._tril = np.tril_indices(self._nv, -1)
         self._prepare_batch()
+        self._frozen = True
+
+    _frozen = False
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        """Set attributes during construction only: a built robot is immutable."""
+        if self._frozen:
+            raise AttributeError(f"Robot is immutable: cannot set {key!r} (build a new robot, "
+                                 "e.g. with_inertia_scale)")
+        object.__setattr__(self, key, value)
+
+    def __delattr__(self, key: str) -> None:
+        """Refuse: a built robot is immutable."""
+        raise AttributeError(f"Robot is immutable: cannot delete {key!r}")
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -253,10 +275,7 @@ class Robot:
         >>> Robot.planar_3r().joint_names
         ['joint1', 'joint2', 'joint3']
         """
-        path = shipped_urdf("planar_3r")
-        robot = cls.from_urdf(path, "ee", output="xy")
-        robot.name = "planar_3r"
-        return robot
+        return cls.from_urdf(shipped_urdf("planar_3r"), "ee", output="xy", name="planar_3r")
 
     @classmethod
     def from_urdf(
@@ -267,6 +286,7 @@ class Robot:
         *,
         package_dirs: Sequence[str | os.PathLike[str]] | None = None,
         load_geometry: bool = True,
+        name: str | None = None,
     ) -> Robot:
         """Build a robot from a URDF file path or a URDF XML string.
 
@@ -283,6 +303,8 @@ class Robot:
         load_geometry
             Load visual/collision geometry for the viewer; a missing mesh is a warning and the
             robot is still built without it.
+        name
+            The robot's label; ``None`` = the file's stem (or the model's name for XML text).
 
         Raises
         ------
@@ -325,17 +347,20 @@ class Robot:
                 "load_geometry": load_geometry,
             },
         )
-        name = Path(path).stem if path else model.name
+        if name is None:
+            name = Path(path).stem if path else model.name
         return cls(model, ee_frame, output, visual_model=visual, collision_model=collision,
                    name=name, source=source)
 
     @classmethod
     def from_example_robot_data(
-        cls, name: str, ee_frame: str, output: OutputSpec = "position"
+        cls, name: str, ee_frame: str, output: OutputSpec = "position", *,
+        label: str | None = None,
     ) -> Robot:
         """Load a robot shipped by ``example-robot-data-loaders`` (offline), e.g. ``"panda"``.
 
         Joints outside the end-effector's chain (e.g. Panda's fingers) are locked at neutral.
+        The robot's :attr:`name` is ``label``, by default ``name``.
 
         Raises
         ------
@@ -381,7 +406,7 @@ class Robot:
         )
         source = ("erd", {"name": name, "ee_frame": ee_frame, "output": output})
         return cls(model, ee_frame, output, visual_model=visual, collision_model=collision,
-                   name=name, source=source)
+                   name=name if label is None else label, source=source)
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickle by rebuilding from the source description (for worker processes)."""
@@ -390,8 +415,6 @@ class Robot:
                 "this Robot was built from a bare Pinocchio model and cannot be pickled"
             )
         return (_rebuild, (self._source, self.name, self._inertia_scale))
-
-    _inertia_scale: tuple[float, ...] | None = None
 
     def with_inertia_scale(self, scale: Sequence[float] | FloatArray) -> Robot:
         """Return a copy whose link masses and inertias are multiplied by ``scale`` (n,).
@@ -419,12 +442,10 @@ class Robot:
             model.inertias[j] = pin.Inertia(
                 inertia.mass * s[i], inertia.lever.copy(), inertia.inertia * s[i]
             )
-        robot = Robot(model, self.ee_frame, self.rows, visual_model=self.visual_model,
-                      collision_model=self.collision_model, name=self.name, source=self._source)
-        robot.output_name = self.output_name
         total = s if self._inertia_scale is None else s * np.asarray(self._inertia_scale)
-        robot._inertia_scale = tuple(float(x) for x in total)
-        return robot
+        return Robot(model, self.ee_frame, self._output, visual_model=self.visual_model,
+                     collision_model=self.collision_model, name=self.name, source=self._source,
+                     inertia_scale=tuple(float(x) for x in total))
 
     @property
     def inertia_scale(self) -> FloatArray:
@@ -535,8 +556,7 @@ class Robot:
         The sum of a float vector is finite iff every entry is (NaN and ±inf propagate; an
         overflow of finite entries only sends the vector to the full check, which passes it).
         """
-        if (x.__class__ is np.ndarray and x.shape == self._shape and x.dtype is _F64
-                and _isfinite(sum(x.tolist()))):
+        if _plain(x, self._shape):
             return x
         return as_vector(x, name, self._n)
 
@@ -571,8 +591,7 @@ class Robot:
         >>> (Robot.planar_3r().jacobian(np.zeros(3)).round(12) + 0.0).tolist()
         [[0.0, 0.0, 0.0], [1.2, 0.8, 0.4]]
         """
-        if not (q.__class__ is np.ndarray and q.shape == self._shape and q.dtype is _F64
-                and _isfinite(sum(q.tolist()))):
+        if not _plain(q, self._shape):
             q = as_vector(q, "q", self._n)
         if not self._identity_q:
             q = self._pin_q(q)
@@ -598,8 +617,7 @@ class Robot:
         >>> (H[:, 2, 2].round(12) + 0.0).tolist()  # -l3 u3 (spec §0)
         [-0.4, 0.0]
         """
-        if not (q.__class__ is np.ndarray and q.shape == self._shape and q.dtype is _F64
-                and _isfinite(sum(q.tolist()))):
+        if not _plain(q, self._shape):
             q = as_vector(q, "q", self._n)
         if not self._identity_q:
             q = self._pin_q(q)
@@ -821,8 +839,7 @@ class Robot:
         return Y, J, H
 
     def _batch_input(self, Q: Any) -> FloatArray:
-        if (Q.__class__ is np.ndarray and Q.ndim == 2 and Q.shape[1] == self._n
-                and Q.dtype is _F64 and _isfinite(float(Q.sum()))):
+        if is_finite_float64_rows(Q, self._n):
             return Q
         return as_array(Q, "Q", (None, self._n))
 
@@ -892,8 +909,7 @@ class Robot:
         >>> float(Robot.planar_3r().mass_matrix(np.zeros(3))[0, 0].round(12))  # 3 kg, 1.2 m
         1.44
         """
-        if not (q.__class__ is np.ndarray and q.shape == self._shape and q.dtype is _F64
-                and _isfinite(sum(q.tolist()))):
+        if not _plain(q, self._shape):
             q = as_vector(q, "q", self._n)
         if not self._identity_q:
             q = self._pin_q(q)
@@ -905,9 +921,7 @@ class Robot:
     def nonlinear_effects(self, q: Any, v: Any) -> FloatArray:
         """Coriolis, centrifugal and gravity torques C(q, v) v + g(q) (n,) [N m]."""
         shape = self._shape
-        if (q.__class__ is np.ndarray and v.__class__ is np.ndarray and q.shape == shape
-                and v.shape == shape and q.dtype is _F64 and v.dtype is _F64
-                and _isfinite(sum(q.tolist()) + sum(v.tolist())) and self._identity_q):
+        if self._identity_q and _plain(q, shape) and _plain(v, shape):
             return _nle(self.model, self.data, q, v)
         return _nle(self.model, self.data, *self._state(q, v))
 
@@ -923,11 +937,8 @@ class Robot:
     def _plain_triple(self, q: Any, v: Any, w: Any) -> bool:
         """Tell whether ``q, v, w`` can go straight to Pinocchio: finite float64 (n,) arrays."""
         shape = self._shape
-        return (q.__class__ is np.ndarray and v.__class__ is np.ndarray
-                and w.__class__ is np.ndarray and q.shape == shape and v.shape == shape
-                and w.shape == shape and q.dtype is _F64 and v.dtype is _F64
-                and w.dtype is _F64 and self._identity_q
-                and _isfinite(sum(q.tolist()) + sum(v.tolist()) + sum(w.tolist())))
+        return (self._identity_q and _plain(q, shape) and _plain(v, shape)
+                and _plain(w, shape))
 
     def forward_dynamics(self, q: Any, v: Any, tau: Any) -> FloatArray:
         """Joint accelerations q̈ = M⁻¹(τ − C v − g) (n,) [rad/s²] (Pinocchio's ABA)."""
@@ -999,8 +1010,8 @@ class Robot:
 def _rebuild(source: tuple[str, dict[str, Any]], name: str,
              scale: tuple[float, ...] | None) -> Robot:
     kind, kw = source
-    robot = Robot.from_urdf(**kw) if kind == "urdf" else Robot.from_example_robot_data(**kw)
-    robot.name = name
+    robot = (Robot.from_urdf(**kw, name=name) if kind == "urdf"
+             else Robot.from_example_robot_data(**kw, label=name))
     return robot.with_inertia_scale(scale) if scale is not None else robot
 
 

@@ -46,8 +46,10 @@ from .base import (
 from .dls import DLS, DLSParams
 from .ekf import EKF, BatchEKF, EKFParams
 from .gradient_projection import GPParams, GradientProjection
+from .health import Health
 from .pinv import PinvParams, PseudoInverse
 from .qp import QPParams, qp_available
+from .resolve import allocator_name_for, resolve_allocator
 
 #: Registry: name → ``"module:Class"`` (imported on use, so a missing optional dependency of one
 #: allocator never breaks the others).
@@ -133,14 +135,17 @@ __all__ = [
     "BatchAllocator",
     "BatchEKF",
     "GradientProjection",
+    "Health",
     "LoopBatch",
     "NoParams",
     "PinvParams",
     "PseudoInverse",
     "QPParams",
     "allocator_class",
+    "allocator_name_for",
     "available_allocators",
     "make_allocator",
     "make_params",
     "qp_available",
+    "resolve_allocator",
 ]

@@ -57,17 +57,22 @@ from typing import Any, ClassVar, cast
 import numpy as np
 from scipy.linalg import lapack
 
-from .._validation import FloatArray, as_array, as_vector, positive, positive_int
+from .._validation import (
+    FloatArray,
+    as_array,
+    as_vector,
+    checked_vector,
+    positive,
+    positive_int,
+)
 from ..exceptions import InvalidInput, UnknownName
 from ..robot import Robot
+from .health import Health
 
 #: The paper's allocator sampling period [s] (paper §3.1, spec §2: Ts = 0.01 s).
 DEFAULT_TS = 0.01
 
 Kinematics = tuple[FloatArray, FloatArray, FloatArray]
-
-_F64 = np.dtype(np.float64)
-
 
 @dataclasses.dataclass(frozen=True)
 class AllocatorParams:
@@ -81,6 +86,14 @@ class AllocatorParams:
         """Return these parameters made explicit for ``robot`` (default: unchanged)."""
         return self
 
+    def covariance_scale(self) -> float:
+        """Scale [state units²] of the stability monitor's growth bound on the covariance.
+
+        The monitor accepts λ_max(P) up to a multiple of this scale (spec §2); NaN (the default,
+        allocators without a covariance) means no bound.
+        """
+        return math.nan
+
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form (lists instead of arrays), for JSON."""
         from .._io import to_jsonable
@@ -91,25 +104,6 @@ class AllocatorParams:
 @dataclasses.dataclass(frozen=True)
 class NoParams(AllocatorParams):
     """Parameters of an allocator that has none."""
-
-
-def checked_vector(x: Any, name: str, size: int) -> FloatArray:
-    """``x`` as a finite float64 vector of length ``size`` — fast when it already is one.
-
-    The hot-path version of :func:`~overact_pin._validation.as_vector`: a float64 ndarray of the
-    right shape whose sum is finite (NaN and ±inf propagate through a sum; an overflow of finite
-    entries only sends the vector to the full check, which passes it) is returned as is (no
-    copy, ~0.3 µs); anything else goes through the full check, which raises
-    :class:`~overact_pin.exceptions.InvalidInput` naming the value.
-    """
-    if (
-        x.__class__ is np.ndarray
-        and x.dtype is _F64
-        and x.shape == (size,)
-        and math.isfinite(sum(x.tolist()))
-    ):
-        return x
-    return as_vector(x, name, size)
 
 
 def det_small(M: FloatArray) -> Any:
@@ -192,6 +186,9 @@ class Allocator(abc.ABC):
     name: ClassVar[str] = ""
     #: The parameter dataclass type.
     Params: ClassVar[type[AllocatorParams]] = NoParams
+    #: Attributes :meth:`_setup` derives (bound methods, buffers and their views, modules): not
+    #: pickled, rebuilt by :meth:`_setup` on unpickling. Each subclass lists its own.
+    _derived: ClassVar[tuple[str, ...]] = ()
 
     def __init__(
         self,
@@ -214,19 +211,17 @@ class Allocator(abc.ABC):
         self.ts = positive(ts, "ts")
         self.params = make_params(type(self), params, overrides).resolve(robot)
         self._q0: FloatArray | None = None
-        before = set(self.__dict__)
         self._setup()
-        self._setup_keys = tuple(sorted(set(self.__dict__) - before))
         self.reset(robot.neutral)
 
     def __getstate__(self) -> dict[str, Any]:
-        """Return the pickled state: all but what :meth:`_setup` derived.
+        """Return the pickled state: all but the attributes listed in :attr:`_derived`.
 
         Views into buffers, bound methods and modules are rebuilt on unpickling; the state
         (e.g. the EKF's v, P) survives.
         """
         state = self.__dict__.copy()
-        for key in self._setup_keys:
+        for key in self._derived:
             state.pop(key, None)
         return state
 
@@ -327,6 +322,12 @@ class Allocator(abc.ABC):
         batch.reset(np.broadcast_to(self.robot.neutral, (len(rows), self.n)))
         return batch
 
+    def health(self) -> Health:
+        """Return the :class:`Health` of the last step (B = 1), read from :meth:`monitor`."""
+        mon = self.monitor()
+        return Health.from_record({k: np.asarray(v).reshape(-1)[-1:] for k, v in mon.items()
+                                   if np.size(v)})
+
     def monitor(self) -> dict[str, Any]:
         """Per-step health record (the EKF's covariance eigenvalues); empty if none."""
         return {}
@@ -406,6 +407,24 @@ class BatchAllocator(abc.ABC):
     def monitor(self) -> dict[str, FloatArray]:
         """Per-row health at the last step (e.g. ``{"p_eig_min": (B,), "p_eig_max": (B,)}``)."""
         return {}
+
+    def health(self, *, bound: FloatArray | None = None,
+               cond_limit: float | None = None) -> Health:
+        """Return the :class:`Health` of every row at the last step.
+
+        Parameters
+        ----------
+        bound, cond_limit
+            When given, the caller needs only the verdict of
+            :meth:`Health.verdict(bound, cond_limit) <Health.verdict>`: a batch may then skip
+            work for rows it can certify (``certified``; their eigenvalues are NaN). The
+            default reads :meth:`monitor` and ignores them.
+
+        Returns
+        -------
+        Health
+        """
+        return Health.from_record(self.monitor())
 
 
 class LoopBatch(BatchAllocator):

@@ -48,7 +48,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Any, ClassVar, cast
+from typing import Any, ClassVar, NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,6 +65,8 @@ from .base import (
     det_rows,
     det_small,
 )
+from .health import Health
+from .linalg import cholesky_flags
 
 BoolArray = NDArray[np.bool_]
 
@@ -202,6 +204,11 @@ class EKFParams(AllocatorParams):
                     f"for robot {robot.name!r} (n = {n}, m = {m})",
                     name=name, value=len(val))
         return dataclasses.replace(self, qd=qd, rd=rd)
+
+    def covariance_scale(self) -> float:
+        """``max(Qd ∪ P0)`` [state units²]: the scale of the monitor's growth bound (spec §2)."""
+        diag = [np.max(v) for v in (self.qd, self.p0) if v is not None]
+        return float(max(diag)) if diag else math.nan
 
     @property
     def p0_diagonal(self) -> tuple[float, ...] | None:
@@ -425,7 +432,8 @@ def certify_covariances(P: FloatArray, bound: FloatArray, cond_limit: float) -> 
     inside the margins: a cleared row gets the same verdict as from its eigenvalues. A row
     that is not cleared is undecided (it may still pass): evaluate the rule on it.
 
-    The factorisation runs on the whole batch in one LAPACK call (:func:`_cholesky_flags`).
+    The factorisation runs on the whole batch at once
+    (:func:`~overact_pin.allocators.linalg.cholesky_flags`).
     Like ``eigvalsh``, it reads only the lower triangle of P.
 
     Parameters
@@ -463,28 +471,44 @@ def certify_covariances(P: FloatArray, bound: FloatArray, cond_limit: float) -> 
         every = bool(cand.all())
         M = P.copy() if every else P[cand]
         np.einsum("bii->bi", M)[...] -= (rel * tr if every else rel * tr[cand])[:, None]
-        out[cand] = _cholesky_flags(M)
+        out[cand] = cholesky_flags(M)
     return out
 
 
-def _cholesky_flags(M: FloatArray) -> BoolArray:
-    """Per-row success (B,) of the LAPACK Cholesky factorisation of symmetric (B, N, N).
+class _HotPath(NamedTuple):
+    """Constants, buffers and views of the single filter's step (a tuple: unpacks at C speed).
 
-    ``numpy.linalg.cholesky`` raises for the whole stack if one matrix fails; then numpy's
-    underlying gufunc, which fills a failed matrix with NaN, gives the rows (if this numpy does
-    not expose it, no row is reported as factorised: the test is only ever sufficient).
+    Names and order are those :meth:`EKF._step` unpacks; built once by :meth:`EKF._setup`.
     """
-    try:
-        np.linalg.cholesky(M)
-        return np.ones(M.shape[0], dtype=bool)
-    except np.linalg.LinAlgError:
-        pass
-    gufunc = getattr(getattr(np.linalg, "_umath_linalg", None), "cholesky_lo", None)
-    if gufunc is None:
-        return np.zeros(M.shape[0], dtype=bool)
-    with np.errstate(all="ignore"):
-        L = gufunc(M, signature="d->d")
-    return cast(BoolArray, np.isfinite(np.einsum("bii->b", L)))
+
+    n: int
+    a: FloatArray  # (N,) diagonal of A
+    aa: FloatArray  # (N, N) a aᵀ
+    Qm: FloatArray  # (N, N) diag(Qd)
+    Rm: FloatArray  # (N, N) diag(Rd)
+    sqrt_rd: FloatArray  # (N,) √Rd
+    vm: FloatArray  # (N,) prior state buffer
+    vm3: FloatArray  # view: its v3 block (m,)
+    cw: float  # ½ Ts: B w = [0; 0; ½ Ts ẏ_d]
+    inv_ts: float  # 1 / Ts
+    gain: float  # κ gain g
+    expo: float  # κ exponent e
+    on: float  # 1.0 with κ, 0.0 without
+    C: FloatArray  # (N, N) preallocated C
+    Ct: FloatArray  # view Cᵀ
+    C_J: FloatArray  # view: −J block (m, n)
+    C_H: FloatArray  # view: −½H block (m, n)
+    C_diag: FloatArray  # view: diagonal of −2 diag(v1⁻) (n,)
+    zbuf: FloatArray  # (N,) z − [0; v1∘v1; 0]
+    z1: FloatArray  # its m1 block view (m,)
+    z2: FloatArray  # m2 block (n,)
+    z3: FloatArray  # m3 block (n,)
+    eye: FloatArray  # (N, N) identity
+    X: FloatArray  # (N, 2N) factored Joseph form
+    X_L: FloatArray  # view X[:, :N]
+    X_K: FloatArray  # view X[:, N:]
+    Xt: FloatArray  # view Xᵀ
+    kinematics: Any  # the robot's bound kinematics method
 
 
 class EKF(Allocator):
@@ -528,6 +552,8 @@ class EKF(Allocator):
     Params: ClassVar[type[AllocatorParams]] = EKFParams
     params: EKFParams
 
+    _derived: ClassVar[tuple[str, ...]] = ("_st", "_hot")
+
     def _setup(self) -> None:
         p = self.params
         st = self._st = _Structure(self.n, self.m)
@@ -539,7 +565,7 @@ class EKF(Allocator):
         zbuf = np.zeros(N)  # z − [0; v1∘v1; 0]
         vm = np.zeros(N)  # prior state (rewritten every step)
         qd, rd = np.array(p.qd, dtype=float), np.array(p.rd, dtype=float)  # resolved: sized
-        self._hot: tuple[Any, ...] = (
+        self._hot = _HotPath(
             n, st.a, st.aa, np.diag(qd), np.diag(rd), np.sqrt(rd), vm, vm[2 * n:],
             0.5 * self.ts, 1.0 / self.ts, p.kappa_gain, p.kappa_exponent,
             1.0 if p.kappa else 0.0, C, C.T, C_J, C_H, C_diag, zbuf, zbuf[:m], zbuf[m:m + n],
@@ -763,6 +789,17 @@ class BatchEKF(BatchAllocator):
             out["worst_p_eig_min"] = self._worst_lo.copy()
             out["worst_p_eig_max"] = self._worst_hi.copy()
         return out
+
+    def health(self, *, bound: FloatArray | None = None,
+               cond_limit: float | None = None) -> Health:
+        """Return the rows' :class:`Health`; screened when ``bound`` and ``cond_limit`` are given.
+
+        With both given, :meth:`screened_monitor` (eigenvalues only for the rows
+        :func:`certify_covariances` does not clear, same verdict); otherwise :meth:`monitor`.
+        """
+        if bound is None or cond_limit is None:
+            return Health.from_record(self.monitor())
+        return Health.from_record(self.screened_monitor(bound, cond_limit))
 
     def screened_monitor(self, bound: FloatArray, cond_limit: float) -> dict[str, FloatArray]:
         """:meth:`monitor` at the last step, with eigenvalues only where a verdict needs them.
