@@ -15,7 +15,7 @@ Prints, with the machine's load average at the start and the end:
    ``evaluate_planar_batch`` (1 and 2 threads);
 4. the planar closed loop's right-hand side: Pinocchio's RNEA + ABA through
    ``Robot.unchecked_dynamics`` (what ``closed_loop`` calls) against ``closed_loop_rhs``; and
-   3 s of the closed loop's integration (300 intervals of 0.01 s): ``closed_loop._dopri5`` on
+   3 s of the closed loop's integration (300 intervals of 0.01 s): ``overact_pin.dopri.dopri5`` on
    the Pinocchio right-hand side against the compiled ``dopri5_planar_interval``.
 
 Usage::
@@ -69,9 +69,10 @@ ekf.ekf_batch(np.zeros((1, 8)), np.diag(qd)[None], J[None], H[None], w[None], qd
               rd[None], kap[None])
 inert = pd.planar_inertia(r); g = pd.planar_gravity(r)
 pd.closed_loop_rhs(np.zeros(6), np.zeros(3), 50.0, geom, inert, inert, g)
-from scipy.integrate import RK45
+from overact_pin.dopri import TABLEAU_A, TABLEAU_B, TABLEAU_C, TABLEAU_E, dopri5
 from overact_pin.kernels.dopri5 import dopri5_planar_interval
-dopri5_planar_interval(np.zeros(6), 0.0, 0.01, 1e-4, 1e-7, RK45.A, RK45.B, RK45.C, RK45.E,
+dopri5_planar_interval(np.zeros(6), 0.0, 0.01, 1e-4, 1e-7, TABLEAU_A, TABLEAU_B, TABLEAU_C,
+                       TABLEAU_E,
                        np.ones(3), 100.0, geom, inert, inert, g)
 one = np.ones(1)
 kc.pinv_step(J, w, 1e-12); kc.dls_step(J, w, 0.01, False, 0.05); kc.gp_step(J, H, w, 1.0, 1e-12)
@@ -280,9 +281,8 @@ def closed_loop_rhs_cost(repeat: int) -> None:
         print(f"    {k:<44} {t:8.2f} µs")
     print(f"    ratio {a / b:.1f}×")
     # 3 s simulated: the integration part of the closed loop
-    from scipy.integrate import RK45
-
-    from overact_pin.closed_loop import DEFAULT_ATOL, DEFAULT_KW, DEFAULT_RTOL, _dopri5
+    from overact_pin.closed_loop import DEFAULT_ATOL, DEFAULT_KW, DEFAULT_RTOL
+    from overact_pin.dopri import TABLEAU_A, TABLEAU_B, TABLEAU_C, TABLEAU_E, dopri5
     from overact_pin.kernels.dopri5 import dopri5_planar_interval
 
     held = {"qdot_d": qdot_d}
@@ -299,18 +299,19 @@ def closed_loop_rhs_cost(repeat: int) -> None:
         x = x0
         for k in range(300):
             held["qdot_d"] = cmds[k]
-            x, _ = _dopri5(rhs, x, k * 0.01, (k + 1) * 0.01, DEFAULT_RTOL, DEFAULT_ATOL)
+            x, _ = dopri5(rhs, x, k * 0.01, (k + 1) * 0.01, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL)
         return x
 
     def run_numba() -> np.ndarray:
         x = x0
         for k in range(300):
             x, _, _ = dopri5_planar_interval(x, k * 0.01, (k + 1) * 0.01, DEFAULT_RTOL,
-                                             DEFAULT_ATOL, RK45.A, RK45.B, RK45.C, RK45.E,
+                                             DEFAULT_ATOL, TABLEAU_A, TABLEAU_B,
+                                             TABLEAU_C, TABLEAU_E,
                                              cmds[k], DEFAULT_KW, geom, inert, inert_m, g)
         return x
 
-    res = alternate({"numpy _dopri5 + Pinocchio, 3 s simulated": run_numpy,
+    res = alternate({"numpy dopri5 + Pinocchio, 3 s simulated": run_numpy,
                      "numba dopri5_planar_interval, 3 s simulated": run_numba}, 1, repeat)
     a, b = res.values()
     for k, t in res.items():

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import RK45
 
 from overact_pin import Robot
-from overact_pin.closed_loop import DEFAULT_ATOL, DEFAULT_KW, DEFAULT_RTOL, _dopri5
+from overact_pin.closed_loop import DEFAULT_ATOL, DEFAULT_KW, DEFAULT_RTOL
+from overact_pin.dopri import TABLEAU_A, TABLEAU_B, TABLEAU_C, TABLEAU_E, dopri5
 from overact_pin.kernels.dopri5 import dopri5_planar_interval
 from overact_pin.kernels.planar import planar_geometry
 from overact_pin.kernels.planar_dynamics import planar_gravity, planar_inertia
@@ -31,9 +31,11 @@ def test_300_intervals_match_the_numpy_integrator(planar: Robot) -> None:
     for k in range(300):  # 3 s, a new held rate command every interval (steps and ramps)
         state["qdot_d"] = np.sin(0.05 * k + np.arange(n)) + (0.5 * rng.normal(size=n)
                                                             if k % 50 == 0 else 0.0)
-        x_ref, c_ref = _dopri5(rhs, x_ref, k * ts, (k + 1) * ts, DEFAULT_RTOL, DEFAULT_ATOL)
+        x_ref, c_ref = dopri5(rhs, x_ref, k * ts, (k + 1) * ts, rtol=DEFAULT_RTOL,
+                              atol=DEFAULT_ATOL)
         x_k, c_k, ok = dopri5_planar_interval(x_k, k * ts, (k + 1) * ts, DEFAULT_RTOL,
-                                              DEFAULT_ATOL, RK45.A, RK45.B, RK45.C, RK45.E,
+                                              DEFAULT_ATOL, TABLEAU_A, TABLEAU_B, TABLEAU_C,
+                                              TABLEAU_E,
                                               state["qdot_d"], kw, geom, inert, inert_m, g)
         assert ok
         nfev_ref += c_ref
@@ -47,6 +49,7 @@ def test_300_intervals_match_the_numpy_integrator(planar: Robot) -> None:
 def test_divergence_is_reported(planar: Robot) -> None:
     geom, inert, g = planar_geometry(planar), planar_inertia(planar), planar_gravity(planar)
     x = np.array([0.0, 0.0, 0.0, np.inf, 0.0, 0.0])
-    _, _, ok = dopri5_planar_interval(x, 0.0, 0.01, 1e-4, 1e-7, RK45.A, RK45.B, RK45.C, RK45.E,
+    _, _, ok = dopri5_planar_interval(x, 0.0, 0.01, 1e-4, 1e-7, TABLEAU_A, TABLEAU_B,
+                                      TABLEAU_C, TABLEAU_E,
                                       np.zeros(3), 100.0, geom, inert, inert, g)
     assert not ok

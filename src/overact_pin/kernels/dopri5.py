@@ -1,24 +1,24 @@
 """Compiled Dormand–Prince 5(4) over one control interval of the planar closed loop.
 
-A transcription of the closed loop's integrator (``closed_loop._dopri5``: scipy's ``RK45``
-algorithm, first step = the whole interval, max_step = ∞) with the planar right-hand side
+A transcription of the closed loop's integrator (:func:`overact_pin.dopri.dopri5`, the
+package's own Dormand–Prince 5(4); first step = the whole interval) with the planar right-hand side
 (:func:`.planar_dynamics.closed_loop_rhs`) evaluated inside the kernel: one call per control
 interval instead of 7–20 right-hand-side calls and their Python loop. The tableau is an input
-(``scipy.integrate.RK45.A, B, C, E``, as the numpy integrator uses).
+(:data:`overact_pin.dopri.TABLEAU_A`, ``_B``, ``_C``, ``_E``, as the numpy integrator uses).
 
 Example
 -------
 >>> import numpy as np
->>> from scipy.integrate import RK45
+>>> from overact_pin.dopri import TABLEAU_A, TABLEAU_B, TABLEAU_C, TABLEAU_E
 >>> from overact_pin import Robot
 >>> from overact_pin.kernels.planar import planar_geometry
 >>> from overact_pin.kernels.planar_dynamics import planar_gravity, planar_inertia
 >>> from overact_pin.kernels.dopri5 import dopri5_planar_interval
 >>> robot = Robot.planar_3r()
 >>> geom, inert, g = planar_geometry(robot), planar_inertia(robot), planar_gravity(robot)
->>> x, nfev, ok = dopri5_planar_interval(np.zeros(6), 0.0, 0.01, 1e-4, 1e-7, RK45.A, RK45.B,
-...                                      RK45.C, RK45.E, np.ones(3), 100.0, geom, inert,
-...                                      inert, g)
+>>> x, nfev, ok = dopri5_planar_interval(np.zeros(6), 0.0, 0.01, 1e-4, 1e-7,
+...                                      TABLEAU_A, TABLEAU_B, TABLEAU_C, TABLEAU_E, np.ones(3),
+...                                      100.0, geom, inert, inert, g)
 >>> bool(ok), bool(np.all(x[3:] > 0.6))   # the joint rates follow q̇_d = 1 with k_w = 100
 (True, True)
 """
@@ -33,7 +33,7 @@ import numpy as np
 
 from .planar_dynamics import rhs_into
 
-SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy RK45's step-size constants
+SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # overact_pin.dopri's step-size constants (HNW)
 ERROR_EXPONENT = -1.0 / 5.0  # −1 / (error estimator order 4 + 1)
 
 
