@@ -14,6 +14,8 @@ from overact_pin import ReproduceConfig, RobotSpec, reproduce
 from overact_pin.cli import main
 from overact_pin.exceptions import CheckpointError, ConfigError, OutputError, UnknownName
 from overact_pin.pipeline import FIGURES, STAGES, GAConfig, SuiteConfig
+from overact_pin.pipeline.folder import RUN_FILES
+from overact_pin.pipeline.marker import claim
 
 EXPECTED_FILES = [
     "results.json", "report.md", "reproduce.toml", "tuning.toml",
@@ -132,7 +134,8 @@ def test_folder_of_another_run_is_refused(tmp_path):
     out = tmp_path / "run"
     reproduce(TINY, out)
     other = dataclasses.replace(TINY, design=dataclasses.replace(TINY.design, wd=2.5))
-    with pytest.raises(CheckpointError, match="other settings"):
+    with pytest.raises(OutputError, match=rf"holds a 'reproduce' run \(settings "
+                       rf"{TINY.settings_hash()}\).*--restart to replace it"):
         reproduce(other, out)
     # --restart (resume=False) overwrites it
     result = reproduce(other, out, resume=False)
@@ -143,13 +146,17 @@ def test_folder_of_another_run_is_refused(tmp_path):
 def test_workers_do_not_change_the_numbers(tmp_path):
     one = reproduce(TINY, None, workers=1)
     two = reproduce(TINY, None, workers=2)
-    assert _numbers(one.summary()) == _numbers(two.summary())
+    s1, s2 = _numbers(one.summary()), _numbers(two.summary())
+    # the workers used are recorded (issue 10: they were always written as 1)
+    assert (s1["config"]["ga"].pop("workers"), s2["config"]["ga"].pop("workers")) == (1, 2)
+    assert s1 == s2
     assert TINY.settings_hash() == dataclasses.replace(
         TINY, ga=dataclasses.replace(TINY.ga, workers=2)).settings_hash()
 
 
 def test_corrupted_state_is_detected(tmp_path):
     out = tmp_path / "run"
+    claim(out, "reproduce", TINY.settings_hash(), files=RUN_FILES)
     (out / "stages").mkdir(parents=True)
     (out / "stages" / "state.json").write_text("{not json")
     with pytest.raises(CheckpointError, match="corrupted"):

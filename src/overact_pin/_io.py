@@ -13,13 +13,15 @@ import io
 import json
 import os
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
 
-from .exceptions import CheckpointError, OutputError
+from .exceptions import CheckpointError, OutputError, OveractError
 
 T = TypeVar("T")
 
@@ -145,31 +147,85 @@ def load_dataclass(
 ) -> Any:
     """Load what :func:`save_dataclass` wrote; ``factories`` maps dataclass names to classes.
 
-    Raises :class:`CheckpointError` if the files are missing, corrupted or of another kind.
+    This is the one reader of saved results: whatever is wrong with the files (missing,
+    truncated, not JSON, not an NPZ, an NPZ with pickled objects, another kind of result, or
+    content the classes reject) is a :class:`CheckpointError` that names the file.
+
+    Raises
+    ------
+    CheckpointError
+        The files are missing, corrupted, foreign or of another kind.
     """
     base = Path(path)
     if base.suffix in (".json", ".npz"):
         base = base.with_suffix("")
     jpath, npath = base.with_suffix(".json"), base.with_suffix(".npz")
-    try:
-        meta = json.loads(jpath.read_text(encoding="utf-8"))
-        with np.load(npath, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except FileNotFoundError as e:
-        raise CheckpointError(f"saved result {str(base)!r} not found ({e.filename})",
-                              path=base) from e
-    except (OSError, ValueError, KeyError) as e:  # JSON decode errors are ValueErrors
-        raise CheckpointError(f"saved result {str(base)!r} is corrupted: {e}", path=base) from e
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT_VERSION or "fields" not in meta:
-        raise CheckpointError(f"saved result {str(base)!r} has an unknown format", path=base)
+    meta = read_json(jpath, what="saved result")
+    if meta.get("format") != FORMAT_VERSION or not isinstance(meta.get("fields"), dict):
+        raise CheckpointError(f"saved result {str(jpath)!r} has an unknown format: not a result "
+                              f"saved by overact_pin (expected format {FORMAT_VERSION} with a "
+                              "'fields' table)", path=jpath)
     if kind is not None and meta.get("kind") != kind:
         raise CheckpointError(
-            f"saved result {str(base)!r} is a {meta.get('kind')!r}, expected {kind!r}", path=base
-        )
+            f"saved result {str(jpath)!r} is a {meta.get('kind')!r}, expected {kind!r}",
+            path=jpath)
+    top = meta["fields"].get("__dataclass__")
+    try:
+        known = isinstance(top, str) and factories[top] is not None
+    except KeyError:
+        known = False
+    if not known:
+        raise CheckpointError(f"saved result {str(jpath)!r} is corrupted: its fields are not a "
+                              f"saved {kind or 'dataclass'} (found {top!r})", path=jpath)
+    arrays = read_npz(npath, what="saved result")
     try:
         return _join(meta["fields"], arrays, factories)
-    except (KeyError, TypeError) as e:
-        raise CheckpointError(f"saved result {str(base)!r} is corrupted: {e}", path=base) from e
+    except OveractError as e:
+        raise CheckpointError(f"saved result {str(base)!r} holds invalid content: {e}",
+                              path=base) from e
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as e:
+        raise CheckpointError(f"saved result {str(base)!r} is corrupted: "
+                              f"{type(e).__name__}: {e}", path=base) from e
+
+
+def read_json(path: str | os.PathLike[str], *, what: str = "file") -> dict[str, Any]:
+    """Read a JSON object written by this package; :class:`CheckpointError` naming the file.
+
+    ``what`` names the file in messages (``"saved result"``, ``"results file"``...).
+    """
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError as e:
+        raise CheckpointError(f"{what} {str(p)!r} not found", path=p) from e
+    except OSError as e:
+        raise CheckpointError(f"cannot read {what} {str(p)!r}: {e.strerror}", path=p) from e
+    except ValueError as e:  # JSON and UTF-8 decode errors
+        raise CheckpointError(f"{what} {str(p)!r} is corrupted (not JSON: {e})", path=p) from e
+    if not isinstance(data, dict):
+        raise CheckpointError(f"{what} {str(p)!r} is corrupted (a JSON {type(data).__name__}, "
+                              "expected an object)", path=p)
+    return data
+
+
+def read_npz(path: str | os.PathLike[str], *, what: str = "file") -> dict[str, np.ndarray]:
+    """Read every array of an ``.npz`` (no pickles); :class:`CheckpointError` naming the file.
+
+    A truncated or foreign file (not a zip archive, a damaged member, an object array) is
+    reported as corrupted rather than as the zip or pickle error underneath.
+    """
+    p = Path(path)
+    try:
+        z = np.load(p, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise ValueError("a single .npy array, not an .npz archive")
+        with z:
+            return {k: z[k] for k in z.files}
+    except FileNotFoundError as e:
+        raise CheckpointError(f"{what} {str(p)!r} not found", path=p) from e
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+        raise CheckpointError(f"{what} {str(p)!r} is corrupted or truncated "
+                              f"({type(e).__name__}: {e})", path=p) from e
 
 
 def _join(node: Any, arrays: Mapping[str, np.ndarray], factories: Mapping[str, Any]) -> Any:
@@ -179,7 +235,7 @@ def _join(node: Any, arrays: Mapping[str, np.ndarray], factories: Mapping[str, A
         if "__list__" in node:
             return [_join(v, arrays, factories) for v in node["__list__"]]
         if "__dataclass__" in node:
-            cls = factories[node["__dataclass__"]]
+            cls = factories[node["__dataclass__"]]  # KeyError: an unknown class
             kwargs = {k: _join(v, arrays, factories) for k, v in node.items()
                       if k != "__dataclass__"}
             return cls(**kwargs)

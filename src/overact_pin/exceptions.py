@@ -83,6 +83,10 @@ class OutputError(OveractError, OSError):
     """An output folder or file cannot be written."""
 
 
+class RunWarning(UserWarning):
+    """A run finished, but something in it is suspicious (the message says what and why)."""
+
+
 __all__ = [
     "CheckpointError",
     "ConfigError",
@@ -92,6 +96,7 @@ __all__ = [
     "OveractError",
     "RobotFileNotFound",
     "RobotModelError",
+    "RunWarning",
     "SolverError",
     "UnknownName",
 ]

@@ -3,7 +3,9 @@
 Designs K(s) for the per-axis model t1/(s (s + t2)) over the box ``--t1 LO HI`` x ``--t2 LO HI``
 (see :func:`overact_pin.hinf.synthesize_pi`), prints the gains, the achieved γ = ‖S/S_des‖∞ and
 the margin on ‖T_c‖∞ < 1/c_max, and writes ``design.json`` (+ ``design.npz``, loadable with
-:meth:`overact_pin.hinf.PIDesign.load`) and ``design.png`` (paper Fig 11) to ``--out``.
+:meth:`overact_pin.hinf.PIDesign.load`) and ``design.png`` (paper Fig 11) to ``--out``: a new or
+empty folder, a design run of the same settings, or the folder of a ``tune``/``identify`` run
+(:mod:`overact_pin.pipeline.marker`; ``--force`` replaces another run).
 
 Example
 -------
@@ -20,6 +22,8 @@ from ..paper import C_MAX, TEMPLATE_WD, TEMPLATE_XI
 #: File names written by the command.
 OUTPUT = "design"
 FIGURE = "design.png"
+#: Everything the command may write (recorded in the run marker).
+FILES = (f"{OUTPUT}.json", f"{OUTPUT}.npz", FIGURE)
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -48,20 +52,27 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--gamma-max", type=float, default=None,
                    help="required level: fail unless ||S/S_des||_inf <= GAMMA_MAX")
     p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
-    p.add_argument("--out", default=".", help="output folder (default: current folder)")
+    p.add_argument("--out", default="design_run",
+                   help="output folder: empty, or a design run of the same settings, or beside a "
+                        "tune/identify run (default: design_run)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the run in --out (another command's, or other settings')")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Design, print the gains and margins, write design.json and design.png."""
-    from .._io import ensure_dir
     from ..hinf import synthesize_pi
+    from ..pipeline.marker import claim, settings_digest
     from ..plots import save_figure
 
-    out = ensure_dir(Path(args.out))
+    settings = {k: getattr(args, k) for k in ("t1", "t2", "cmax", "xi", "wd", "structure",
+                                              "n_f", "gamma_max", "seed")}
     d = synthesize_pi(tuple(args.t1), tuple(args.t2), args.cmax, xi=args.xi, wd=args.wd,
                       rng=args.seed, structure=args.structure, n_f=args.n_f,
                       gamma_max=args.gamma_max)
+    out = claim(Path(args.out), "design", settings_digest(settings), files=FILES,
+                overwrite=args.force)  # after the design: bad input writes nothing
     json_path = d.save(out / OUTPUT)
     fig_path = save_figure(d.plot(), out / FIGURE)
 

@@ -11,6 +11,11 @@ that open loop is saved as ``open_loop.json`` (+ ``.npz``) in the output folder.
 Prints t1/t2 nominal and bounds and c_max, and writes ``identification.json`` (+ ``.npz``),
 ``identification_params.png`` (paper Fig 8) and ``identification_worst.png`` (paper Fig 9).
 
+The output folder must be new or empty, an identify run of the same source and window, the
+folder of a ``tune`` run (beside which it adds the identification), or a folder of saved
+results without run marker that holds none of the files it writes: nothing is overwritten
+(:mod:`overact_pin.pipeline.marker`; ``--force`` replaces another run).
+
 Example
 -------
 ``overact-pin identify runs/tune --window 0.9 --out runs/identify``
@@ -30,6 +35,21 @@ from ._robot import add_robot_options, robot_options
 OUTPUT_JSON = "identification"
 FIG_PARAMS = "identification_params.png"
 FIG_WORST = "identification_worst.png"
+#: Everything the command writes (recorded in the run marker), but the re-evaluated open loop.
+FILES = (f"{OUTPUT_JSON}.json", f"{OUTPUT_JSON}.npz", FIG_PARAMS, FIG_WORST)
+
+
+def _fingerprint(result: Any) -> str:
+    """SHA-256 of the open-loop result identified (its trajectories and parameters)."""
+    import hashlib
+
+    import numpy as np
+
+    h = hashlib.sha256()
+    for arr in (result.t, result.y, result.directions):
+        h.update(np.ascontiguousarray(arr).tobytes())
+    h.update(json.dumps(getattr(result, "params", None), sort_keys=True, default=str).encode())
+    return h.hexdigest()
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,6 +65,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "or a tuning folder (tuning.json)")
     p.add_argument("--out", default=None,
                    help="output folder (default: the run folder, or the file's folder)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the run in --out (another command's, or other settings')")
     p.add_argument("--window", default=None, type=parse_window,
                    help="fit window: a fraction of the peak along-track speed in (0, 1] "
                         "(default 0.9) or a time span T0:T1 [s]")
@@ -72,15 +94,18 @@ def parse_window(text: str) -> float | tuple[float, float]:
 
 def run(args: argparse.Namespace) -> int:
     """Identify, print the summary, write the JSON and the two figures."""
-    from .._io import ensure_dir
     from ..identification import DEFAULT_WINDOW, identify
+    from ..pipeline.marker import claim, settings_digest
     from ..plots import save_figure
 
     source = Path(args.source)
     out = Path(args.out) if args.out else (source if source.is_dir() else source.parent)
     result, evaluated = load_open_loop_source(source, robot_options(args))
-    ident = identify(result, window=DEFAULT_WINDOW if args.window is None else args.window)
-    ensure_dir(out)
+    window = DEFAULT_WINDOW if args.window is None else args.window
+    ident = identify(result, window=window)
+    files = list(FILES) + (["open_loop.json", "open_loop.npz"] if evaluated else [])
+    settings = settings_digest({"source": _fingerprint(result), "window": window})
+    claim(out, "identify", settings, files=files, overwrite=args.force, add_to_unmarked=True)
     if evaluated:
         print(f"re-evaluated the open loop of the tuning's chosen point: "
               f"{result.save(out / 'open_loop')}")
@@ -124,11 +149,10 @@ def load_open_loop_source(
 
 
 def _kind(jpath: Path) -> str | None:
-    try:
-        meta = json.loads(jpath.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as e:
-        raise CheckpointError(f"{str(jpath)!r} is not readable JSON: {e}", path=jpath) from e
-    return meta.get("kind") if isinstance(meta, dict) else None
+    from .._io import read_json
+
+    kind = read_json(jpath, what="saved result").get("kind")
+    return kind if isinstance(kind, str) else None
 
 
 def _load_open_loop(base: Path) -> Any:

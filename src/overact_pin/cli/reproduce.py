@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import warnings
 from typing import Any
 
 from ..pipeline import STAGES
@@ -36,18 +37,19 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="local processes for the genetic tuning (default: [ga] workers, 1)")
     p.add_argument("--fast", action="store_true",
-                   help="reduced budget (3 generations x 12 individuals, 12 directions) for a "
-                        "quick look")
+                   help="reduced budget (3 generations x 12 individuals; 12 directions unless "
+                        "the config sets them) for a quick look")
     p.add_argument("--seed", type=int, default=None, help="seed of the genetic algorithm")
     p.add_argument("--restart", action="store_true",
-                   help="ignore (and overwrite) a previous run in --out")
+                   help="replace the run in --out (another command's, or other settings'), "
+                        "starting afresh; a folder of files of no run is never written into")
     p.add_argument("--no-progress", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline and print the headline numbers."""
-    from ..exceptions import InvalidInput
+    from ..exceptions import InvalidInput, RunWarning
     from ..pipeline import ReproduceConfig, reproduce
 
     if args.workers is not None and args.workers < 1:
@@ -57,17 +59,22 @@ def run(args: argparse.Namespace) -> int:
     if args.fast:
         fast = ReproduceConfig.fast()
         cfg = dataclasses.replace(cfg, suite=dataclasses.replace(
-            cfg.suite, n_directions=cfg.suite.n_directions or fast.suite.n_directions),
+            cfg.suite, n_directions=(fast.suite.n_directions if cfg.suite.n_directions is None
+                                     else cfg.suite.n_directions)),
             ga=dataclasses.replace(cfg.ga, generations=fast.ga.generations,
                                    population=fast.ga.population))
     if args.seed is not None:
         cfg = dataclasses.replace(cfg, ga=dataclasses.replace(cfg.ga, seed=args.seed))
     display = _Progress(enabled=not args.no_progress)
     try:
-        result = reproduce(cfg, args.out, workers=args.workers, resume=not args.restart,
-                           progress=display)
+        with warnings.catch_warnings():  # shown below, one line each
+            warnings.simplefilter("ignore", RunWarning)
+            result = reproduce(cfg, args.out, workers=args.workers, resume=not args.restart,
+                               progress=display)
     finally:
         display.close()
+    for note in result.warnings:
+        print(f"overact-pin reproduce: warning: {note}", file=sys.stderr)
     s = result.summary()
     d, i, c = s["design"], s["identification"], s["closed_loop"]
     print(f"robot: {s['robot']}")

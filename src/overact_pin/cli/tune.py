@@ -11,7 +11,12 @@ keys); command-line options override it. Writes into ``--out``:
   point (paper Fig 6), which ``overact-pin identify OUT`` reads;
 - ``tuning.toml``: the effective configuration (with the overrides), so the folder describes
   its run;
-- ``checkpoint.ckpt``: the state after the last generation (``--resume`` continues from it).
+- ``checkpoint.ckpt``: the state after the last generation (``--resume`` continues from it);
+- ``overact_pin_run.json``: the run marker (:mod:`overact_pin.pipeline.marker`).
+
+``--out`` must be empty or the folder of a ``tune`` run with the same settings (``--resume``
+continues it); ``--force`` replaces another run there. Everything (robot, suite, search space)
+is checked before the folder is created.
 
 Example
 -------
@@ -33,6 +38,9 @@ DIRECTIONS_FIG = "chosen_directions.png"
 OPEN_LOOP = "open_loop"
 CONFIG_COPY = "tuning.toml"
 CHECKPOINT = "checkpoint.ckpt"
+#: Everything the command may write (recorded in the run marker).
+FILES = (f"{RESULT}.json", f"{RESULT}.npz", PARETO_FIG, DIRECTIONS_FIG, f"{OPEN_LOOP}.json",
+         f"{OPEN_LOOP}.npz", CONFIG_COPY, CHECKPOINT)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -52,6 +60,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="evaluate on a dask.distributed scheduler at ADDRESS instead")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted run from OUT/checkpoint.ckpt")
+    p.add_argument("--force", action="store_true",
+                   help="replace the run in --out (another command's, or other settings')")
     p.add_argument("--generations", type=int, default=None, help="NSGA-II generations")
     p.add_argument("--population", type=int, default=None, help="individuals per generation")
     p.add_argument("--seed", type=int, default=None, help="seed of the genetic algorithm")
@@ -78,18 +88,23 @@ def effective_config(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Tune, print the summary, write the result, the figures and the effective config."""
-    from .._io import atomic_write_text, ensure_dir
+    from .._io import atomic_write_text
     from ..config import dump_toml
+    from ..exceptions import CheckpointError
     from ..open_loop import evaluate_open_loop
+    from ..pipeline.marker import claim
     from ..plots import save_figure
     from ..tuning import SearchSpace, tune_allocator
 
     cfg = effective_config(args)
-    out = ensure_dir(args.out)
-    robot = cfg.robot.build()
+    robot = cfg.robot.build()  # everything is checked before the folder is touched
     suite = cfg.suite.build(robot, cfg.robot.initial_configuration(robot))
     space = SearchSpace.default(robot, form=cfg.search.form, decades=cfg.search.decades,
                                 bounds=cfg.search.bounds)
+    space.check_robot(robot)
+    out = claim(args.out, "tune", cfg.settings_hash(), files=FILES, overwrite=args.force)
+    if not args.resume and (out / CHECKPOINT).exists():
+        (out / CHECKPOINT).unlink()  # this run starts afresh (same settings: same numbers)
     atomic_write_text(out / CONFIG_COPY, dump_toml(cfg))
     print(f"tuning the EKF allocator on {robot.name} (n = {robot.n}, m = {robot.m}): "
           f"{cfg.ga.generations} generations × {cfg.ga.population} individuals × "
@@ -102,6 +117,10 @@ def run(args: argparse.Namespace) -> int:
             rng=cfg.ga.seed, workers=cfg.ga.workers, dask=cfg.ga.dask,
             checkpoint=out / CHECKPOINT, resume=args.resume, progress=bar,
         )
+    except CheckpointError as e:  # the CLI's way to start afresh
+        bar.close()
+        raise CheckpointError(e.message.replace("run without resume", "run without --resume"),
+                              **e.data) from e
     except KeyboardInterrupt:
         bar.close()
         if (out / CHECKPOINT).exists():

@@ -1,20 +1,24 @@
 """The output folder of a pipeline run: which stages are done, under which settings.
 
-``stages/state.json`` holds the settings hash of the run and the finished stages; a folder of a
-run with other settings is refused on resume (or cleared with ``resume=False``). The tuning's
-own checkpoint is ``stages/tuning_checkpoint.ckpt``.
+The folder is claimed through its run marker (:mod:`~overact_pin.pipeline.marker`): empty, or
+a ``reproduce`` run of the same settings. ``stages/state.json`` holds the settings hash, the
+finished stages and the SHA-256 of each stage's files; a stage whose files changed since it was
+saved is refused rather than loaded, so a run never combines stages of different settings. The
+tuning's own checkpoint is ``stages/tuning_checkpoint.ckpt``.
 """
 
 from __future__ import annotations
 
-import json
+import hashlib
 import os
 from pathlib import Path
 from typing import Any
 
-from .._io import atomic_write_json, atomic_write_text, ensure_dir
+from .._io import atomic_write_json, atomic_write_text, read_json
 from ..config import dump_toml
 from ..exceptions import CheckpointError
+from .marker import claim
+from .report import FIGURES
 from .schema import ReproduceConfig, TuningConfig
 
 #: The genetic tuning's checkpoint inside a run folder.
@@ -29,22 +33,57 @@ def _read_state(folder: Path) -> dict[str, Any]:
     path = _state_path(folder)
     if not path.exists():
         return {}
-    try:
-        state = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as e:
-        raise CheckpointError(f"run state {str(path)!r} is corrupted: {e}; remove the folder "
-                              "or use another --out", path=path) from e
-    if not isinstance(state, dict) or "settings" not in state or "done" not in state:
+    state = read_json(path, what="run state")
+    if ("settings" not in state or not isinstance(state.get("done"), list)
+            or not isinstance(state.get("files", {}), dict)):
         raise CheckpointError(f"run state {str(path)!r} is corrupted; remove the folder or "
-                              "use another --out", path=path)
+                              "use --restart", path=path)
     return state
 
 
+def stage_files(name: str) -> tuple[str, ...]:
+    """Return the files (relative to the run folder) the stage ``name`` saves."""
+    return tuple(f"{stem}{ext}" for stem in _STAGE_STEMS[name] for ext in (".json", ".npz"))
+
+
+_STAGE_STEMS = {
+    "tuning": ("tuning",),
+    "open_loop": ("open_loop", "open_loop_default"),
+    "identification": ("identification",),
+    "design": ("design",),
+    "closed_loop": ("closed_loop", "closed_loop_open"),
+}
+
+#: Everything ``reproduce`` may write into its folder (recorded in the run marker).
+RUN_FILES: tuple[str, ...] = (
+    "stages", "reproduce.toml", "tuning.toml", "results.json", "report.md", *FIGURES,
+    *(f for name in _STAGE_STEMS for f in stage_files(name)),
+)
+
+
+def _digest(path: Path) -> str:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as e:
+        raise CheckpointError(f"stage file {str(path)!r} cannot be read: {e.strerror}; "
+                              "use --restart", path=path) from e
+
+
 def prepare(out: str | os.PathLike[str], cfg: ReproduceConfig, *, resume: bool) -> Path:
-    """Create or reopen the run folder ``out`` for ``cfg``; return it (see the module)."""
-    folder = ensure_dir(out)
-    state = _read_state(folder)
+    """Create or reopen the run folder ``out`` for ``cfg``; return it (see the module).
+
+    The folder is claimed first (:func:`~overact_pin.pipeline.marker.claim`): it must be empty
+    or the marked folder of a ``reproduce`` run with the same settings; ``resume=False``
+    (``--restart``) replaces whatever run it holds.
+
+    Raises
+    ------
+    OutputError
+        The folder holds another run or files of no run (see the marker module).
+    """
     settings = cfg.settings_hash()
+    folder = claim(out, "reproduce", settings, files=RUN_FILES, overwrite=not resume)
+    state = _read_state(folder)
     if state and state["settings"] != settings:
         if resume:
             raise CheckpointError(
@@ -58,7 +97,9 @@ def prepare(out: str | os.PathLike[str], cfg: ReproduceConfig, *, resume: bool) 
         ckpt = folder / TUNING_CHECKPOINT
         if ckpt.exists():
             ckpt.unlink()
-    atomic_write_json(_state_path(folder), {"settings": settings, "done": state.get("done", [])})
+    atomic_write_json(_state_path(folder), {"settings": settings,
+                                            "done": state.get("done", []),
+                                            "files": state.get("files", {})})
     _write_configs(folder, cfg)
     return folder
 
@@ -75,16 +116,41 @@ def _write_configs(folder: Path, cfg: ReproduceConfig) -> None:
 
 
 def is_done(folder: Path | None, name: str) -> bool:
-    """Whether the stage ``name`` of the run in ``folder`` is finished."""
-    return folder is not None and name in _read_state(folder).get("done", [])
+    """Whether the stage ``name`` of the run in ``folder`` is finished, its files unchanged.
+
+    Raises
+    ------
+    CheckpointError
+        The stage is recorded as finished but its files changed since (another command or a
+        hand edit wrote them): the run would combine results of different settings.
+    """
+    if folder is None:
+        return False
+    state = _read_state(folder)
+    if name not in state.get("done", []):
+        return False
+    recorded = state.get("files", {}).get(name)
+    if not isinstance(recorded, dict):
+        raise CheckpointError(f"run state of {str(folder)!r} records stage {name!r} without "
+                              "the checksums of its files; use --restart", path=folder)
+    for fname, digest in recorded.items():
+        if _digest(folder / fname) != digest:
+            raise CheckpointError(
+                f"stage {name!r} of the run in {str(folder)!r}: {fname} changed since the stage "
+                "was saved (written by another run or by hand); reproduce never combines "
+                "stages of different runs: use --restart or another --out folder",
+                path=folder / fname)
+    return True
 
 
 def mark_done(folder: Path, name: str, cfg: ReproduceConfig) -> None:
-    """Record that the stage ``name`` of the run in ``folder`` is finished."""
+    """Record that the stage ``name`` of the run in ``folder`` is finished (with checksums)."""
     state = _read_state(folder)
     done = [s for s in state.get("done", []) if s != name] + [name]
-    atomic_write_json(_state_path(folder), {"settings": cfg.settings_hash(), "done": done})
+    files = dict(state.get("files", {}))
+    files[name] = {f: _digest(folder / f) for f in stage_files(name)}
+    atomic_write_json(_state_path(folder), {"settings": cfg.settings_hash(), "done": done,
+                                            "files": files})
 
 
-
-__all__ = ["TUNING_CHECKPOINT", "is_done", "mark_done", "prepare"]
+__all__ = ["RUN_FILES", "TUNING_CHECKPOINT", "is_done", "mark_done", "prepare", "stage_files"]

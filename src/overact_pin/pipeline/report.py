@@ -68,7 +68,10 @@ def summarize(result: ReproduceResult) -> dict[str, Any]:
     return {
         "overact_pin_version": __version__,
         "robot": result.config.robot.label,
+        "robot_model": robot_facts(result.robot if result.robot is not None
+                                   else result.config.robot.build()),
         "settings_hash": result.config.settings_hash(),
+        "warnings": list(result.warnings),
         "config": dataclasses.asdict(result.config),
         "tuning": {
             "generations": result.tuning.generations,
@@ -140,12 +143,32 @@ def _ol_summary(ol: OpenLoopResult) -> dict[str, Any]:
         "worst_direction_angle_deg": float(np.degrees(np.arctan2(
             ol.directions[ol.worst_direction][1], ol.directions[ol.worst_direction][0])))
         if ol.directions.shape[1] == 2 else None,
-        "feasible": bool(ol.feasible),
+        # a point that reaches saturation in no direction is not feasible (its time criterion
+        # is the penalty everywhere): see stages.open_loop_warnings
+        "feasible": bool(ol.feasible) and bool(np.any(ol.reached)),
     }
 
 
+def robot_facts(robot: Any) -> dict[str, Any]:
+    """Return the robot model's facts the report states: sizes, reach and the body masses [kg].
+
+    Masses are those of the Pinocchio model's bodies (one per joint, fixed links merged).
+    """
+    model = robot.model
+    masses = {str(model.names[j]): float(model.inertias[j].mass)
+              for j in range(1, model.njoints)}
+    return {"name": robot.name, "joints": int(robot.n), "outputs": int(robot.m),
+            "reach_m": float(robot.reach), "body_masses_kg": masses,
+            "total_mass_kg": float(sum(masses.values()))}
+
+
 def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
-    """``report.md``: our numbers beside the paper's, with every figure, and the differences."""
+    """``report.md``: our numbers beside the paper's, with every figure, and the differences.
+
+    Every statement about the run is computed from ``result`` and the summary ``s``: the
+    budget, the search space, the identified time constants in sampling periods, the
+    comparison of the gains with the paper's, the robot's masses, the ramp.
+    """
     t, o, i, d, c = s["tuning"], s["open_loop"], s["identification"], s["design"], \
         s["closed_loop"]
     oc, od = o["chosen"], o["untuned_default"]
@@ -156,6 +179,10 @@ def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
         f"overact_pin {s['overact_pin_version']}, settings {s['settings_hash']}. Every number "
         "below is in `results.json`.",
         "",
+    ]
+    if s.get("warnings"):
+        lines += ["## Warnings", ""] + [f"- **Warning.** {w}" for w in s["warnings"]] + [""]
+    lines += [
         "## Paper vs this run",
         "",
         "| quantity | paper | this run |",
@@ -167,6 +194,8 @@ def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
         f"| mean time to saturation, chosen point [s] | not printed (Fig 6) | "
         f"{oc['mean_time_to_saturation_s']:.3f} (untuned default: "
         f"{od['mean_time_to_saturation_s']:.3f}) |",
+        f"| directions reaching saturation, chosen point | not printed | "
+        f"{oc['directions_reaching_saturation']} of {oc['directions']} |",
         f"| t1 nominal [1/s] (min–max) | not printed (Fig 8) | {i['t1_nominal_per_s']:.3f} "
         f"({i['t1_bounds_per_s'][0]:.3f}–{i['t1_bounds_per_s'][1]:.3f}) |",
         f"| t2 nominal [1/s] (min–max) | not printed (Fig 8) | {i['t2_nominal_per_s']:.3f} "
@@ -184,30 +213,10 @@ def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
         "",
         "## Why the numbers differ",
         "",
-        "- **Allocator tuning.** The paper used MOGA-II (modeFRONTIER); we use NSGA-II (pymoo) "
-        "with the same budget. The paper prints neither its search bounds nor its chosen "
-        "covariances, N, V or the untuned starting point; ours are spec §2–4 (±2 decades "
-        "around the untuned default, N = "
-        f"{oc['directions']}, V = {result.open_loop.suite.speed} m/s).",
-        "- **Identification.** The paper gives t1, t2 only as a figure (Fig 8). Our allocator "
-        f"identifies with t1 ≈ {i['t1_nominal_per_s']:.3g} 1/s and t2 ≈ "
-        f"{i['t2_nominal_per_s']:.3g} 1/s (static gain {i['static_gain_t1_over_t2']:.3f}), "
-        "i.e. a time constant of a few sampling periods: the EKF follows a step of ẏ_d within "
-        "a few Ts. c_max here is the coupling the spec §5 model needs on the worst-deviation "
-        "manoeuvre's fit window (the start-up transient); that manoeuvre's peak cross-track "
-        f"ratio over the whole run is {i['worst_cross_peak_ratio']:.3f}. The paper's "
-        f"{PAPER['c_max']} "
-        "comes from its own allocator and its reading of Fig 9.",
-        "- **H∞ synthesis.** The paper used MATLAB's structured H∞ (hinfstruct/systune) on a box "
-        "it does not print; we minimise the same objective (spec §6: ‖S/S_des‖∞, corrected "
-        "from the paper's misprinted T/S_des) by multi-start nonsmooth optimisation on a "
-        "frequency grid, then exact slycot H∞ norms on a denser model grid. With a faster "
-        "identified allocator (larger t1, t2) the optimal PI differs from the paper's "
-        f"{PAPER['kp']} + {PAPER['ki']}/s.{paper_gamma[2]}",
-        "- **Closed loop.** The paper's masses, inertias and low-level gain are not given; we use "
-        f"uniform 1 kg rods and k_w = {c['kw_rad_per_s']} rad/s (spec §0–1). The ramp runs "
-        f"{c['duration_s']:.2f} s along direction {c['direction_index']} (the worst open-loop "
-        "direction), stopping short of the saturation radius.",
+        f"- **Allocator tuning.** {tuning_sentence(result, s)}",
+        f"- **Identification.** {identification_sentence(result, s)}",
+        f"- **H∞ synthesis.** {synthesis_sentence(s)}{paper_gamma[2]}",
+        f"- **Closed loop.** {closed_loop_sentence(result, s)}",
         "",
         "## Figures",
         "",
@@ -220,17 +229,102 @@ def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def tuning_sentence(result: ReproduceResult, s: dict[str, Any]) -> str:
+    """Return the report's sentence on the genetic tuning: its budget and search space."""
+    t = s["tuning"]
+    same = (t["generations"], t["population"]) == (PAPER["generations"], PAPER["population"])
+    budget = ("with the same budget" if same else
+              f"with a budget of {t['generations']} × {t['population']} (the paper's: "
+              f"{PAPER['generations']} × {PAPER['population']})")
+    search = result.config.search
+    space = f"±{search.decades:g} decades around the untuned default"
+    if search.bounds:
+        space += f", explicit bounds for {', '.join(sorted(search.bounds))}"
+    suite = result.open_loop.suite
+    return ("The paper used MOGA-II (modeFRONTIER); we use NSGA-II (pymoo) "
+            f"{budget}. The paper prints neither its search bounds nor its chosen covariances, "
+            f"N, V or the untuned starting point; this run searches the {search.form} space "
+            f"of {len(result.tuning.space.names)} genes ({space}) with N = "
+            f"{s['open_loop']['chosen']['directions']} directions at V = {suite.speed:g} m/s.")
+
+
+def identification_sentence(result: ReproduceResult, s: dict[str, Any]) -> str:
+    """Return the report's sentence on the identified model, its speed in sampling periods."""
+    i, d = s["identification"], s["design"]
+    ts = result.open_loop.suite.ts
+    tau = 1.0 / i["t2_nominal_per_s"]  # the time constant of y' -> y'_d for c = 0 [s]
+    settle = 3.0 * tau  # 95 % of a first-order step
+    allocator = result.tuning.space.allocator
+    c_source = ("the coupling the spec §5 model needs on the worst-deviation manoeuvre's fit "
+                "window (the start-up transient)" if result.config.design.c_max == "fit" else
+                "the worst-deviation manoeuvre's peak cross-track ratio over the whole run")
+    return (f"The paper gives t1, t2 only as a figure (Fig 8). The tuned {allocator} allocator "
+            f"identifies with t1 ≈ {i['t1_nominal_per_s']:.3g} 1/s and t2 ≈ "
+            f"{i['t2_nominal_per_s']:.3g} 1/s (static gain {i['static_gain_t1_over_t2']:.3f}): "
+            f"a time constant 1/t2 = {1e3 * tau:.3g} ms, {tau / ts:.2g} sampling periods "
+            f"(Ts = {ts:g} s), so it follows a step of ẏ_d to 95 % within 3/t2 = "
+            f"{1e3 * settle:.3g} ms ({settle / ts:.2g} Ts). c_max = {d['c_max_used']:.4f} is "
+            f"{c_source}; that manoeuvre's peak cross-track ratio over the whole run is "
+            f"{i['worst_cross_peak_ratio']:.3f}. The paper's {PAPER['c_max']} comes from its "
+            "own allocator and its reading of Fig 9.")
+
+
+def synthesis_sentence(s: dict[str, Any]) -> str:
+    """Return the report's sentence on the H∞ design: our gains against the paper's."""
+    d = s["design"]
+    kp_ratio, ki_ratio = d["kp"] / PAPER["kp"], d["ki_per_s"] / PAPER["ki"]
+
+    def word(ratio: float) -> str:
+        return "larger" if ratio > 1 else "smaller" if ratio < 1 else "equal"
+
+    return ("The paper used MATLAB's structured H∞ (hinfstruct/systune) on a box it does not "
+            "print; we minimise the same objective (spec §6: ‖S/S_des‖∞, corrected from the "
+            "paper's misprinted T/S_des) by multi-start nonsmooth optimisation on a frequency "
+            "grid, then exact slycot H∞ norms on a denser model grid. On this run's box "
+            f"(t1 ∈ [{s['identification']['t1_bounds_per_s'][0]:.4g}, "
+            f"{s['identification']['t1_bounds_per_s'][1]:.4g}], t2 ∈ "
+            f"[{s['identification']['t2_bounds_per_s'][0]:.4g}, "
+            f"{s['identification']['t2_bounds_per_s'][1]:.4g}] 1/s, c_max = "
+            f"{d['c_max_used']:.4f}) the optimal {d['structure'].upper()} is {d['kp']:.4g} + "
+            f"{d['ki_per_s']:.4g}/s: kp {kp_ratio:.3g} times the paper's {PAPER['kp']} "
+            f"({word(kp_ratio)}), ki {ki_ratio:.3g} times its {PAPER['ki']} "
+            f"({word(ki_ratio)}).")
+
+
+def closed_loop_sentence(result: ReproduceResult, s: dict[str, Any]) -> str:
+    """Return the report's sentence on the closed loop: the masses, the gain, the ramp."""
+    c, facts = s["closed_loop"], s["robot_model"]
+    masses = facts["body_masses_kg"]
+    values = sorted(set(masses.values()))
+    if len(values) == 1:
+        mass_text = f"{len(masses)} bodies of {values[0]:.4g} kg each"
+    else:
+        mass_text = ", ".join(f"{name} {m:.4g} kg" for name, m in masses.items())
+    cc = result.config.closed_loop
+    error = ("the low-level controller's model Ĉ is exact" if not cc.model_error else
+             f"the low-level controller's model Ĉ has every mass and inertia off by "
+             f"{100 * cc.model_error:.3g} %")
+    ramp = ("stopping at 90 % of the way to the saturation radius" if cc.duration is None
+            else "the configured [closed_loop] duration")
+    return (f"The paper's masses, inertias and low-level gain are not given; this run uses the "
+            f"masses of the robot model {facts['name']!r} ({mass_text}; total "
+            f"{facts['total_mass_kg']:.4g} kg), k_w = {c['kw_rad_per_s']:g} rad/s (spec §0–1), "
+            f"and {error}. The ramp runs {c['duration_s']:.2f} s along direction "
+            f"{c['direction_index']} (the worst open-loop direction), {ramp}.")
+
+
 def _paper_controller_norms(result: ReproduceResult) -> tuple[str, str, str]:
-    """Evaluate the paper's K (``PAPER``, paper §5) on our identified box (for the report)."""
+    """Evaluate the paper's K (``PAPER``, paper §5) on our identified box (for the report).
+
+    Errors surface: the box and bound are those our own design was computed on, so a failure
+    here is a real defect, not something to hide from the report.
+    """
     from ..hinf import evaluate_design
 
     d = result.design
-    try:
-        paper = evaluate_design((PAPER["kp"], PAPER["ki"]), d.t1_bounds, d.t2_bounds, d.c_max,
-                                xi=d.xi, wd=d.wd, structure="pi")
-    except Exception:  # noqa: BLE001 - the comparison is informative only
-        return "", "", ""
-    stable = "stable" if paper.feasible or np.isfinite(paper.gamma_perf) else "unstable"
+    paper = evaluate_design((PAPER["kp"], PAPER["ki"]), d.t1_bounds, d.t2_bounds, d.c_max,
+                            xi=d.xi, wd=d.wd, structure="pi")
+    stable = "stable" if np.all(paper.pole_real_max < 0) else "unstable"
     return (
         f" (paper's K on our box: {paper.gamma_perf:.4f})",
         f" (paper's K on our box: {paper.gamma_coupling:.4f})",
@@ -241,4 +335,5 @@ def _paper_controller_norms(result: ReproduceResult) -> tuple[str, str, str]:
     )
 
 
-__all__ = ["FIGURES", "PAPER", "render_report", "summarize", "write_outputs"]
+__all__ = ["FIGURES", "PAPER", "closed_loop_sentence", "identification_sentence", "render_report",
+           "robot_facts", "summarize", "synthesis_sentence", "tuning_sentence", "write_outputs"]

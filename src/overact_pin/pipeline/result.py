@@ -10,6 +10,7 @@ from ..closed_loop import ClosedLoopResult
 from ..hinf import PIDesign
 from ..identification import Identification
 from ..open_loop import OpenLoopResult
+from ..robot import Robot
 from ..tuning import TuningResult
 from .schema import ReproduceConfig
 
@@ -37,6 +38,12 @@ class ReproduceResult:
         Wall time of each stage [s] (0 for a stage loaded from a previous run).
     out
         The output folder, or ``None``.
+    warnings
+        What the run found suspicious (e.g. a chosen allocator that never reaches
+        saturation); also in ``results.json`` and at the top of ``report.md``.
+    robot
+        The robot the run was computed on (``None``: rebuilt from ``config.robot`` when
+        needed).
     """
 
     config: ReproduceConfig
@@ -49,6 +56,8 @@ class ReproduceResult:
     closed_loop_open: ClosedLoopResult
     timings: dict[str, float]
     out: Path | None
+    warnings: tuple[str, ...] = ()
+    robot: Robot | None = dataclasses.field(default=None, compare=False, repr=False)
 
     def summary(self) -> dict[str, Any]:
         """Every headline number, with units in the key names (``results.json``)."""

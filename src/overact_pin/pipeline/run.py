@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ..closed_loop import ClosedLoopResult
-from ..exceptions import InvalidInput
+from ..exceptions import CheckpointError, InvalidInput, RunWarning
 from ..hinf import PIDesign
 from ..identification import Identification, identify
 from ..open_loop import OpenLoopResult
@@ -44,7 +46,8 @@ def reproduce(
     out
         Output folder (created); ``None`` keeps everything in memory.
     workers
-        Local processes for the genetic tuning (overrides ``config.ga.workers``).
+        Local processes for the genetic tuning (overrides ``config.ga.workers``; the result's
+        ``config`` records the number used).
     resume
         Continue from the stages already saved in ``out`` by a run with the same settings.
         A folder holding a run with other settings is refused (:class:`CheckpointError`).
@@ -54,17 +57,39 @@ def reproduce(
     Returns
     -------
     ReproduceResult
+
+    Raises
+    ------
+    OutputError
+        ``out`` holds files of no run, or another run (another command, or other settings
+        and ``resume=True``); nothing is written then.
+    CheckpointError
+        A saved stage is corrupted or changed since it was saved.
+
+    Warns
+    -----
+    RunWarning
+        The chosen allocator reaches the saturation radius in none of the directions (also in
+        ``result.warnings``, ``results.json`` and ``report.md``).
     """
     cfg = config or ReproduceConfig()
     if not isinstance(cfg, ReproduceConfig):
         raise InvalidInput(f"config is a {type(cfg).__name__}, expected ReproduceConfig",
                            name="config", value=cfg)
+    if workers is not None:  # recorded in reproduce.toml and results.json (not in the hash)
+        cfg = dataclasses.replace(cfg, ga=dataclasses.replace(cfg.ga, workers=workers))
+    if progress is not None and not callable(progress):
+        raise InvalidInput(f"progress = {progress!r}, expected a callable or None",
+                           name="progress", value=progress)
     report = progress or (lambda stage, info: None)
+    # everything that can be checked is checked before the folder is touched
     robot = cfg.robot.build()
     q0 = cfg.robot.initial_configuration(robot)
     suite = cfg.suite.build(robot, q0)
     space = stages.search_space(cfg.search, robot)
-    n_workers = cfg.ga.workers if workers is None else workers
+    space.check_robot(robot)
+    suite.check_robot(robot)
+    n_workers = cfg.ga.workers
     folder = prepare(out, cfg, resume=resume) if out is not None else None
     timings: dict[str, float] = {}
 
@@ -87,6 +112,14 @@ def reproduce(
 
     def run_tuning() -> TuningResult:
         ckpt = folder / TUNING_CHECKPOINT if folder is not None else None
+        try:
+            return _tune(ckpt)
+        except CheckpointError as e:  # reproduce's way to start afresh is --restart
+            message = e.message.replace("delete it or run without resume",
+                                        "use --restart (resume=False) to start afresh")
+            raise CheckpointError(message, **e.data) from e
+
+    def _tune(ckpt: Path | None) -> TuningResult:
         return tune_allocator(
             robot, suite, space, generations=cfg.ga.generations, population=cfg.ga.population,
             rng=cfg.ga.seed, workers=n_workers, dask=cfg.ga.dask, checkpoint=ckpt,
@@ -107,6 +140,9 @@ def reproduce(
         lambda v, p: (v[0].save(p.with_name("open_loop")),
                       v[1].save(p.with_name("open_loop_default"))),
     )
+    notes = stages.open_loop_warnings(open_loop)
+    for note in notes:
+        warnings.warn(note, RunWarning, stacklevel=2)
     ident = stage("identification", lambda: identify(open_loop, window=cfg.identification.window),
                   Identification.load, lambda v, p: v.save(p))
     design = stage("design", lambda: stages.design(cfg.design, ident), PIDesign.load,
@@ -125,7 +161,8 @@ def reproduce(
                       v[1].save(p.with_name("closed_loop_open"))),
     )
     result = ReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design, closed,
-                             closed_open, timings, folder)
+                             closed_open, timings, folder, warnings=tuple(notes),
+                             robot=robot)
     if folder is not None:
         report("report", {"event": "start"})
         write_outputs(result, folder)

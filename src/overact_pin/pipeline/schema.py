@@ -125,6 +125,27 @@ class TuningConfig:
     search: SearchConfig = dataclasses.field(default_factory=SearchConfig)
     ga: GAConfig = dataclasses.field(default_factory=GAConfig)
 
+    def settings_hash(self) -> str:
+        """Return a hash of every setting that changes the numbers (not workers, dask).
+
+        Example
+        -------
+        >>> a = TuningConfig(ga=GAConfig(workers=1))
+        >>> a.settings_hash() == TuningConfig(ga=GAConfig(workers=2)).settings_hash()
+        True
+        """
+        return _hash_without_evaluator(self)
+
+
+def _hash_without_evaluator(cfg: TuningConfig | ReproduceConfig) -> str:
+    from .._io import to_jsonable
+
+    data = to_jsonable(cfg)
+    data["ga"].pop("workers", None)
+    data["ga"].pop("dask", None)
+    blob = json.dumps({"config": data, "version": __version__}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
 
 def load_tuning_config(path: str | os.PathLike[str] | None) -> TuningConfig:
     """Read ``tuning.toml`` (``None`` = every default).
@@ -231,13 +252,7 @@ class ReproduceConfig:
 
     def settings_hash(self) -> str:
         """Return a hash of every setting that changes the numbers (not the workers count)."""
-        from .._io import to_jsonable
-
-        data = to_jsonable(self)
-        data["ga"].pop("workers", None)
-        data["ga"].pop("dask", None)
-        blob = json.dumps({"config": data, "version": __version__}, sort_keys=True)
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        return _hash_without_evaluator(self)
 
 
 __all__ = [

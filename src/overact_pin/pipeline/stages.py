@@ -38,6 +38,23 @@ def open_loop(robot: Robot, tuning: TuningResult,
     return chosen, default
 
 
+def open_loop_warnings(chosen: OpenLoopResult) -> list[str]:
+    """Return what is suspicious in the chosen point's open loop (RunWarning messages).
+
+    A chosen allocator that reaches the saturation radius in none of the directions scores
+    the penalty time everywhere: its "mean time to saturation" says nothing and the
+    identification fits manoeuvres that never got there.
+    """
+    reached = int(np.sum(chosen.reached))
+    if reached:
+        return []
+    return [f"the chosen allocator reaches the saturation radius in 0 of its "
+            f"{len(chosen.reached)} directions (within t_max = {chosen.suite.t_max} s): the "
+            "run is not feasible in the paper's sense (its mean time to saturation is the "
+            "penalty time, and the identification fits manoeuvres that never reach saturation); "
+            "widen the search space, raise [suite] t_max, or check the robot"]
+
+
 def design(dc: DesignConfig, ident: Identification) -> PIDesign:
     """Return the robust controller of the ``[design]`` table on the identified box (§5)."""
     c_max = ident.c_max if dc.c_max == "fit" else ident.worst_cross_peak
@@ -82,4 +99,5 @@ def ramp_duration(robot: Robot, suite: ManeuverSuite, direction: np.ndarray, *, 
     return round(0.9 * s / slope, 2)
 
 
-__all__ = ["closed_loop", "design", "open_loop", "ramp_duration", "search_space"]
+__all__ = ["closed_loop", "design", "open_loop", "open_loop_warnings", "ramp_duration",
+           "search_space"]

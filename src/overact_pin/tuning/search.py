@@ -43,7 +43,14 @@ ProgressCallback = Callable[[int, int, dict[str, Any]], Any]
 
 def _seed(rng: int | np.random.Generator | None) -> int:
     """Draw the integer seed of pymoo's generator from ``rng``."""
-    return int(np.random.default_rng(rng).integers(0, 2**31 - 1))
+    if isinstance(rng, bool) or not (rng is None or isinstance(rng, (int, np.integer,
+                                                                     np.random.Generator))):
+        raise InvalidInput(f"rng = {rng!r}, expected an int seed, a numpy Generator or None",
+                           name="rng", value=rng)
+    try:
+        return int(np.random.default_rng(rng).integers(0, 2**31 - 1))
+    except ValueError as e:  # a negative seed
+        raise InvalidInput(f"rng = {rng!r}: {e}", name="rng", value=rng) from e
 
 
 class _NSGA2:

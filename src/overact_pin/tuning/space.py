@@ -32,6 +32,11 @@ TUNED_ALLOCATOR = "ekf"
 #: Half-width [decades] of the default search space around the untuned default (Stage 3 issue).
 DEFAULT_DECADES = 2.0
 
+#: Range of usable log10 bounds: 10**x stays a normal, positive, finite double with room for the
+#: EKF's products of covariances (10**±300; the limits of float64 are about 10**±308).
+LOG10_LIMITS = (-300.0, 300.0)
+
+
 def _block_sizes(n: int, m: int) -> tuple[int, ...]:
     """Return the sizes of :data:`BLOCKS`: qd = [v1 (n), v2 (n), v3 (m)], rd = [m1, m2, m3]."""
     return (n, n, m, m, n, n)
@@ -100,6 +105,13 @@ class SearchSpace:
         lo = as_array(self.lower, "lower", (G,))
         hi = as_array(self.upper, "upper", (G,))
         for name, a, b in zip(names, lo.tolist(), hi.tolist(), strict=True):
+            for side, x in (("lower", a), ("upper", b)):
+                if not LOG10_LIMITS[0] <= x <= LOG10_LIMITS[1]:
+                    raise InvalidInput(
+                        f"bounds of gene {name!r}: {side} = {x!r} (log10) gives the covariance "
+                        f"entry 10**{x!r} = {10.0 ** min(x, 308.0):.3g}, which double precision "
+                        f"cannot use; expected log10 bounds in [{LOG10_LIMITS[0]:g}, "
+                        f"{LOG10_LIMITS[1]:g}]", name=name, value=(float(a), float(b)))
             if not a < b:
                 raise InvalidInput(
                     f"bounds of gene {name!r}: lower = {a!r} >= upper = {b!r} (log10), expected "

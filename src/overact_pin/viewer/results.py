@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import collections
 import importlib
-import json
 import os
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from .._io import load_dataclass
+from .._io import load_dataclass, read_json
 from ..exceptions import CheckpointError, UnknownName
 
 #: Saved result kinds the viewer knows: (file stem, module, class name), in the order
@@ -47,10 +46,10 @@ def find_results(folder: str | os.PathLike[str]) -> dict[str, Path]:
         if jpath.stem in found or not jpath.with_suffix(".npz").is_file():
             continue
         try:
-            meta = json.loads(jpath.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            continue
-        fields = meta.get("fields") if isinstance(meta, dict) else None
+            meta = read_json(jpath)
+        except CheckpointError:
+            continue  # not a saved result: nothing to view
+        fields = meta.get("fields")
         if isinstance(fields, dict) and "t" in fields and "q" in fields:
             found[jpath.stem] = jpath.with_suffix("")
     return found
@@ -71,12 +70,7 @@ def load_result(path: str | os.PathLike[str]) -> Any:
     base = Path(path)
     if base.suffix in (".json", ".npz"):
         base = base.with_suffix("")
-    try:
-        kind = json.loads(base.with_suffix(".json").read_text(encoding="utf-8")).get("kind")
-    except FileNotFoundError as e:
-        raise CheckpointError(f"saved result {str(base)!r} not found", path=base) from e
-    except (OSError, ValueError, AttributeError) as e:
-        raise CheckpointError(f"saved result {str(base)!r} is corrupted: {e}", path=base) from e
+    kind = read_json(base.with_suffix(".json"), what="saved result").get("kind")
     for _, module_name, class_name in KNOWN_RESULTS:
         if kind != class_name:
             continue
