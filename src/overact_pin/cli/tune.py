@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 from ._robot import add_robot_options, robot_options
@@ -105,12 +106,15 @@ def run(args: argparse.Namespace) -> int:
     out = claim(args.out, "tune", cfg.settings_hash(), files=FILES, overwrite=args.force)
     if not args.resume and (out / CHECKPOINT).exists():
         (out / CHECKPOINT).unlink()  # this run starts afresh (same settings: same numbers)
-    atomic_write_text(out / CONFIG_COPY, dump_toml(cfg))
+
+    def write_config() -> None:  # once the run has a checkpoint to resume (not on bad input)
+        atomic_write_text(out / CONFIG_COPY, dump_toml(cfg))
     print(f"tuning the EKF allocator on {robot.name} (n = {robot.n}, m = {robot.m}): "
           f"{cfg.ga.generations} generations × {cfg.ga.population} individuals × "
           f"{suite.n_directions} directions, {space.size} genes ({space.form}), "
           + (f"dask at {cfg.ga.dask}" if cfg.ga.dask else f"{cfg.ga.workers} worker(s)"))
-    bar = _ProgressBar(cfg.ga.generations, enabled=not args.no_progress)
+    bar = _ProgressBar(cfg.ga.generations, enabled=not args.no_progress,
+                       on_first=write_config)
     try:
         result = tune_allocator(
             robot, suite, space, generations=cfg.ga.generations, population=cfg.ga.population,
@@ -128,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
                   "continue with the same options and --resume")
         raise
     bar.close()
+    write_config()
     json_path = result.save(out / RESULT)
     save_figure(result.plot(), out / PARETO_FIG)
     untuned = evaluate_open_loop(robot, space.base, suite)
@@ -157,11 +162,16 @@ def run(args: argparse.Namespace) -> int:
 class _ProgressBar:
     """tqdm bar fed by the tuner's ``progress(generation, generations, info)`` callback."""
 
-    def __init__(self, total: int, *, enabled: bool) -> None:
+    def __init__(self, total: int, *, enabled: bool,
+                 on_first: Callable[[], None] | None = None) -> None:
         self._bar: Any = None
         self._total, self._enabled = total, enabled
+        self._on_first = on_first
 
     def __call__(self, generation: int, generations: int, info: dict[str, Any]) -> None:
+        if self._on_first is not None:
+            self._on_first()
+            self._on_first = None
         if not self._enabled:
             return
         if self._bar is None:  # opened at the first generation: a refused run draws no bar
