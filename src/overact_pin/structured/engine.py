@@ -169,6 +169,9 @@ class Engine:
         self.logw = np.log(self.omega)
         self.gain_idx = [i for i, s in enumerate(self.specs) if isinstance(s, GainSpec)]
         self.pole_idx = [i for i, s in enumerate(self.specs) if isinstance(s, PoleSpec)]
+        # where evaluate() found each (spec, model) value: (kind, ...) for gradient()
+        self._src_key: bytes = b""
+        self._src: dict[tuple[int, int], tuple[object, ...]] = {}
         M, F = self.models.size, self.omega.size
         models = np.repeat(np.arange(M), F)
         om = np.tile(self.omega, M)
@@ -216,6 +219,7 @@ class Engine:
         frequency-domain values are the L-infinity values on the grid).
         """
         net, R, M = self.net, len(self.specs), self.models.size
+        self._src_key, self._src = x.tobytes(), {}
         ev = self.poles(x)
         alpha = ev.real.max(axis=1) if ev.shape[1] else np.full(M, -math.inf)
         stable = bool(np.all(alpha <= -self.eps))
@@ -243,6 +247,8 @@ class Engine:
                 j = np.argmax(sv, axis=1)
                 values[i] = sv[np.arange(M), j]
                 peaks[i] = self.omega[j]
+                for m in range(M):
+                    self._src[i, m] = ("grid", k, m, int(j[m]))
                 if refine:
                     cands.append(self._candidates(k, sv, values[i]))
             if refine:
@@ -250,12 +256,16 @@ class Engine:
         return Evaluation(values, alpha, stable, peaks)
 
     def _pairs_sigma(self, x: FloatArray, ks: NDArray[np.intp], mods: NDArray[np.intp],
-                     omega: FloatArray) -> FloatArray:
-        """sigma_max of gain spec ``ks[c]`` on local model ``mods[c]`` at ``omega[c]``."""
+                     omega: FloatArray) -> tuple[FloatArray, list[tuple[ComplexArray, ...]]]:
+        """sigma_max of gain spec ``ks[c]`` on local model ``mods[c]`` at ``omega[c]``.
+
+        Also returns every pair's fixed data (Zw, Zu, Yw, Eu), reused by :meth:`gradient`.
+        """
         Qw, Qu, Ew, Eu = self.net.frequency(self.models[mods], omega)
         K = self.net.k_frequency(x, omega)
         KN = K @ np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ K)
         out = np.empty(omega.size)
+        data: list[tuple[ComplexArray, ...]] = [()] * omega.size
         for k in np.unique(ks):
             sel = ks == k
             s = cast(GainSpec, self.specs[self.gain_idx[int(k)]])
@@ -267,7 +277,10 @@ class Engine:
             Zu = Wo @ (s.rows @ Qu[sel]) * s.scale
             Yw = Ew[sel][:, :, cols] @ Wi
             out[sel] = _smax(Zw + Zu @ (KN[sel] @ Yw))
-        return np.where(np.isfinite(out), out, -np.inf)
+            Eus = Eu[sel]
+            for n, c in enumerate(np.flatnonzero(sel)):
+                data[c] = (Zw[n], Zu[n], Yw[n], Eus[n])
+        return np.where(np.isfinite(out), out, -np.inf), data
 
     def spec_at(self, x: FloatArray, k: int, models: NDArray[np.intp],
                 omega: FloatArray) -> tuple[ComplexArray, ...]:
@@ -350,6 +363,9 @@ class Engine:
         better = f[rows, jb] > best
         best = np.where(better, f[rows, jb], best)
         bestw = np.where(better, lf[idx[rows, jb]], np.log(self.omega[kk]))
+        # where each best value was computed: -1 the coarse grid, else the fine index
+        fsrc = np.where(better, idx[rows, jb], -1)
+        psrc: dict[int, tuple[ComplexArray, ...]] = {}
         jc = np.clip(jb, 1, S - 2)
         y0, y1, y2 = f[rows, jc - 1], f[rows, jc], f[rows, jc + 1]
         l0, l1, l2 = lf[idx[rows, jc - 1]], lf[idx[rows, jc]], lf[idx[rows, jc + 1]]
@@ -362,16 +378,20 @@ class Engine:
         up = np.clip(up, l0, l2)
         if np.any(ok):
             fp = np.full(ks.size, -np.inf)
-            fp[ok] = self._pairs_sigma(x, ks[ok], mods[ok], np.exp(up[ok]))
+            okc = np.flatnonzero(ok)
+            fp[okc], pdata = self._pairs_sigma(x, ks[okc], mods[okc], np.exp(up[okc]))
             better = fp > best
             best = np.where(better, fp, best)
             bestw = np.where(better, up, bestw)
+            psrc = {int(c): pdata[n] for n, c in enumerate(okc) if better[c]}
         gi = np.array(self.gain_idx)[ks]
         for c in range(ks.size):
             i, j = int(gi[c]), int(mods[c])
             if best[c] > values[i, j]:
                 values[i, j] = best[c]
                 peaks[i, j] = float(np.exp(bestw[c]))
+                self._src[i, j] = (("pair", *psrc[c]) if c in psrc else
+                                   ("fine", int(ks[c]), j, int(fsrc[c])))
 
     # ------------------------------------------------------------------ subgradients
     def gradient(self, x: FloatArray, i: int, j: int, omega0: float) -> FloatArray:
@@ -380,7 +400,22 @@ class Engine:
         if isinstance(spec, PoleSpec):
             return self._fd(lambda z: float(pole_values(self.poles(z)[j:j + 1], spec)[0]), x)
         k = self.gain_idx.index(i)
-        T, Zu, Yw, Eu, K = (a[0] for a in self.spec_at(x, k, np.array([j]), np.array([omega0])))
+        src = self._src.get((i, j)) if self._src_key == x.tobytes() else None
+        if src is None:
+            T, Zu, Yw, Eu, K = (a[0] for a in self.spec_at(x, k, np.array([j]),
+                                                           np.array([omega0])))
+        else:  # the fixed data where evaluate() found this peak
+            if src[0] == "pair":
+                Zw, Zu, Yw, Eu = cast(tuple[ComplexArray, ...], src[1:])
+            else:
+                kk, mm, ii = cast(tuple[int, int, int], src[1:])
+                grid, gEu = ((self._grid, self._Eu) if src[0] == "grid" else
+                             (self._fgrid, self._fEu))
+                Zw, Zu, Yw = (a[mm, ii] for a in grid[kk])
+                Eu = gEu[mm, ii]
+            K = self.net.k_frequency(x, np.array([omega0]))[0]
+            with np.errstate(all="ignore"):
+                T = Zw + Zu @ (K @ np.linalg.solve(np.eye(Eu.shape[-2]) - Eu @ K, Yw))
         U, _, Vh = np.linalg.svd(T)
         uu, vv = U[:, 0], Vh[0].conj()
         nu = K.shape[0]

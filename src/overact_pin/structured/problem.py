@@ -51,6 +51,11 @@ FloatArray = NDArray[np.float64]
 # Penalty weight of the hard requirements: start, growth and ceiling.
 _MU0 = 100.0
 _MU_MAX = 1e6
+# Oracle calls per line search: polish and screening of starts (at the kinks of a screening
+# run the weak Wolfe bisection would spend most of the evaluations for digits the polish
+# recomputes anyway).
+_LINE_ITER = 40
+_SCREEN_LINE_ITER = 10
 
 
 class Certified(NamedTuple):
@@ -273,7 +278,8 @@ class StructuredProblem:
         x = x0
         while True:
             res = bfgs(self.objective, x, lo, hi, max_iter=max_iter,
-                       ftol=1e-8 if final else 1e-6)
+                       ftol=1e-8 if final else 1e-6,
+                       line_iter=_LINE_ITER if final else _SCREEN_LINE_ITER)
             if final:
                 res = polish(self.objective, res, lo, hi, max_iter=max_iter)
             hist.extend(res.history)

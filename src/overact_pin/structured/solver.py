@@ -97,7 +97,8 @@ def _line_search(oracle: Oracle, x: FloatArray, f: float, g: FloatArray, d: Floa
 
 
 def bfgs(oracle: Oracle, x0: FloatArray, lower: FloatArray, upper: FloatArray, *,
-         max_iter: int = 200, ftol: float = 1e-10, stop: float = -math.inf) -> LocalResult:
+         max_iter: int = 200, ftol: float = 1e-10, stop: float = -math.inf,
+         line_iter: int = 40) -> LocalResult:
     """BFGS with a weak Wolfe line search on a nonsmooth function, within box bounds.
 
     Parameters
@@ -114,6 +115,9 @@ def bfgs(oracle: Oracle, x0: FloatArray, lower: FloatArray, upper: FloatArray, *
         Stop when 5 successive iterations improve by less than ``ftol * (1 + |f|)`` in total.
     stop
         Stop as soon as ``f <= stop``.
+    line_iter
+        Oracle calls per line search (at a kink the weak Wolfe bisection may use them all;
+        the best decrease found is then taken).
 
     Returns
     -------
@@ -141,7 +145,7 @@ def bfgs(oracle: Oracle, x0: FloatArray, lower: FloatArray, upper: FloatArray, *
             d[((x <= lower) & (d < 0)) | ((x >= upper) & (d > 0))] = 0.0
             if float(g @ d) >= 0.0:
                 break
-        t, xn, fn, gn, c = _line_search(oracle, x, f, g, d, lower, upper)
+        t, xn, fn, gn, c = _line_search(oracle, x, f, g, d, lower, upper, max_iter=line_iter)
         calls += c
         if t == 0.0 or gn is None:
             break

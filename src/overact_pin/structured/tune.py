@@ -40,6 +40,9 @@ _SOFT_TOL = 1e-4
 _ACTIVE_PER_REQUIREMENT = 2
 # Iterations of the screening runs from every start (the best is then polished).
 _SCREEN_ITER = 60
+# A screened start counts as feasible up to this excess over the hard target (its short line
+# searches stop a few 1e-11 off the kink; the polish that follows lands on it).
+_SCREEN_HARD_TOL = 1e-6
 # Before the polish, models within this fraction of a requirement's worst value join the set.
 _NEAR = 0.03
 
@@ -70,8 +73,8 @@ def _guard(workers: int, method: str) -> None:
                 "'if __name__ == \"__main__\":'", name="workers", value=workers)
 
 
-def _best(starts: Sequence[StartResult], target: float) -> StartResult:
-    feas = [s for s in starts if s.stable and s.hard <= target]
+def _best(starts: Sequence[StartResult], target: float, tol: float = 0.0) -> StartResult:
+    feas = [s for s in starts if s.stable and s.hard <= target + tol]
     if feas:
         return min(feas, key=lambda s: (s.soft, s.index))
     stable = [s for s in starts if s.stable]
@@ -202,7 +205,7 @@ def tune_structured(
                               workers=workers, start_method=method) from e
     else:
         starts = [prob.run_start(*t, final=False) for t in tasks]
-    best = _best(starts, prob.target)
+    best = _best(starts, prob.target, _SCREEN_HARD_TOL)
     history = [tuple(s.history) for s in starts]
     if best.stable:  # polish the best start to full accuracy
         if len(prob.engines[0].models) < n_models:
