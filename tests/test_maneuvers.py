@@ -11,12 +11,14 @@ from overact_pin.robot_spec import PAPER_Q0, default_q0
 
 def test_defaults_are_the_paper_and_spec_values(planar):
     s = ManeuverSuite()
-    assert s.q0 == pytest.approx((5 * math.pi / 6, 2 * math.pi / 3, 2 * math.pi / 3), abs=0)
+    assert s.q0 is None  # the robot's default: the paper's q0 on the planar arm
+    q0 = s.initial_configuration(planar)
+    assert tuple(q0) == pytest.approx((5 * math.pi / 6, 2 * math.pi / 3, 2 * math.pi / 3), abs=0)
     assert (s.n_directions, s.speed, s.ts) == (36, 1.0, 0.01)
     assert (s.saturation_fraction, s.t_max, s.penalty_time, s.reach) == (0.995, 5.0, 10.0, None)
     assert s.n_steps_max == 500
     assert s.saturation_radius(planar) == pytest.approx(0.995 * 1.2, rel=1e-15)
-    np.testing.assert_allclose(planar.output(np.array(s.q0)), [0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(planar.output(q0), [0.0, 0.0], atol=1e-15)
 
 
 def test_planar_directions_are_2_pi_i_over_n():
@@ -50,6 +52,31 @@ def test_for_robot_defaults(planar, panda):
     assert s.directions(panda.m).shape == (6, 3)
 
 
+def test_default_suite_is_independent_of_the_robot(planar, panda, four_joint_urdf):
+    """Issue 17 item 2: ``ManeuverSuite()`` runs on every robot, q0 from the robot."""
+    from overact_pin import Robot
+    from overact_pin.robot_spec import robot_default_q0
+
+    suite = ManeuverSuite()
+    assert suite.q0 is None
+    np.testing.assert_array_equal(suite.initial_configuration(planar), PAPER_Q0)
+    four = Robot.from_urdf(four_joint_urdf, "tip", output="xy")
+    for robot in (panda, four):
+        q0 = suite.initial_configuration(robot)
+        np.testing.assert_array_equal(q0, default_q0(robot))
+        np.testing.assert_array_equal(q0, robot_default_q0(robot))
+        lim = robot.q_limits
+        assert np.all((lim[:, 0] <= q0) & (q0 <= lim[:, 1]))
+        np.testing.assert_array_equal(ManeuverSuite.for_robot(robot).q0, q0)
+    q0 = suite.initial_configuration(panda)
+    q0[:] = 0.0  # a fresh array: the robot's cached default is not changed
+    assert np.any(suite.initial_configuration(panda) != 0.0)
+    given = ManeuverSuite(q0=tuple(0.1 * np.arange(7)))  # the suite's q0 wins ...
+    np.testing.assert_array_equal(given.initial_configuration(panda), 0.1 * np.arange(7))
+    call = ManeuverSuite.for_robot(panda, q0=0.2 * np.arange(7))  # ... and the call's
+    np.testing.assert_array_equal(call.initial_configuration(panda), 0.2 * np.arange(7))
+
+
 def test_reach_override(planar):
     assert ManeuverSuite(reach=1.0).saturation_radius(planar) == pytest.approx(0.995)
 
@@ -81,8 +108,9 @@ def test_invalid_suites(kwargs, match):
 
 
 def test_q0_length_is_checked_against_the_robot(planar, panda):
-    with pytest.raises(InvalidInput, match=r"suite q0 has 3 entries, robot 'panda' has n = 7"):
-        ManeuverSuite().check_robot(panda)
+    with pytest.raises(InvalidInput, match=r"suite q0 has 3 entries, robot 'panda' has n = 7 "
+                       r"joints: give q0 of that length, or q0=None for the robot's default"):
+        ManeuverSuite(q0=PAPER_Q0).check_robot(panda)
     with pytest.raises(InvalidInput, match=r"suite q0 has 2 entries, robot 'planar_3r' has n = 3"):
         ManeuverSuite.for_robot(planar, q0=[0.0, 1.0])
 

@@ -7,7 +7,7 @@ import pytest
 from overact_pin.allocators import DLSParams, EKFParams, available_allocators, make_allocator
 from overact_pin.allocators.base import Allocator, AllocatorParams, BatchAllocator
 from overact_pin.exceptions import CheckpointError, InvalidInput, UnknownName
-from overact_pin.maneuvers import ManeuverSuite
+from overact_pin.maneuvers import PAPER_Q0, ManeuverSuite
 from overact_pin.open_loop import (
     P_COND_LIMIT,
     OpenLoopResult,
@@ -304,7 +304,9 @@ def test_allocator_specifications(planar):
         assert res.allocator == "dls"
         np.testing.assert_array_equal(res.q, by_name.q)
     default_suite = evaluate_open_loop(planar, "pinv")
-    assert default_suite.suite == ManeuverSuite()
+    assert default_suite.suite == ManeuverSuite(q0=PAPER_Q0)  # for_robot: q0 recorded
+    bare = evaluate_open_loop(planar, "pinv", ManeuverSuite())  # q0 = None: the robot's
+    np.testing.assert_array_equal(bare.q, default_suite.q)
 
 
 @pytest.mark.parametrize(("spec", "err", "match"), [
@@ -325,7 +327,7 @@ def test_invalid_inputs(planar, panda):
                        r"n = 7, m = 3; robot 'planar_3r' has n = 3, m = 2"):
         evaluate_open_loop(planar, make_allocator("pinv", panda), suite)
     with pytest.raises(InvalidInput, match=r"suite q0 has 3 entries, robot 'panda' has n = 7"):
-        evaluate_open_loop(panda, "pinv", suite)
+        evaluate_open_loop(panda, "pinv", ManeuverSuite(q0=PAPER_Q0, n_directions=2))
     with pytest.raises(UnknownName, match=r"unknown method 'fast'"):
         evaluate_open_loop(planar, "pinv", suite, method="fast")  # type: ignore[arg-type]
     with pytest.raises(InvalidInput, match=r"params_list is empty"):

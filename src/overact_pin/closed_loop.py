@@ -493,9 +493,9 @@ def _choice(value: Any, name: str, valid: tuple[str, ...]) -> str:
 
 
 def _default_q0(robot: Robot) -> FloatArray:
-    from .maneuvers import ManeuverSuite
+    from .robot_spec import robot_default_q0
 
-    return ManeuverSuite.for_robot(robot).check_robot(robot)
+    return robot_default_q0(robot)
 
 
 # ---------------------------------------------------------------------- the simulation
@@ -569,8 +569,8 @@ def simulate_closed_loop(
     rng
         Seed or generator of the noise draws (same seed, same run).
     q0
-        Initial joint angles (n,) [rad], at rest; default the paper's q0 for the planar arm
-        (``ManeuverSuite.for_robot``).
+        Initial joint angles (n,) [rad], at rest; default the robot's
+        (:func:`~overact_pin.robot_spec.robot_default_q0`: the paper's q0 on the planar arm).
     feedforward
         Add the reference rate to the controller's output (default ``False``: the paper's
         ``u_d = K(y_d − y)``, Fig 3/10).

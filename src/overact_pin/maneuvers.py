@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 from ._validation import FloatArray, as_array, positive, positive_int
 from .exceptions import InvalidInput
 from .robot import Robot
-from .robot_spec import PAPER_Q0, default_q0, workspace_radius
+from .robot_spec import PAPER_Q0, robot_default_q0, workspace_radius
 
 #: The golden angle [rad] of the Fibonacci sphere.
 _GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
@@ -82,8 +82,10 @@ class ManeuverSuite:
     Parameters
     ----------
     q0
-        Initial configuration (n,) [rad]; default the paper's (5π/6, 2π/3, 2π/3) for the planar
-        arm. For another robot use :meth:`for_robot`.
+        Initial configuration (n,) [rad]; ``None`` (the default) = the robot's own default,
+        :func:`~overact_pin.robot_spec.robot_default_q0`: the paper's (5π/6, 2π/3, 2π/3) on the
+        planar arm, a well-conditioned configuration within the joint limits on any other
+        robot. So one suite runs on every robot; :meth:`initial_configuration` resolves it.
     n_directions
         Number of commanded directions N (spec §3: default 36).
     speed
@@ -110,7 +112,7 @@ class ManeuverSuite:
     200
     """
 
-    q0: tuple[float, ...] = tuple(PAPER_Q0)  # paper §3.1
+    q0: tuple[float, ...] | None = None  # paper §3.1 via the robot's default (planar: PAPER_Q0)
     n_directions: int = 36  # spec §3 [resolved]: N is not given by the paper
     speed: float = 1.0  # spec §3: V = 1 m/s
     ts: float = 0.01  # paper §3.1: Ts = 0.01 s
@@ -120,10 +122,12 @@ class ManeuverSuite:
     reach: float | None = None  # spec §3: None = the robot's total chain length
 
     def __post_init__(self) -> None:
-        q0 = as_array(self.q0, "q0", (None,))
-        if q0.size == 0:
-            raise InvalidInput("q0 is empty, expected one angle per joint", name="q0", value=q0)
-        object.__setattr__(self, "q0", tuple(float(x) for x in q0))
+        if self.q0 is not None:
+            q0 = as_array(self.q0, "q0", (None,))
+            if q0.size == 0:
+                raise InvalidInput("q0 is empty, expected one angle per joint", name="q0",
+                                   value=q0)
+            object.__setattr__(self, "q0", tuple(float(x) for x in q0))
         object.__setattr__(self, "n_directions", positive_int(self.n_directions, "n_directions"))
         object.__setattr__(self, "speed", positive(self.speed, "speed"))
         object.__setattr__(self, "ts", positive(self.ts, "ts"))
@@ -153,12 +157,12 @@ class ManeuverSuite:
     # ------------------------------------------------------------------ constructors
     @classmethod
     def for_robot(cls, robot: Robot, q0: ArrayLike | None = None, **kwargs: Any) -> ManeuverSuite:
-        """Build a suite for ``robot``, with a sensible default ``q0`` when none is given.
+        """Build a suite for ``robot`` whose ``q0`` is explicit (given, or the robot's default).
 
-        The default is the paper's q0 for a robot with n = 3 joints and m = 2 outputs (the
-        planar arm), otherwise :func:`overact_pin.robot_spec.default_q0` (a well-conditioned
-        configuration about half the reach from the base, the same as
-        :meth:`RobotSpec.initial_configuration <overact_pin.robot_spec.RobotSpec>`).
+        ``ManeuverSuite(**kwargs)`` runs on ``robot`` as well (its ``q0 = None`` is resolved on
+        every run); this variant records the resolved q0 in the suite, so that its
+        :meth:`to_dict` (settings hashes, saved results) names the start configuration. The
+        default is :func:`~overact_pin.robot_spec.robot_default_q0`.
 
         Parameters
         ----------
@@ -176,7 +180,7 @@ class ManeuverSuite:
         True
         """
         if q0 is None:
-            q0 = PAPER_Q0 if robot.n == len(PAPER_Q0) and robot.m == 2 else default_q0(robot)
+            q0 = robot_default_q0(robot)
         suite = cls(q0=tuple(np.asarray(q0, dtype=np.float64).reshape(-1).tolist()), **kwargs)
         suite.check_robot(robot)
         return suite
@@ -191,21 +195,39 @@ class ManeuverSuite:
         """Return the commanded unit directions (N, m) for an output of dimension ``m``."""
         return sample_directions(m, self.n_directions)
 
-    def check_robot(self, robot: Robot) -> FloatArray:
-        """Check the suite fits ``robot``; return ``q0`` (n,) as an array.
+    def initial_configuration(self, robot: Robot) -> FloatArray:
+        """Return the start configuration (n,) [rad] of the manoeuvres on ``robot``.
+
+        The suite's ``q0`` when it has one (checked against ``robot.n``), else the robot's
+        default :func:`~overact_pin.robot_spec.robot_default_q0`. A fresh array.
 
         Raises
         ------
         InvalidInput
             ``q0`` does not have one entry per joint of the robot.
+
+        Example
+        -------
+        >>> from overact_pin import Robot
+        >>> ManeuverSuite().initial_configuration(Robot.planar_3r()).round(4).tolist()
+        [2.618, 2.0944, 2.0944]
         """
+        if self.q0 is None:
+            return robot_default_q0(robot)
         if len(self.q0) != robot.n:
             raise InvalidInput(
                 f"suite q0 has {len(self.q0)} entries, robot {robot.name!r} has n = {robot.n} "
-                "joints: give q0 of that length or use ManeuverSuite.for_robot(robot)",
+                "joints: give q0 of that length, or q0=None for the robot's default",
                 name="q0", value=self.q0,
             )
         return np.asarray(self.q0, dtype=np.float64)
+
+    def check_robot(self, robot: Robot) -> FloatArray:
+        """Check the suite fits ``robot``; return its start configuration (n,) [rad].
+
+        The same as :meth:`initial_configuration` (kept for the simulations that call it).
+        """
+        return self.initial_configuration(robot)
 
     def saturation_radius(self, robot: Robot) -> float:
         """Saturation distance [m] from ``robot.base_output``: fraction × reach.

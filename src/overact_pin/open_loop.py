@@ -1,8 +1,8 @@
 """Open-loop manoeuvres of an allocator on the kinematic model, and the two tuning criteria.
 
-Paper §3.1, spec §1 and §3: from ``suite.q0`` the allocator receives the constant command
-``ẏ_d = V·d_i`` and the kinematic model ``q_{k+1} = q_k + Ts q̇_d`` is stepped until the position
-saturation or ``t_max``. Per direction:
+Paper §3.1, spec §1 and §3: from the suite's q0 (``suite.initial_configuration(robot)``) the
+allocator receives the constant command ``ẏ_d = V·d_i`` and the kinematic model
+``q_{k+1} = q_k + Ts q̇_d`` is stepped until the position saturation or ``t_max``. Per direction:
 
 - **deviation** [deg]: at every step with ``|Δy_k| > 1e-9`` m, the angle between
   ``Δy_k = y_{k+1} − y_k`` and ``d_i``; the manoeuvre's deviation is the largest of these

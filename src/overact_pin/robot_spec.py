@@ -16,6 +16,7 @@ Example
 from __future__ import annotations
 
 import dataclasses
+import weakref
 from collections.abc import Mapping
 from typing import Any, cast
 
@@ -129,6 +130,32 @@ class RobotSpec:
         if self.is_builtin:
             return np.array(PAPER_Q0)
         return default_q0(robot)
+
+
+#: robot -> its default start configuration (computed once per Robot object; a Robot is frozen)
+_DEFAULT_Q0: weakref.WeakKeyDictionary[Robot, FloatArray] = weakref.WeakKeyDictionary()
+
+
+def robot_default_q0(robot: Robot) -> FloatArray:
+    """Return the robot's documented default start configuration (n,) [rad].
+
+    The paper's q0 = (5π/6, 2π/3, 2π/3) (paper §3.1, spec §0) for a robot with n = 3 joints and
+    m = 2 outputs (the planar arm); otherwise :func:`default_q0` with its defaults: a
+    well-conditioned configuration within the joint limits, about half the reach from the base.
+    Deterministic, computed once per robot object; a fresh array on every call. This is the
+    q0 of :class:`~overact_pin.maneuvers.ManeuverSuite` when the suite gives none.
+
+    Example
+    -------
+    >>> robot_default_q0(Robot.planar_3r()).round(4).tolist()
+    [2.618, 2.0944, 2.0944]
+    """
+    q0 = _DEFAULT_Q0.get(robot)
+    if q0 is None:
+        q0 = (np.array(PAPER_Q0) if robot.n == len(PAPER_Q0) and robot.m == 2
+              else default_q0(robot))
+        _DEFAULT_Q0[robot] = q0
+    return q0.copy()
 
 
 def default_q0(robot: Robot, *, samples: int = 2000, rng: int = 0) -> FloatArray:

@@ -79,11 +79,12 @@ def closed_loop(
         robot, suite, direction, slope=slope, radius=radius)
     reference = Ramp(tuple(direction), slope=slope, origin=None)
     runs = []
+    q0 = suite.initial_configuration(robot)
     for controller in (design.controller, None):
         alloc = make_allocator(allocator, robot, ts=suite.ts, params=params)
         runs.append(simulate_closed_loop(
             robot, alloc, controller, reference, duration, kw=cc.kw,
-            model_error=cc.model_error, integrator=cc.integrator, q0=suite.q0,
+            model_error=cc.model_error, integrator=cc.integrator, q0=q0,
         ))
     return runs[0], runs[1]
 
@@ -91,7 +92,7 @@ def closed_loop(
 def ramp_duration(robot: Robot, suite: ManeuverSuite, direction: np.ndarray, *, slope: float,
                   radius: float) -> float:
     """Time [s] for the ramp from y(q0) to cover 90 % of the way to the saturation sphere."""
-    y0 = robot.output(suite.q0) - robot.base_output
+    y0 = robot.output(suite.initial_configuration(robot)) - robot.base_output
     # solve |y0 + s d| = radius for s > 0
     b = float(y0 @ direction)
     c = float(y0 @ y0) - radius**2
