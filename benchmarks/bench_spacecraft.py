@@ -2,7 +2,8 @@
 
 Run: ``python benchmarks/bench_spacecraft.py [--repeat 3] [--duration 60]``
 
-Scenarios (default integrator: RK4, 2 steps per 10 ms sample; 8 right-hand sides per sample):
+Scenarios (default integrator: the package's adaptive Dormand–Prince at rtol 3e-7, ~12
+right-hand sides per sample; the former default RK4 × 2, 8 per sample, beside it):
 the nominal 30° slew about x from δ = 0, and the slew through the elliptic singularity
 (:func:`overact_pin.spacecraft.singular_slew`), each with the SR-dither inverse and the
 pseudo-inverse. Baseline, in the same run: the planar arm's 3 s closed loop of
@@ -76,6 +77,8 @@ def main() -> None:
     contenders: dict[str, tuple[Callable[[], object], float]] = {
         "30° slew, SR dither": (lambda: simulate_slew(sc, sr, nominal, duration=T), T),
         "30° slew, pinv": (lambda: simulate_slew(sc, pinv, nominal, duration=T), T),
+        "30° slew, SR dither, RK4 x2": (lambda: simulate_slew(sc, sr, nominal, duration=T,
+                                                             integrator="rk4"), T),
         "singular slew, SR dither": (lambda: simulate_slew(sc, sr, singular, duration=T), T),
         "singular slew, pinv (stalls)": (lambda: simulate_slew(sc, pinv, singular, duration=T), T),
     }
@@ -99,7 +102,7 @@ def main() -> None:
             info[name] = res
     load1 = os.getloadavg()
     print(f"spacecraft (100 kg bus diag(10, 11, 9) kg m^2, 4 CMGs of h0 = {sc.h0:g} N m s), "
-          f"{T:g} s simulated, Ts = 10 ms, RK4 x2 per sample; {args.repeat} repeats; load "
+          f"{T:g} s simulated, Ts = 10 ms, default integrator dopri5; {args.repeat} repeats; load "
           f"average {load0[0]:.2f} before, {load1[0]:.2f} after, on {os.cpu_count()} cores")
     print(f"{'contender':38s} {'wall [s]':>9s} {'cpu [s]':>8s} {'x rt (wall)':>12s} "
           f"{'x rt (cpu)':>11s} {'wall/s vs arm':>14s}")
@@ -116,10 +119,11 @@ def main() -> None:
           f"30° SR-dither slew {T / w_sr:.1f}x on the wall clock "
           f"({'met' if T / w_sr >= TARGET_SPEEDUP else 'MISSED'}), {T / c_sr:.1f}x in CPU time "
           f"({'met' if T / c_sr >= TARGET_SPEEDUP else 'MISSED'})")
-    for name in list(contenders)[:4]:
+    for name in list(contenders)[:5]:
         res = info[name]
         print(f"  {name}: slew time {res.slew_time:.2f} s, final error "  # type: ignore[attr-defined]
-              f"{res.final_error_deg:.3g}°, rhs/sample "  # type: ignore[attr-defined]
+              f"{res.final_error_deg:.3g}°, drift "  # type: ignore[attr-defined]
+              f"{res.momentum_drift:.2g} N m s, rhs/sample "  # type: ignore[attr-defined]
               f"{res.rhs_evaluations / (len(res.t) - 1):.0f}")  # type: ignore[attr-defined]
 
     # ------------------------------------------------------------------ table 2: pieces
@@ -133,7 +137,8 @@ def main() -> None:
     hd = np.array([0.1, -0.2, 0.05])
     pieces: dict[str, Callable[[], object]] = {
         "right-hand side (rnea + aba + dIntegrate)": lambda: f(0.0, z),
-        "one 10 ms interval (RK4 x2)": lambda: dyn.step(q, v, cmd, 0.01),
+        "one 10 ms interval (default dopri5)": lambda: dyn.step(q, v, cmd, 0.01),
+        "one 10 ms interval (RK4 x2)": lambda: dyn.step(q, v, cmd, 0.01, method="rk4"),
         "pinv steering law": lambda: pinv(d, hd, 1.0),
         "SR-dither steering law": lambda: sr(d, hd, 1.0),
     }

@@ -106,7 +106,7 @@ def centroidal_h(model, q, v):
     return np.asarray(pin.computeCentroidalMomentum(model, model.createData(), q, v).angular)
 
 
-def free_motion_drift(sc, substeps, duration):
+def free_motion_drift(sc, duration, **integrator):
     """Relative drift of H over a run with gimbals and bus moving, no external torque."""
     dyn = JointRateLoops(sc.model, sc.actuated_v, np.full(8, 100.0))
     q = sc.configuration(delta=[0.3, -0.5, 1.0, 0.2], attitude=[0.1, 0.2, 0.3, 0.9])
@@ -115,34 +115,39 @@ def free_motion_drift(sc, substeps, duration):
     drift = 0.0
     for k in range(int(round(duration / 0.01))):
         cmd = np.r_[0.5 * np.sin(0.3 * k * 0.01 + np.arange(4)), np.full(4, 625.0)]
-        q, v, _ = dyn.step(q, v, cmd, 0.01, substeps=substeps)
+        q, v, _ = dyn.step(q, v, cmd, 0.01, **integrator)
         drift = max(drift, float(np.linalg.norm(centroidal_h(sc.model, q, v) - H0)))
     return drift / np.linalg.norm(H0)
 
 
 def test_momentum_drift_is_the_integrators_truncation_error(sc):
     """RK4: the drift falls as h⁴ (×16 per halving); the flow itself adds nothing."""
-    d2, d4 = free_motion_drift(sc, 2, 1.0), free_motion_drift(sc, 4, 1.0)
+    d2 = free_motion_drift(sc, 1.0, method="rk4", substeps=2)
+    d4 = free_motion_drift(sc, 1.0, method="rk4", substeps=4)
     assert d2 < 1e-7
     assert 10.0 < d2 / d4 < 25.0
 
 
-@pytest.mark.slow
 def test_momentum_conserved_over_a_60s_singular_slew(sc):
-    """Issue 14: |H − H0|/|H0| < 1e-9 over 60 s, bus + gimbals + rotors, no external torque
-    (the SR-dither slew through the elliptic singularity, H0 = 2 cos β h0 = 1.155 N m s;
-    RK4 with 8 steps per 10 ms sample; the default 2 steps give 3e-8)."""
-    res = simulate_slew(sc, SRDitherSteering(h0=sc.h0), singular_slew(), duration=60.0,
-                        substeps=8)
+    """Issue 14: ‖H − H0‖/‖H0‖ < 1e-9 over 60 s, bus + gimbals + rotors, no external torque,
+    with the DEFAULT integrator (adaptive Dormand–Prince, rtol 3e-7): the SR-dither slew
+    through the elliptic singularity, H0 = 2 cos β h0 = 1.155 N m s (measured 2.7e-10; RK4 × 2
+    drifts 3e-8)."""
+    res = simulate_slew(sc, SRDitherSteering(h0=sc.h0), singular_slew(), duration=60.0)
+    assert res.integrator == "dopri5"
     assert np.linalg.norm(res.momentum[0]) == pytest.approx(2 * np.cos(sc.beta), rel=1e-6)
     assert res.momentum_drift_relative < 1e-9
-    # independent of the simulator's own bookkeeping: recompute H at the last sample
     assert res.completed
+    # the evaluations per sample that the trade-off in integrators.py states (11.9)
+    assert 10.0 < res.rhs_evaluations / (len(res.t) - 1) < 14.0
 
 
-def test_momentum_conserved_free_60s_8_substeps(sc):
-    """|H − H0|/|H0| < 1e-9 over 60 s of free motion with every joint loop active."""
-    assert free_motion_drift(sc, 8, 60.0) < 1e-9
+@pytest.mark.slow
+def test_momentum_conserved_free_60s(sc):
+    """‖H − H0‖/‖H0‖ < 1e-9 over 60 s of free motion with every joint loop active, default
+    integrator; RK4 × 2 misses it within 5 s (the default's trade-off is real)."""
+    assert free_motion_drift(sc, 60.0) < 1e-9
+    assert free_motion_drift(sc, 5.0, method="rk4", substeps=2) > 1e-9
 
 
 # ---------------------------------------------------------------- reduction to Euler's equations

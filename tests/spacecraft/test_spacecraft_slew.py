@@ -78,7 +78,7 @@ def test_singular_slew_sr_dither_completes(singular_runs):
     assert res.final_error_deg < 0.06                     # measured 0.046° at 20 s
     assert res.det_aat[-1] > 0.1                          # 0.19: it left the singularity
     assert res.max_gimbal_rate <= cmg.GIMBAL_RATE_LIMIT * 1.01
-    assert res.momentum_drift_relative < 1e-7            # default RK4: 3e-8 over 60 s
+    assert res.momentum_drift_relative < 1e-9            # default dopri5: 2.7e-10 over 60 s
 
 
 def test_allocator_object_is_driven_like_the_law(sc):

@@ -55,11 +55,17 @@ def test_sr_dither_is_sr_dither_rates_on_normalised_momentum():
     h0 = 1.3
     params = SRDitherParams(lambda0=0.02, mu=5.0)
     law = SRDitherSteering(h0=h0, params=params)
-    for d in rng.uniform(-np.pi, np.pi, (20, 4)):
+    # random configurations, and near the elliptic singularity (λ at its largest)
+    deltas = np.r_[rng.uniform(-np.pi, np.pi, (20, 4)),
+                   ELLIPTIC + 1e-4 * rng.normal(size=(10, 4)), ELLIPTIC[None]]
+    for d in deltas:
         hd, t = rng.normal(size=3), float(rng.uniform(0, 10))
         ref = sr_dither_rates(cmg.momentum_jacobian(d), hd / h0, t, lambda0=0.02, mu=5.0,
                               eps0=0.01, omega=np.pi / 2, phases=np.array([0, np.pi / 2, np.pi]))
-        np.testing.assert_allclose(law(d, hd, t), ref, rtol=1e-13, atol=1e-15)
+        # scalar cofactor solve against the batched Cholesky: round-off of a system whose
+        # condition number reaches ~1e2 / λ
+        np.testing.assert_allclose(law(d, hd, t), ref, rtol=1e-11,
+                                   atol=1e-12 * np.abs(ref).max())
 
 
 def test_sr_dither_leaves_the_elliptic_singularity():

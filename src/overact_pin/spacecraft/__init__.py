@@ -2,7 +2,8 @@
 
 - :mod:`.model`: the free-flying Pinocchio model (bus + gimbals + rotors), its inertia.
 - :mod:`.dynamics`: the joints' rate loops and Pinocchio's ``aba``, integrated on the manifold.
-- :mod:`.integrators`: the one swappable interval integrator (RK4, ``solve_ivp``).
+- :mod:`.integrators`: the one swappable interval integrator (the package's adaptive
+  Dormand–Prince by default, RK4, ``solve_ivp``).
 - :mod:`.attitude`: quaternion error and the per-axis PD/PID attitude law.
 - :mod:`.steering`: CMG steering laws (pseudo-inverse, SR inverse with dither, allocators).
 - :mod:`.slew`: rest-to-rest slews and their results; :mod:`.plotting`: their figures.

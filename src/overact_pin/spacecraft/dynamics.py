@@ -56,7 +56,14 @@ from scipy.linalg import lapack
 
 from .._validation import FloatArray, positive_vector
 from ..exceptions import InvalidInput
-from .integrators import RHS, integrate_interval
+from .integrators import (
+    DEFAULT_ATOL,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_RTOL,
+    DEFAULT_SUBSTEPS,
+    RHS,
+    integrate_interval,
+)
 
 
 class JointRateLoops:
@@ -155,8 +162,9 @@ class JointRateLoops:
         return f
 
     def step(self, q: FloatArray, v: FloatArray, v_d: FloatArray, ts: float, *,
-             method: str = "rk4", substeps: int = 2, rtol: float = 1e-8,
-             atol: float = 1e-10) -> tuple[FloatArray, FloatArray, int]:
+             method: str = DEFAULT_INTEGRATOR, substeps: int = DEFAULT_SUBSTEPS,
+             rtol: float = DEFAULT_RTOL,
+             atol: float = DEFAULT_ATOL) -> tuple[FloatArray, FloatArray, int]:
         """Advance (q, v) over one interval of ``ts`` [s] with the commands ``v_d`` held.
 
         Returns ``(q1 (nq,), v1 (nv,), evaluations)``; the integrator options are those of

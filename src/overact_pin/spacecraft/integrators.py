@@ -3,30 +3,49 @@
 The simulator hands :func:`integrate_interval` a Euclidean ODE ż = f(t, z) over one sampling
 interval [0, ts] (the right-hand side is smooth inside it: the held commands only jump at the
 samples), written in local coordinates of the configuration manifold
-(:mod:`overact_pin.spacecraft.dynamics`). Two integrators:
+(:mod:`overact_pin.spacecraft.dynamics`). Three integrators:
 
-- ``"rk4"`` (default): the classical fixed-step 4th-order Runge–Kutta, ``substeps`` steps per
-  interval (4 right-hand-side evaluations each); cheap and deterministic;
-- ``"solve_ivp:<method>"`` (``"solve_ivp:RK45"``, ``"solve_ivp:DOP853"``, ...): scipy's
-  public :func:`scipy.integrate.solve_ivp` with ``rtol``/``atol``, one call per interval.
+- ``"dopri5"`` (default): the package's own adaptive Dormand–Prince 5(4)
+  (:func:`overact_pin.dopri.dopri5`), one call per interval, first step the whole interval,
+  tolerances :data:`DEFAULT_RTOL` / :data:`DEFAULT_ATOL`;
+- ``"rk4"``: the classical fixed-step 4th-order Runge–Kutta, ``substeps`` steps per interval
+  (4 right-hand-side evaluations each);
+- ``"solve_ivp:<method>"`` (``"solve_ivp:RK45"``, ``"solve_ivp:DOP853"``, ...): scipy's public
+  :func:`scipy.integrate.solve_ivp` with ``rtol``/``atol``, one call per interval.
 
-The package's own Dormand–Prince driver replaces the second form after the closed-loop
-redesign merges; only this function changes.
+Why adaptive Dormand–Prince is the default (measured; the exact flow conserves the total
+angular momentum H, so its drift ‖ΔH‖/‖H‖ is the integrator's error). On the 60 s slew through
+the elliptic singularity with the SR-dither inverse (Ts = 10 ms, k_w = k_r = 100/s):
 
-Accuracy (measured; the exact flow conserves the total angular momentum H, so its drift is the
-integrator's error): the default RK4 ×2 keeps ‖ΔH‖/‖H‖ at 3e-8 over the 60 s slew through the
-elliptic singularity with the SR-dither inverse (×8 steps: 1e-10; the error falls as h⁴) and
-‖ΔH‖ at 3e-10 N·m·s over the 30° slews. Its weak case is a command that jumps by the full
-±2 rad/s at every sample (the pseudo-inverse chattering at the singularity, k_w h = 0.5 against
-a 4 rad/s step): 1e-3 over 20 s (×8 steps: 3e-6; ``solve_ivp:RK45`` at rtol 1e-8: 3e-9, 10×
-the evaluations). Every :class:`~overact_pin.spacecraft.slew.SlewResult` reports its drift.
+==========================  ===============  ==================  =====================
+integrator                  drift ‖ΔH‖/‖H‖   evaluations/sample  × real time (CPU)
+==========================  ===============  ==================  =====================
+RK4 × 2                     3.0e-8           8                   50
+RK4 × 8                     1.2e-10          32                  ~12
+dopri5 rtol 1e-6            1.2e-9           10.8                —
+dopri5 rtol 3e-7 (default)  2.7e-10          11.9                33
+dopri5 rtol 1e-8            4.7e-12          17.3                —
+==========================  ===============  ==================  =====================
+
+(CPU time, load ≈ 9 on 2 cores; the step size control puts its steps where the gimbal loops'
+10 ms transients after each command jump are, so 63 % of the intervals take one 7-evaluation
+step and the rest two or three.) A fixed-step method meets 1e-9 only at RK4 × 5 (20
+evaluations); one fixed Dormand–Prince step per interval drifts 4e-7. A projection onto
+H = H0 would meet any target by construction and so hide the integration error the drift is
+meant to show: not used. The weak case is a command that jumps by the full ±2 rad/s at every
+sample (the pseudo-inverse chattering at the singularity): the default takes 40 evaluations per
+sample there and drifts 8e-7 over 60 s (RK4 × 2: 3e-3). Every
+:class:`~overact_pin.spacecraft.slew.SlewResult` reports its drift and evaluations.
 
 Example
 -------
 >>> import numpy as np
->>> z1, nfev = integrate_interval(lambda t, z: -z, np.ones(1), 1.0, substeps=10)
+>>> z1, nfev = integrate_interval(lambda t, z: -z, np.ones(1), 1.0, method="rk4", substeps=10)
 >>> bool(abs(z1[0] - np.exp(-1.0)) < 1e-6), nfev
 (True, 40)
+>>> z1, nfev = integrate_interval(lambda t, z: -z, np.ones(1), 1.0)
+>>> bool(abs(z1[0] - np.exp(-1.0)) < 1e-6)
+True
 """
 
 from __future__ import annotations
@@ -37,13 +56,21 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .._validation import FloatArray, positive, positive_int
+from ..dopri import dopri5
 from ..exceptions import SolverError, UnknownName
 
 #: The integrators :func:`integrate_interval` accepts.
-INTEGRATORS: tuple[str, ...] = ("rk4", "solve_ivp:RK45", "solve_ivp:DOP853", "solve_ivp:RK23",
-                                "solve_ivp:Radau", "solve_ivp:BDF", "solve_ivp:LSODA")
+INTEGRATORS: tuple[str, ...] = ("dopri5", "rk4", "solve_ivp:RK45", "solve_ivp:DOP853",
+                                "solve_ivp:RK23", "solve_ivp:Radau", "solve_ivp:BDF",
+                                "solve_ivp:LSODA")
 #: Default RK4 steps per 10 ms sample (h = 5 ms: k_w h = 0.5 for the 100 rad/s rate loops).
 DEFAULT_SUBSTEPS = 2
+#: Default integrator (see the module's table).
+DEFAULT_INTEGRATOR = "dopri5"
+#: Default tolerances of the adaptive integrators: ‖ΔH‖/‖H‖ 2.7e-10 over the 60 s singular
+#: slew (target 1e-9, issue 14) at 11.9 evaluations per sample.
+DEFAULT_RTOL = 3e-7
+DEFAULT_ATOL = 3e-9
 
 RHS = Callable[[float, FloatArray], FloatArray]
 
@@ -56,9 +83,10 @@ def check_integrator(name: str) -> str:
     return name
 
 
-def integrate_interval(f: RHS, z0: FloatArray, ts: float, *, method: str = "rk4",
-                       substeps: int = DEFAULT_SUBSTEPS, rtol: float = 1e-8,
-                       atol: float = 1e-10) -> tuple[FloatArray, int]:
+def integrate_interval(f: RHS, z0: FloatArray, ts: float, *,
+                       method: str = DEFAULT_INTEGRATOR, substeps: int = DEFAULT_SUBSTEPS,
+                       rtol: float = DEFAULT_RTOL,
+                       atol: float = DEFAULT_ATOL) -> tuple[FloatArray, int]:
     """Integrate ż = f(t, z) from z(0) = z0 to t = ts; return (z(ts), evaluations of f).
 
     Parameters
@@ -70,18 +98,21 @@ def integrate_interval(f: RHS, z0: FloatArray, ts: float, *, method: str = "rk4"
     ts
         Interval length [s] (> 0).
     method
-        ``"rk4"`` or ``"solve_ivp:<scipy method>"`` (:data:`INTEGRATORS`).
+        ``"dopri5"`` (default), ``"rk4"`` or ``"solve_ivp:<scipy method>"``
+        (:data:`INTEGRATORS`).
     substeps
         RK4 steps over the interval (``"rk4"`` only).
     rtol, atol
-        Tolerances of ``solve_ivp`` (unused by ``"rk4"``).
+        Tolerances of ``"dopri5"`` and ``solve_ivp`` (> 0; unused by ``"rk4"``).
 
     Raises
     ------
     UnknownName
         ``method`` is not one of :data:`INTEGRATORS`.
+    InvalidInput
+        ``ts``, ``substeps``, ``rtol`` or ``atol`` not positive.
     SolverError
-        ``solve_ivp`` failed (wraps its message).
+        ``dopri5`` or ``solve_ivp`` failed (wraps its message).
     """
     h_total = positive(ts, "ts")
     if method == "rk4":
@@ -98,6 +129,10 @@ def integrate_interval(f: RHS, z0: FloatArray, ts: float, *, method: str = "rk4"
             t += h
         return z, 4 * n
     check_integrator(method)
+    if method == "dopri5":
+        z1, nfev = dopri5(f, z0, 0.0, h_total, rtol=positive(rtol, "rtol"),
+                          atol=positive(atol, "atol"))
+        return z1, nfev
     sol = solve_ivp(f, (0.0, h_total), z0, method=method.split(":", 1)[1], rtol=rtol,
                     atol=atol)
     if not sol.success:
@@ -106,4 +141,5 @@ def integrate_interval(f: RHS, z0: FloatArray, ts: float, *, method: str = "rk4"
     return np.asarray(sol.y[:, -1]), int(sol.nfev)
 
 
-__all__ = ["DEFAULT_SUBSTEPS", "INTEGRATORS", "check_integrator", "integrate_interval"]
+__all__ = ["DEFAULT_ATOL", "DEFAULT_INTEGRATOR", "DEFAULT_RTOL", "DEFAULT_SUBSTEPS",
+           "INTEGRATORS", "check_integrator", "integrate_interval"]

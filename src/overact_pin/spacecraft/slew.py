@@ -55,7 +55,13 @@ from .attitude import (
 )
 from .cluster import det3, momentum_and_jacobian
 from .dynamics import JointRateLoops
-from .integrators import DEFAULT_SUBSTEPS, check_integrator
+from .integrators import (
+    DEFAULT_ATOL,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_RTOL,
+    DEFAULT_SUBSTEPS,
+    check_integrator,
+)
 from .model import Spacecraft
 from .steering import as_steering_law, law_name
 
@@ -268,8 +274,8 @@ def simulate_slew(spacecraft: Spacecraft, law: Any, slew: Slew, *, duration: flo
                   kw: float = DEFAULT_KW, kr: float = DEFAULT_KR,
                   rate_limit: float = cmg.GIMBAL_RATE_LIMIT,
                   tolerance_deg: float = DEFAULT_POINTING_TOLERANCE_DEG,
-                  integrator: str = "rk4", substeps: int = DEFAULT_SUBSTEPS,
-                  rtol: float = 1e-8, atol: float = 1e-10) -> SlewResult:
+                  integrator: str = DEFAULT_INTEGRATOR, substeps: int = DEFAULT_SUBSTEPS,
+                  rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL) -> SlewResult:
     """Simulate a rest-to-rest slew on the full multibody dynamics (bus, gimbals, rotors).
 
     Parameters
