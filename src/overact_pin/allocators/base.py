@@ -68,6 +68,7 @@ from .._validation import (
 from ..exceptions import InvalidInput, UnknownName
 from ..robot import Robot
 from .health import Health
+from .tunable import TunableParameter
 
 #: The paper's allocator sampling period [s] (paper §3.1, spec §2: Ts = 0.01 s).
 DEFAULT_TS = 0.01
@@ -85,6 +86,14 @@ class AllocatorParams:
     def resolve(self, robot: Robot) -> AllocatorParams:
         """Return these parameters made explicit for ``robot`` (default: unchanged)."""
         return self
+
+    def tunable(self, robot: Robot) -> tuple[TunableParameter, ...]:
+        """Return the fields the genetic tuner may change, with their bounds (default: none).
+
+        Each allocator declares its own (:mod:`overact_pin.allocators.tunable`); the defaults
+        are this instance's values, the other fields stay as they are.
+        """
+        return ()
 
     def covariance_scale(self) -> float:
         """Scale [state units²] of the stability monitor's growth bound on the covariance.

@@ -43,6 +43,7 @@ from .base import (
     det_small,
     solve_spd,
 )
+from .tunable import TunableParameter
 
 VARIANTS = ("constant", "nakamura")
 # Not given by the paper (eq 6 leaves W "to tune"); chosen for arms of ~1 m reach:
@@ -75,6 +76,25 @@ class DLSParams(AllocatorParams):
         if self.variant not in VARIANTS:
             raise InvalidInput(f"variant = {self.variant!r}, expected one of {list(VARIANTS)}",
                                name="variant", value=self.variant)
+
+    def tunable(self, robot: Robot) -> tuple[TunableParameter, ...]:
+        """Return λ (log, ±2 decades); the ``"nakamura"`` variant also w0 (log, ±2 decades).
+
+        Around this instance's values (default λ = 0.01 m, w0 = 0.05 m^m); the variant is
+        fixed.
+
+        Example
+        -------
+        >>> from overact_pin import Robot
+        >>> [(p.name, p.lower, p.upper) for p in DLSParams().tunable(Robot.planar_3r())]
+        [('damping', 0.0001, 1.0)]
+        """
+        params = [TunableParameter.decades("damping", self.damping, unit="m",
+                                           doc="damping λ (the maximal one for 'nakamura')")]
+        if self.variant == "nakamura":
+            params.append(TunableParameter.decades("w0", self.w0, unit="m^m",
+                                                   doc="manipulability below which λ acts"))
+        return tuple(params)
 
 
 def damping_squared(M: FloatArray, damping: Any, nakamura: Any, w0: Any) -> Any:

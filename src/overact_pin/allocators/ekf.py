@@ -67,6 +67,7 @@ from .base import (
 )
 from .health import Health
 from .linalg import cholesky_flags
+from .tunable import TunableParameter
 
 BoolArray = NDArray[np.bool_]
 
@@ -204,6 +205,30 @@ class EKFParams(AllocatorParams):
                     f"for robot {robot.name!r} (n = {n}, m = {m})",
                     name=name, value=len(val))
         return dataclasses.replace(self, qd=qd, rd=rd)
+
+    def tunable(self, robot: Robot, *, form: str = "full") -> tuple[TunableParameter, ...]:
+        """Return the EKF tuning's genes: each Qd, Rd entry (block if ``form="tied"``), log.
+
+        ±2 decades around this instance's resolved diagonals (spec §2 defaults), named like
+        the genes of :class:`overact_pin.tuning.SearchSpace` (``"Qd_v1[0]"`` or ``"Qd_v1"``),
+        whose bounds these are; the tuner keeps using that space for the EKF.
+        """
+        Tunable = TunableParameter
+        r = self.resolve(robot)
+        n, m = robot.n, robot.m
+        values = (*r.qd, *r.rd)  # type: ignore[misc]
+        names = ("Qd_v1", "Qd_v2", "Qd_v3", "Rd_m1", "Rd_m2", "Rd_m3")
+        sizes = (n, n, m, m, n, n)
+        starts = np.cumsum((0, *sizes[:-1]))
+        if form == "tied":
+            return tuple(Tunable.decades(b, values[int(s)], doc=f"block {b} of the diagonal")
+                         for b, s in zip(names, starts, strict=True))
+        if form != "full":
+            raise InvalidInput(f"form = {form!r}, expected 'full' or 'tied'", name="form",
+                               value=form)
+        return tuple(Tunable.decades(f"{b}[{i}]", values[int(s) + i], doc=f"entry of {b}")
+                     for b, s, size in zip(names, starts, sizes, strict=True)
+                     for i in range(size))
 
     def covariance_scale(self) -> float:
         """``max(Qd ∪ P0)`` [state units²]: the scale of the monitor's growth bound (spec §2)."""

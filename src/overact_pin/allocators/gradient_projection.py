@@ -43,10 +43,13 @@ from .._validation import FloatArray, positive
 from ..robot import Robot
 from .base import Allocator, AllocatorParams, BatchAllocator, Kinematics
 from .pinv import DEFAULT_RCOND, svd_parts
+from .tunable import TunableParameter
 
 # Not given by the paper: gain k of the self-motion [rad/s per unit of w (m^m)], chosen so the
 # null-space motion of the planar arm (|∇w| ≲ 0.5 m) stays below ~0.5 rad/s.
 DEFAULT_GAIN = 1.0
+#: Upper bound of the tuned gain (linear scale from 0, the pseudo-inverse): 10 × the default.
+GAIN_SEARCH_MAX = 10.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,6 +70,21 @@ class GPParams(AllocatorParams):
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", positive(self.gain, "gain", strict=False))
         object.__setattr__(self, "rcond", positive(self.rcond, "rcond"))
+
+    def tunable(self, robot: Robot) -> tuple[TunableParameter, ...]:
+        """Return the null-space gain k, linear on [0, 10] (0: the pseudo-inverse); rcond fixed.
+
+        The upper bound grows to 2k if this instance's k is beyond 10.
+
+        Example
+        -------
+        >>> from overact_pin import Robot
+        >>> [(p.name, p.scale, p.lower, p.upper) for p in GPParams().tunable(Robot.planar_3r())]
+        [('gain', 'linear', 0.0, 10.0)]
+        """
+        return (TunableParameter("gain", self.gain, 0.0, max(GAIN_SEARCH_MAX, 2.0 * self.gain),
+                                 "linear", unit="rad/s per m^m",
+                                 doc="step along the manipulability gradient"),)
 
 
 def _swap(X: FloatArray) -> FloatArray:

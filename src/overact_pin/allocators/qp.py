@@ -36,6 +36,7 @@ from .._validation import FloatArray, positive
 from ..exceptions import InvalidInput, SolverError
 from ..robot import Robot
 from .base import DEFAULT_TS, Allocator, AllocatorParams, BatchAllocator, Kinematics
+from .tunable import TunableParameter
 
 INSTALL_HINT = "pip install overact_pin[qp]"
 # Not in the paper: ρ [m²/rad²] = λ² of the "dls" default (λ = 0.01 m).
@@ -90,6 +91,20 @@ class QPParams(AllocatorParams):
                                    f"(inf allowed); got {arr.tolist()}", name="qdot_max",
                                    value=arr)
             object.__setattr__(self, "qdot_max", tuple(float(x) for x in arr))
+
+    def tunable(self, robot: Robot) -> tuple[TunableParameter, ...]:
+        """Return the damping ρ (log, ±2 decades around this instance's, default 1e-4).
+
+        The rate limits are fixed: the robot's (or this instance's explicit ones).
+
+        Example
+        -------
+        >>> from overact_pin import Robot
+        >>> [(p.name, p.gene_bounds) for p in QPParams().tunable(Robot.planar_3r())]
+        [('damping', (-6.0, -2.0))]
+        """
+        return (TunableParameter.decades("damping", self.damping, unit="m²/rad²",
+                                         doc="weight of the joint rates"),)
 
     def resolve(self, robot: Robot) -> QPParams:
         """Explicit limits for ``robot`` (sizes checked)."""

@@ -51,6 +51,7 @@ from .._validation import FloatArray, as_array, positive
 from ..exceptions import InvalidInput
 from ..robot import Robot
 from .base import Allocator, AllocatorParams, BatchAllocator, Kinematics, det_small, solve_spd
+from .tunable import TunableParameter
 
 #: λ0 [output units²] (Wie, Bailey & Heiberg 2001).
 DEFAULT_LAMBDA0 = 0.01
@@ -60,6 +61,8 @@ DEFAULT_MU = 10.0
 DEFAULT_EPS0 = 0.01
 #: ω [rad/s], frequency of the dither (ibid.: ε_i = 0.01 sin(π t/2 + φ_i)).
 DEFAULT_OMEGA = math.pi / 2
+#: Largest ε0 searched: 0.5, and at most 0.9/(m − 1) (E must stay positive definite).
+EPS0_SEARCH_MAX = 0.5
 
 
 def offdiagonal_pairs(m: int) -> list[tuple[int, int]]:
@@ -127,6 +130,34 @@ class SRDitherParams(AllocatorParams):
                                    "2π (each ε_i must dither out of step)", name="phases",
                                    value=ph.tolist())
             object.__setattr__(self, "phases", tuple(float(x) for x in ph))
+
+    def tunable(self, robot: Robot) -> tuple[TunableParameter, ...]:
+        """Return λ0, μ (log, ±2 decades), ε0, ω (linear); the phases are fixed.
+
+        Around this instance's values (the paper's): ε0 on [0, min(0.5, 0.9/(m − 1))], ω on
+        [0, 2π] rad/s.
+
+        A μ of 0 is searched linearly on [0, 1000].
+
+        Example
+        -------
+        >>> from overact_pin import Robot
+        >>> [(p.name, p.scale) for p in SRDitherParams().tunable(Robot.planar_3r())]
+        [('lambda0', 'log'), ('mu', 'log'), ('eps0', 'linear'), ('omega', 'linear')]
+        """
+        m = robot.m
+        eps_max = EPS0_SEARCH_MAX if m < 2 else min(EPS0_SEARCH_MAX, 0.9 / (m - 1))
+        mu = (TunableParameter.decades("mu", self.mu, doc="fade of λ away from singularities")
+              if self.mu > 0 else TunableParameter("mu", 0.0, 0.0, 1e3, "linear"))
+        return (
+            TunableParameter.decades("lambda0", self.lambda0, unit="output units²",
+                                     doc="damping at a singularity"),
+            mu,
+            TunableParameter("eps0", self.eps0, 0.0, max(eps_max, self.eps0), "linear",
+                             doc="dither amplitude"),
+            TunableParameter("omega", self.omega, 0.0, max(2 * math.pi, self.omega), "linear",
+                             unit="rad/s", doc="dither frequency"),
+        )
 
     def resolve(self, robot: Robot) -> SRDitherParams:
         """Return these parameters with explicit ``phases`` for ``robot``'s m, checked."""

@@ -150,8 +150,9 @@ def run(args: argparse.Namespace) -> int:
         lines.append(f"chosen design point: max deviation {chosen.max_deviation_deg:.3f} deg, "
                      f"mean time to saturation {chosen.mean_time_to_saturation:.3f} s, "
                      f"feasible {chosen.feasible}")
-        lines.append("  qd = " + ", ".join(f"{v:.4g}" for v in result.chosen.qd or ()))
-        lines.append("  rd = " + ", ".join(f"{v:.4g}" for v in result.chosen.rd or ()))
+        for name in ("qd", "rd"):  # the EKF's diagonals
+            values = getattr(result.chosen, name, None) or ()
+            lines.append(f"  {name} = " + ", ".join(f"{v:.4g}" for v in values))
     else:
         lines.append("no feasible individual: no design point chosen (widen the search space)")
     print("\n".join(lines))

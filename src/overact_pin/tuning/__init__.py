@@ -1,10 +1,13 @@
-"""Multi-objective genetic tuning of the EKF allocator's covariances (paper §3, spec §4).
+"""Multi-objective genetic tuning of an allocator (paper §3, spec §4: the EKF's covariances).
 
 The two objectives of the manoeuvre suite (:mod:`overact_pin.open_loop`) — the largest
 direction deviation [deg] and the mean time to saturation [s] — are minimised over the log10 of
 the diagonals Qd and Rd of the EKF allocator (spec §2) with NSGA-II. One concept per module:
 
-- :mod:`~overact_pin.tuning.space`: the genes and their bounds (:class:`SearchSpace`);
+- :mod:`~overact_pin.tuning.space`: the EKF's genes and their bounds (:class:`SearchSpace`);
+- :mod:`~overact_pin.tuning.parameters`: any other allocator's genes, from the parameters
+  it declares tunable (:class:`ParameterSpace`, :func:`space_for`);
+- :mod:`~overact_pin.tuning.hypervolume`: the area a front dominates (comparing fronts);
 - :mod:`~overact_pin.tuning.evaluators`: how a generation is evaluated (serial, local
   processes, dask), all bit for bit the same;
 - :mod:`~overact_pin.tuning.checkpoint`: the run's typed state and its versioned file;
@@ -33,6 +36,8 @@ from .checkpoint import (
     write_checkpoint,
 )
 from .evaluators import evaluate_genes
+from .hypervolume import common_reference, hypervolume
+from .parameters import ParameterSpace, TuningSpace, default_genes, space_for
 from .result import Individuals, TuningResult, pareto_front
 from .search import ProgressCallback, tune_allocator
 from .space import BLOCKS, DEFAULT_DECADES, Form, SearchSpace, gene_names
@@ -43,15 +48,21 @@ __all__ = [
     "FORMAT_VERSION",
     "Form",
     "Individuals",
+    "ParameterSpace",
     "ProgressCallback",
     "SearchSpace",
     "TuningResult",
+    "TuningSpace",
     "TuningState",
+    "common_reference",
+    "default_genes",
     "evaluate_genes",
     "gene_names",
+    "hypervolume",
     "pareto_front",
     "read_checkpoint",
     "settings_hash",
+    "space_for",
     "tune_allocator",
     "write_checkpoint",
 ]

@@ -35,7 +35,7 @@ from .._validation import FloatArray
 from ..exceptions import CheckpointError
 from ..maneuvers import ManeuverSuite
 from ..robot import Robot
-from .space import SearchSpace
+from .parameters import TuningSpace
 
 #: Version of the checkpoint layout (1 was a pickle of pymoo's algorithm object).
 FORMAT_VERSION = 2
@@ -108,13 +108,14 @@ class TuningState:
         return np.flatnonzero(self.born == generation)
 
 
-def settings_hash(robot: Robot, suite: ManeuverSuite, space: SearchSpace, *, generations: int,
-                  population: int, seed: int) -> str:
+def settings_hash(robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
+                  generations: int, population: int, seed: int) -> str:
     """SHA-256 of everything that determines a tuning run's result (not the evaluator).
 
     Example
     -------
     >>> from overact_pin import Robot
+    >>> from overact_pin.tuning import SearchSpace
     >>> robot = Robot.planar_3r()
     >>> suite, space = ManeuverSuite(n_directions=4), SearchSpace.default(robot)
     >>> budget = {"generations": 2, "population": 4, "seed": 0}

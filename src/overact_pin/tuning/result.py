@@ -10,15 +10,16 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array
-from ..allocators.ekf import EKFParams
+from ..allocators import AllocatorParams
 from ..exceptions import InfeasibleSpecification, InvalidInput
 from ..maneuvers import ManeuverSuite
+from .parameters import ParameterSpace, TuningSpace
 from .space import SearchSpace
 
 if TYPE_CHECKING:
@@ -96,7 +97,7 @@ class TuningResult:
         Position in ``individuals`` of the chosen design point (feasible, minimum deviation);
         −1 if no individual is feasible.
     space
-        The search space.
+        The search space (:class:`SearchSpace` for the EKF, else a :class:`ParameterSpace`).
     suite
         The manoeuvre suite.
     robot
@@ -108,7 +109,7 @@ class TuningResult:
     individuals: Individuals
     front_index: np.ndarray
     chosen_index: int
-    space: SearchSpace
+    space: TuningSpace
     suite: ManeuverSuite
     robot: str
     generations: int
@@ -121,8 +122,13 @@ class TuningResult:
         return self.individuals.subset(self.front_index)
 
     @property
-    def chosen(self) -> EKFParams:
-        """The chosen EKF parameters (accepted as they are by ``evaluate_open_loop``).
+    def allocator(self) -> str:
+        """Registry name of the tuned allocator (``make_allocator`` name)."""
+        return self.space.allocator
+
+    @property
+    def chosen(self) -> AllocatorParams:
+        """The chosen parameters (accepted as they are by ``evaluate_open_loop``).
 
         Raises
         ------
@@ -130,6 +136,16 @@ class TuningResult:
             No evaluated individual is feasible.
         """
         return self.space.to_params(self.individuals.genes[self._chosen()])
+
+    @property
+    def chosen_overrides(self) -> dict[str, Any]:
+        """The chosen parameters as keyword arguments of ``make_allocator(name, robot, ...)``.
+
+        Every field of :attr:`chosen` (tuned or fixed), so that
+        ``make_allocator(result.allocator, robot, **result.chosen_overrides)`` replays it.
+        """
+        chosen = self.chosen
+        return {f.name: getattr(chosen, f.name) for f in dataclasses.fields(chosen)}
 
     @property
     def chosen_criteria(self) -> FloatArray:
@@ -169,7 +185,8 @@ class TuningResult:
         norm = (F - F.min(axis=0)) / np.where(span > 0, span, 1.0)
         return int(front[int(np.argmin(norm @ w))])
 
-    def pick(self, index: int | None = None, weights: Sequence[float] | None = None) -> EKFParams:
+    def pick(self, index: int | None = None,
+             weights: Sequence[float] | None = None) -> AllocatorParams:
         """Another design point of the Pareto front.
 
         Parameters
@@ -209,9 +226,17 @@ class TuningResult:
     def load(cls, path: str | os.PathLike[str]) -> TuningResult:
         """Load what :meth:`save` wrote (raises CheckpointError if missing or corrupted)."""
         from .._io import load_dataclass
+        from ..allocators import allocator_class, available_allocators
+        from ..allocators.sr_dither import SRDitherParams
+        from ..allocators.tunable import TunableParameter
 
-        factories = {"TuningResult": cls, "Individuals": Individuals, "SearchSpace": SearchSpace,
-                     "EKFParams": EKFParams, "ManeuverSuite": ManeuverSuite}
+        factories: dict[str, Any] = {
+            "TuningResult": cls, "Individuals": Individuals, "SearchSpace": SearchSpace,
+            "ParameterSpace": ParameterSpace, "TunableParameter": TunableParameter,
+            "ManeuverSuite": ManeuverSuite, "SRDitherParams": SRDitherParams}
+        for name in available_allocators():
+            ptype = allocator_class(name).Params
+            factories[ptype.__name__] = ptype
         res = load_dataclass(path, factories, kind="TuningResult")
         return dataclasses.replace(res, chosen_index=int(res.chosen_index))
 

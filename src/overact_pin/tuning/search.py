@@ -1,9 +1,16 @@
-"""The NSGA-II search loop of the EKF tuning (paper §3.2).
+"""The NSGA-II search loop of the allocator tuning (paper §3.2; any allocator, issue 15).
 
 pymoo's NSGA-II is the open counterpart of the paper's MOGA-II.
 The two objectives of the manoeuvre suite (:mod:`overact_pin.open_loop`) — the largest
 direction deviation [deg] and the mean time to saturation [s] — are minimised over the genes of
-a :class:`~overact_pin.tuning.SearchSpace`, 10 generations of 40 individuals by default.
+a :class:`~overact_pin.tuning.SearchSpace` (the EKF's Qd, Rd) or of a
+:class:`~overact_pin.tuning.ParameterSpace` (another allocator's declared tunable parameters),
+10 generations of 40 individuals by default.
+
+- The first generation of a :class:`~overact_pin.tuning.ParameterSpace` is pymoo's random
+  sampling of the bounds (drawn from the run's seed) with its first individual replaced by
+  the untuned default, so the search starts from what it must improve on; an EKF space keeps
+  pymoo's sampling unchanged (the paper's run, bit for bit).
 
 - Infeasible settings (stability monitor failure or non-finite values, spec §2) get a pymoo
   inequality constraint ``g = 1`` (feasible ones ``g = 0``): NSGA-II's constraint domination
@@ -34,6 +41,7 @@ from ..paper import GA_GENERATIONS, GA_POPULATION
 from ..robot import Robot
 from .checkpoint import TuningState, read_checkpoint, settings_hash, write_checkpoint
 from .evaluators import Evaluator, make_evaluator
+from .parameters import ParameterSpace, TuningSpace, space_for
 from .result import Individuals, TuningResult, pareto_front
 from .space import SearchSpace
 
@@ -56,7 +64,7 @@ def _seed(rng: int | np.random.Generator | None) -> int:
 class _NSGA2:
     """pymoo's NSGA-II behind two calls: ``ask() -> genes`` and ``tell(criteria, feasible)``."""
 
-    def __init__(self, space: SearchSpace, *, population: int, generations: int,
+    def __init__(self, space: TuningSpace, *, population: int, generations: int,
                  seed: int) -> None:
         from pymoo.algorithms.moo.nsga2 import NSGA2
         from pymoo.core.evaluator import Evaluator as PymooEvaluator
@@ -64,9 +72,13 @@ class _NSGA2:
         from pymoo.problems.static import StaticProblem
 
         self._static, self._evaluator = StaticProblem, PymooEvaluator()
-        problem = Problem(n_var=space.size, n_obj=2, n_ieq_constr=1,
-                          xl=np.array(space.lower), xu=np.array(space.upper))
-        self._algorithm = NSGA2(pop_size=population, seed=seed)
+        xl, xu = np.array(space.lower), np.array(space.upper)
+        problem = Problem(n_var=space.size, n_obj=2, n_ieq_constr=1, xl=xl, xu=xu)
+        if isinstance(space, ParameterSpace):
+            first = _first_generation(space, population, seed)
+            self._algorithm = NSGA2(pop_size=population, seed=seed, sampling=first)
+        else:
+            self._algorithm = NSGA2(pop_size=population, seed=seed)
         self._algorithm.setup(problem, termination=("n_gen", generations), verbose=False)
         self._pop: Any = None
 
@@ -84,6 +96,14 @@ class _NSGA2:
     def rng_state(self) -> dict[str, Any]:
         """Return the numpy bit-generator state of the algorithm's random generator (JSON-able)."""
         return dict(self._algorithm.random_state.bit_generator.state)
+
+
+def _first_generation(space: ParameterSpace, population: int, seed: int) -> FloatArray:
+    """Uniform draws in the bounds (P, G) from ``seed``, row 0 the untuned default (clipped)."""
+    lo, hi = np.array(space.lower), np.array(space.upper)
+    X = lo + (hi - lo) * np.random.default_rng(seed).random((population, space.size))
+    X[0] = np.clip(space.default_genes, lo, hi)
+    return X
 
 
 def _replay(nsga: _NSGA2, state: TuningState, path: Path) -> None:
@@ -107,8 +127,9 @@ def _replay(nsga: _NSGA2, state: TuningState, path: Path) -> None:
 def tune_allocator(
     robot: Robot,
     suite: ManeuverSuite | None = None,
-    space: SearchSpace | None = None,
+    space: TuningSpace | None = None,
     *,
+    allocator: str | None = None,
     generations: int = GA_GENERATIONS,
     population: int = GA_POPULATION,
     rng: int | np.random.Generator | None = 0,
@@ -118,7 +139,7 @@ def tune_allocator(
     resume: bool = False,
     progress: ProgressCallback | None = None,
 ) -> TuningResult:
-    """Tune the EKF allocator's Qd and Rd with NSGA-II on the manoeuvre suite (paper §3).
+    """Tune an allocator with NSGA-II on the manoeuvre suite (paper §3; the EKF's Qd, Rd).
 
     Parameters
     ----------
@@ -127,8 +148,13 @@ def tune_allocator(
     suite
         The manoeuvres; ``None`` = ``ManeuverSuite.for_robot(robot)`` (paper §3.1).
     space
-        The search space; ``None`` = the full space, ±2 decades around the untuned default
-        (:meth:`SearchSpace.default`).
+        The search space; ``None`` = the default space of ``allocator``
+        (:func:`~overact_pin.tuning.space_for`: for the EKF the full space, ±2 decades around
+        the untuned default, :meth:`SearchSpace.default`; for another allocator the
+        parameters its parameter class declares tunable).
+    allocator
+        Registry name of the allocator to tune (``"ekf"``, ``"dls"``, ``"gradient_projection"``,
+        ``"qp"``, ...); ``None`` = the space's (``"ekf"`` without a space).
     generations, population
         NSGA-II budget (paper §3.2: 10 generations of 40 individuals).
     rng
@@ -157,7 +183,8 @@ def tune_allocator(
     Raises
     ------
     InvalidInput
-        Bad budget, workers, or a space/suite that does not fit the robot.
+        Bad budget, workers, a space/suite that does not fit the robot, or a space of
+        another allocator than ``allocator``.
     CheckpointError
         ``resume`` with a checkpoint of another run, a corrupted one, or one that the
         installed NSGA-II does not replay.
@@ -170,13 +197,25 @@ def tune_allocator(
     >>> res = tune_allocator(robot, ManeuverSuite(n_directions=4), generations=2, population=4)
     >>> len(res.individuals), bool(res.individuals.feasible[res.chosen_index])
     (8, True)
+    >>> dls = tune_allocator(robot, ManeuverSuite(n_directions=4), allocator="dls",
+    ...                      generations=2, population=4)
+    >>> dls.space.names, type(dls.chosen).__name__
+    (('damping',), 'DLSParams')
     """
     if not isinstance(robot, Robot):
         raise InvalidInput(f"robot is a {type(robot).__name__}, expected an overact_pin Robot",
                            name="robot", value=robot)
     suite = ManeuverSuite.for_robot(robot) if suite is None else suite
     suite.check_robot(robot)
-    space = SearchSpace.default(robot) if space is None else space
+    if space is None:
+        space = space_for(robot, "ekf" if allocator is None else allocator)
+    elif not isinstance(space, (SearchSpace, ParameterSpace)):
+        raise InvalidInput(f"space is a {type(space).__name__}, expected a SearchSpace or a "
+                           "ParameterSpace", name="space", value=space)
+    elif allocator is not None and allocator != space.allocator:
+        raise InvalidInput(f"allocator = {allocator!r} but the space is of the "
+                           f"{space.allocator!r} allocator; give one of them",
+                           name="allocator", value=allocator)
     space.check_robot(robot)
     generations = positive_int(generations, "generations")
     population = positive_int(population, "population", minimum=2)
@@ -208,7 +247,7 @@ def tune_allocator(
 
 
 def _search(nsga: _NSGA2, state: TuningState, robot: Robot, suite: ManeuverSuite,
-            space: SearchSpace, *, generations: int, workers: int, dask: Any,
+            space: TuningSpace, *, generations: int, workers: int, dask: Any,
             checkpoint: str | os.PathLike[str] | None, settings: str,
             progress: ProgressCallback | None) -> TuningState:
     """Run the generations after ``state.generation`` up to ``generations``."""
@@ -246,7 +285,7 @@ def _progress_info(state: TuningState, start: float) -> dict[str, Any]:
             "elapsed_s": time.perf_counter() - start}
 
 
-def _result(state: TuningState, space: SearchSpace, suite: ManeuverSuite, robot: Robot,
+def _result(state: TuningState, space: TuningSpace, suite: ManeuverSuite, robot: Robot,
             generations: int, population: int, seed: int) -> TuningResult:
     ind = _archive(state)
     front = pareto_front(ind.criteria, ind.feasible)

@@ -10,14 +10,14 @@ from typing import Any
 
 from ...maneuvers import ManeuverSuite
 from ...robot import Robot
-from ..space import SearchSpace
+from ..parameters import TuningSpace
 from .base import Evaluator, chunks, evaluate_genes
 from .dask import DaskEvaluator
 from .pool import PoolEvaluator
 from .serial import SerialEvaluator
 
 
-def make_evaluator(robot: Robot, suite: ManeuverSuite, space: SearchSpace, *,
+def make_evaluator(robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
                    workers: int = 1, dask: Any = None) -> Evaluator:
     """Return the evaluator of a run: dask if ``dask`` is given, a pool if ``workers > 1``.
 

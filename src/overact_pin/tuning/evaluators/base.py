@@ -15,7 +15,7 @@ from ..._validation import FloatArray, as_array
 from ...maneuvers import ManeuverSuite
 from ...open_loop import evaluate_batch
 from ...robot import Robot
-from ..space import SearchSpace
+from ..parameters import TuningSpace
 
 
 class Evaluator(Protocol):
@@ -30,7 +30,7 @@ class Evaluator(Protocol):
         ...
 
 
-def evaluate_genes(robot: Robot, suite: ManeuverSuite, space: SearchSpace, *,
+def evaluate_genes(robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
                    genes: ArrayLike) -> tuple[FloatArray, np.ndarray]:
     """Criteria (P, 2) and feasibility (P,) of P gene vectors (P, G), in one lock-step batch.
 

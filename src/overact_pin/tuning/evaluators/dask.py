@@ -10,11 +10,11 @@ from ..._validation import FloatArray
 from ...exceptions import InvalidInput, SolverError
 from ...maneuvers import ManeuverSuite
 from ...robot import Robot
-from ..space import SearchSpace
+from ..parameters import TuningSpace
 from .base import chunks, evaluate_genes
 
 
-def _dask_eval(args: tuple[Robot, ManeuverSuite, SearchSpace],
+def _dask_eval(args: tuple[Robot, ManeuverSuite, TuningSpace],
                genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
     return evaluate_genes(*args, genes=genes)
 
@@ -22,7 +22,7 @@ def _dask_eval(args: tuple[Robot, ManeuverSuite, SearchSpace],
 class DaskEvaluator:
     """Evaluates a generation on a dask.distributed cluster (one chunk per worker thread)."""
 
-    def __init__(self, robot: Robot, suite: ManeuverSuite, space: SearchSpace,
+    def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace,
                  dask: Any) -> None:
         try:
             from distributed import Client

@@ -13,13 +13,13 @@ from ..._validation import FloatArray
 from ...exceptions import SolverError
 from ...maneuvers import ManeuverSuite
 from ...robot import Robot
-from ..space import SearchSpace
+from ..parameters import TuningSpace
 from .base import chunks, evaluate_genes
 
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(robot: Robot, suite: ManeuverSuite, space: SearchSpace) -> None:
+def _worker_init(robot: Robot, suite: ManeuverSuite, space: TuningSpace) -> None:
     """Process-pool initializer: keep the problem in the worker (sent once per worker)."""
     _WORKER["args"] = (robot, suite, space)
 
@@ -32,7 +32,7 @@ def _worker_eval(genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
 class PoolEvaluator:
     """Evaluates a generation on ``workers`` local processes (forkserver, else spawn)."""
 
-    def __init__(self, robot: Robot, suite: ManeuverSuite, space: SearchSpace,
+    def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace,
                  workers: int) -> None:
         methods = multiprocessing.get_all_start_methods()
         ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")

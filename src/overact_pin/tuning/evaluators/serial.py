@@ -7,14 +7,14 @@ import numpy as np
 from ..._validation import FloatArray
 from ...maneuvers import ManeuverSuite
 from ...robot import Robot
-from ..space import SearchSpace
+from ..parameters import TuningSpace
 from .base import evaluate_genes
 
 
 class SerialEvaluator:
     """Evaluates a generation in this process (one batch)."""
 
-    def __init__(self, robot: Robot, suite: ManeuverSuite, space: SearchSpace) -> None:
+    def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace) -> None:
         self.args = (robot, suite, space)
 
     def __call__(self, genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
