@@ -29,6 +29,7 @@ from .blocks import (
     TransferFunctionBlock,
     TunableBlock,
 )
+from .delay_margin import DelayMargins, delay_margin
 from .models import Delay, ModelSet
 from .norms import certified_norm, hinf_norm
 from .requirements import (
@@ -49,6 +50,7 @@ __all__ = [
     "PID",
     "ComplementarySensitivity",
     "Delay",
+    "DelayMargins",
     "ExpressionBlock",
     "Gain",
     "Margins",
@@ -64,6 +66,7 @@ __all__ = [
     "TunableBlock",
     "WeightedGain",
     "certified_norm",
+    "delay_margin",
     "disk_alpha",
     "hinf_norm",
     "tune_structured",
