@@ -159,6 +159,12 @@ NB01 = [
         print("det(J J^T) [m^4] =", round(robot.manipulability(q0) ** 2, 6))
         print("H(q0) shape (m, n, n) =", H.shape)
         """),
+    code("""
+        # the numbers stated above, computed here (the notebook test fails if they change)
+        assert np.allclose(y, 0.0, atol=1e-12)          # y0 = (0, 0)
+        assert np.allclose(J[:, 0], 0.0, atol=1e-12)    # joint 1 cannot move the end effector
+        assert round(robot.manipulability(q0) ** 2, 4) == 0.0192  # det(J J^T) [m^4]
+        """),
     md("""
         **Check a new robot's derivatives.** `spec/procedure.md` §0 warns that Pinocchio's
         kinematic Hessian is stored column-major and is easy to read transposed. `Robot`
@@ -218,6 +224,14 @@ NB01 = [
         manipulability $\\sqrt{\\det(JJ^T)}$ of random configurations against the distance
         of their end effector from the base: it can only vanish on the circles $|y| = 0.4$ m and
         $|y| = 1.2$ m.
+        """),
+    code("""
+        # the singular configurations stated above: collinear links, |y| = 1.2 m or 0.4 m
+        for q2, q3, radius in ((0, 0, 1.2), (0, np.pi, 0.4), (np.pi, 0, 0.4), (np.pi, np.pi, 0.4)):
+            q = np.array([0.0, q2, q3])
+            assert robot.manipulability(q) < 1e-12
+            assert abs(np.linalg.norm(robot.output(q)) - radius) < 1e-12
+        assert robot.manipulability(np.array(PAPER_Q0)) > 0.1  # y = 0 is not singular
         """),
     code("""
         q23 = np.linspace(-np.pi, np.pi, 181)
@@ -337,6 +351,9 @@ NB02 = [
         """),
     code("""
         suite = ManeuverSuite(n_directions=12)
+        # the settings stated above (spec §3): V = 1 m/s, 99.5 % of the reach, 10 s penalty
+        assert (suite.speed, suite.saturation_fraction, suite.penalty_time) == (1.0, 0.995, 10.0)
+        assert suite.ts == 0.01 and suite.n_directions == 12
         results = {label: evaluate_open_loop(robot, alloc, suite)
                    for label, alloc in allocators.items()}
         print(f"{'allocator':20s} {'max dev [deg]':>14s} {'mean T_sat [s]':>15s} "
@@ -518,6 +535,11 @@ NB03 = [
         """, figure=True),
     code("""
         front = tuning.front
+        # the floor stated above: the saturation radius 0.995 x 1.2 = 1.194 m at V = 1 m/s
+        radius = suite.saturation_fraction * robot.reach
+        assert round(radius, 3) == 1.194 and suite.speed == 1.0
+        assert tuning.individuals.criteria[:, 1].min() >= radius / suite.speed - suite.ts
+        assert suite.penalty_time == 10.0  # "a mean of 10 s": the penalty time of spec §3
         print(f"front ({len(front)} points), sorted by deviation:")
         for i, (dev, t_sat) in enumerate(front.criteria):
             print(f"  [{i}] max deviation {dev:8.3f} deg, mean time to saturation {t_sat:.3f} s")
@@ -749,6 +771,13 @@ NB04 = [
             print(f"{label:22s} K = {d.kp:5.3g} + {d.ki:5.3g}/s  gamma = {d.gamma_perf:.3f}  "
                   f"||T_c|| = {d.gamma_coupling:.3f} (bound {d.coupling_bound:.3f})  "
                   f"feasible {d.feasible}")
+        """),
+    code("""
+        # the claims above, checked: on our box the paper's K is stable and meets the
+        # constraint; on the slow box (time constant 1/10 = 0.1 s) it violates it
+        assert on_ours.feasible and np.all(on_ours.pole_real_max < 0)
+        assert on_slow.gamma_coupling > on_slow.coupling_bound == 1 / 0.66
+        assert 1 / np.mean(slow_box[1]) == 0.1
         """),
     code("""
         ours_slow.plot()
@@ -1054,6 +1083,8 @@ NB06 = [
     code("""
         radius = workspace_radius(panda)
         print(f"chain length {panda.reach:.3f} m, reachable radius {radius:.3f} m")
+        assert ManeuverSuite().saturation_fraction == 0.995  # 99.5 % of the reach (spec §3)
+        assert radius < panda.reach  # the chain length is never attained
         """),
     md("""
         ## The whole procedure in one call
@@ -1097,13 +1128,17 @@ NB06 = [
         saturation is the 10 s penalty, and the second tuning criterion carries no information.
         """),
     code("""
-        naive = evaluate_open_loop(panda, "ekf", ManeuverSuite.for_robot(panda, n_directions=12))
+        naive = evaluate_open_loop(panda, "ekf", ManeuverSuite.for_robot(
+            panda, q0, n_directions=12, reach=panda.reach))
         print(f"reach = chain length: {int(naive.reached.sum())}/{len(naive.reached)} manoeuvres "
               f"saturate, mean time {naive.mean_time_to_saturation:.1f} s")
         suite = ManeuverSuite.for_robot(panda, q0, n_directions=12, reach=radius)
         check = evaluate_open_loop(panda, "ekf", suite)
         print(f"reach = reachable radius: {int(check.reached.sum())}/{len(check.reached)} "
               f"saturate, mean time {check.mean_time_to_saturation:.2f} s")
+        # the claim above: with the chain length none saturates, every time is the 10 s penalty
+        assert naive.reached.sum() == 0 and np.all(naive.time_to_saturation == 10.0)
+        assert check.reached.sum() > 0
         """),
     md("""
         **Stage 1: tuning** (paper §3), here in the tied form (6 genes) with the fast budget,
