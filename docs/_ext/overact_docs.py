@@ -270,6 +270,8 @@ def run_reproduce(out: Path = RUN_DIR) -> Path:
     if report.exists() and stamp.exists() and stamp.read_text(encoding="utf-8") == current:
         return report
     cmd = reproduce_command(out)
+    if out.exists() and not (out / "overact_pin_run.json").exists():
+        shutil.rmtree(out)  # the docs build's own folder, from a version without run markers
     if out.exists():
         cmd.append("--restart")
     env = dict(os.environ, MPLBACKEND="Agg")
