@@ -59,7 +59,7 @@ def _profile_generation(robot, suite, params):
     eig = cum("numpy", "eigvalsh")
     solve = cum("numpy", "solve")
     rows = {
-        "robot.kinematics_batch": cum("overact_pin/robot.py", "kinematics_batch"),
+        "robot.kinematics_batch": cum("overact_pin/robot/model.py", "kinematics_batch"),
         "EKF BatchEKF.step": step,
         "  of which eigvalsh of P every step (monitor)": eig,
         "  of which linalg.solve (Kalman gain)": solve,
@@ -71,7 +71,7 @@ def _profile_generation(robot, suite, params):
     top = sum(v for k, v in rows.items() if not k.startswith("  "))
     rows["simulation loop (open_loop.py) and the rest"] = max(0.0, total - top)
     n_steps = sum(v[1] for k, v in stats.items()
-                  if "overact_pin/robot.py" in k[0] and k[2] == "kinematics_batch")
+                  if "overact_pin/robot/model.py" in k[0] and k[2] == "kinematics_batch")
     return total, rows, n_steps
 
 

@@ -63,7 +63,7 @@ def test_missing_names_reports_an_undocumented_public_name():
     documented = {f"{gen.documenting_module(n)}.{n}" for n in overact_pin.__all__
                   if n not in gen.DATA_NAMES} | {"overact_pin.__version__"}
     assert gen.missing_names(documented) == []
-    assert gen.missing_names(documented - {"overact_pin.robot.Robot"}) == ["Robot"]
+    assert gen.missing_names(documented - {"overact_pin.robot.model.Robot"}) == ["Robot"]
 
 
 def test_every_public_module_is_in_the_api_index():

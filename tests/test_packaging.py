@@ -42,7 +42,7 @@ def test_wheel_contains_the_urdf(wheel):
     with zipfile.ZipFile(wheel) as zf:
         names = set(zf.namelist())
         assert "overact_pin/urdf/planar_3r.urdf" in names
-        assert "overact_pin/robot.py" in names and "overact_pin/py.typed" in names
+        assert "overact_pin/robot/model.py" in names and "overact_pin/py.typed" in names
         shipped = zf.read("overact_pin/urdf/planar_3r.urdf")
     assert shipped == (REPO / "urdf" / "planar_3r.urdf").read_bytes()
 

@@ -9,13 +9,14 @@ prismatic arm with unaligned axes written below).
 from __future__ import annotations
 
 import doctest
+import importlib
 import pickle
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-import overact_pin.robot as robot_module
+import overact_pin.robot.dynamics as dynamics_module
 from overact_pin import Robot
 from overact_pin.exceptions import (
     InvalidInput,
@@ -387,7 +388,7 @@ def test_mass_matrix_symmetrised_when_pinocchio_fills_one_triangle(monkeypatch):
     def upper(*args):
         return np.triu(full(*args))
 
-    monkeypatch.setattr(robot_module, "_crba", upper)
+    monkeypatch.setattr(dynamics_module, "_crba", upper)
     monkeypatch.setattr(pin, "crba", upper)
     upper_only = Robot.planar_3r()
     assert not upper_only._crba_full
@@ -639,9 +640,14 @@ def test_errors_carry_their_data(tmp_path):
 
 
 # ----------------------------------------------------------------------------- docs
-def test_module_examples_run():
-    result = doctest.testmod(robot_module, optionflags=doctest.ELLIPSIS)
-    assert result.attempted > 5 and result.failed == 0
+@pytest.mark.parametrize("module", ["", ".model", ".dynamics", ".coordinates", ".batch",
+                                    ".loading", ".output", ".resources", ".workspace"])
+def test_module_examples_run(module):
+    mod = importlib.import_module("overact_pin.robot" + module)
+    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0
+    if module in ("", ".model"):
+        assert result.attempted > 5
 
 
 def test_robot_is_immutable_after_construction(planar):

@@ -25,6 +25,7 @@ import numpy as np
 from ._validation import FloatArray, as_vector
 from .exceptions import ConfigError
 from .robot import OutputSpec, Robot, shipped_urdf
+from .robot.workspace import default_q0, workspace_radius
 
 #: The paper's initial configuration (paper §3.1, spec §0): an equilateral triangle, y0 = (0, 0).
 PAPER_Q0 = (5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3)
@@ -123,7 +124,7 @@ class RobotSpec:
         """Return the manoeuvres' start configuration (n,) [rad].
 
         ``q0`` if given, the paper's for the planar arm, else a well-conditioned configuration
-        (see :func:`default_q0`).
+        (see :func:`~overact_pin.robot.workspace.default_q0`).
         """
         if self.q0 is not None:
             return as_vector(self.q0, "q0", robot.n)
@@ -158,54 +159,4 @@ def robot_default_q0(robot: Robot) -> FloatArray:
     return q0.copy()
 
 
-def default_q0(robot: Robot, *, samples: int = 2000, rng: int = 0) -> FloatArray:
-    """Choose a start configuration for a robot without a paper q0.
-
-    Among ``samples`` configurations drawn uniformly within the joint limits (±π where
-    unbounded), the one whose output is closest to half the reach from the base with the
-    largest manipulability, so that the manoeuvres in every direction have room before
-    saturation. Deterministic for ``rng``.
-    """
-    gen = np.random.default_rng(rng)
-    lim = np.clip(robot.q_limits, -np.pi, np.pi)
-    Q = gen.uniform(lim[:, 0], lim[:, 1], size=(samples, robot.n))
-    Y, J, _ = robot.kinematics_batch(Q)
-    dist = np.linalg.norm(Y - robot.base_output, axis=1) / robot.reach
-    manip = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
-    score = manip / (manip.max() + 1e-300) - 4.0 * np.abs(dist - 0.5)
-    return Q[int(np.argmax(score))]
-
-
-def workspace_radius(robot: Robot, *, starts: int = 64, rng: int = 0) -> float:
-    """Estimate the largest distance [m] the output can reach from :attr:`Robot.base_output`.
-
-    :attr:`Robot.reach` sums the chain's link lengths: an upper bound that a chain with lateral
-    offsets (the Panda's) never attains, so manoeuvres would never "saturate". This maximises
-    ``|y(q) − y_base|`` over q (joint limits ignored, as the kinematic manoeuvres ignore them)
-    by gradient ascent from ``starts`` random configurations, and returns the best value; for
-    a planar chain of collinear links it equals the chain length. Deterministic for ``rng``.
-
-    Example
-    -------
-    >>> round(workspace_radius(Robot.planar_3r()), 6)
-    1.2
-    """
-    from scipy.optimize import minimize
-
-    gen = np.random.default_rng(rng)
-    base = robot.base_output
-    Q = gen.uniform(-np.pi, np.pi, size=(starts, robot.n))
-    Y, _ = robot.jacobian_batch(Q)
-    order = np.argsort(-np.linalg.norm(Y - base, axis=1))[: max(4, starts // 8)]
-
-    def cost(q: FloatArray) -> tuple[float, FloatArray]:
-        y, J, _ = robot.kinematics(q)
-        d = y - base
-        return -float(d @ d), -2.0 * (J.T @ d)
-
-    best = 0.0
-    for q in Q[order]:
-        res = minimize(cost, q, jac=True, method="L-BFGS-B")
-        best = max(best, float(np.sqrt(-res.fun)))
-    # a chain that can stretch collinear (the planar arm) reaches its length: return it exactly
-    return robot.reach if best >= robot.reach * (1.0 - 1e-9) else best
+__all__ = ["PAPER_Q0", "RobotSpec", "default_q0", "robot_default_q0", "workspace_radius"]

@@ -1,0 +1,204 @@
+"""Loading a robot's Pinocchio model: URDF text or example-robot-data, joint kinds, reduction.
+
+A URDF (a file or its XML text) or an example-robot-data robot becomes a Pinocchio model whose
+joints are all supported (revolute, continuous, prismatic; axis-aligned or not), reduced to
+the joints that move the end-effector frame (the others locked at neutral with Pinocchio's
+``buildReducedModel``), with its optional visual and collision geometry.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .._validation import FloatArray
+from ..exceptions import RobotFileNotFound, RobotModelError, UnknownName
+from .output import _output_rows
+
+_REVOLUTE = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+_PRISMATIC = {"JointModelPX": 0, "JointModelPY": 1, "JointModelPZ": 2}
+_CONTINUOUS = {"JointModelRUBX": 0, "JointModelRUBY": 1, "JointModelRUBZ": 2}
+_UNALIGNED = {
+    "JointModelRevoluteUnaligned": "revolute",
+    "JointModelPrismaticUnaligned": "prismatic",
+    "JointModelRevoluteUnboundedUnaligned": "continuous",
+}
+
+
+@dataclass(frozen=True)
+class _Joint:
+    """One actuated joint: kind, axis in its own frame, indices in Pinocchio's q and v."""
+
+    name: str
+    kind: str  # "revolute" | "continuous" | "prismatic"
+    axis: FloatArray  # (3,) unit axis in the joint frame
+    idx_q: int
+    idx_v: int
+    placement_rotation: FloatArray  # (3, 3) parent joint frame -> this joint frame (at q = 0)
+    placement_translation: FloatArray  # (3,)
+
+
+
+def _read_urdf(urdf: Any) -> tuple[str, Path | None]:
+    if isinstance(urdf, str) and urdf.lstrip().startswith("<"):
+        return urdf, None
+    path = Path(urdf)
+    if not path.is_file():
+        raise RobotFileNotFound(f"URDF file {str(path)!r} not found", path=path)
+    try:
+        return path.read_text(encoding="utf-8"), path
+    except (OSError, UnicodeDecodeError) as e:
+        raise RobotModelError(f"cannot read URDF file {str(path)!r}: {e}", path=path) from e
+
+
+def _joint_kind(jm: Any) -> tuple[str, FloatArray] | None:
+    """``(kind, unit axis in the joint frame)`` of a supported 1-DoF joint, else ``None``.
+
+    An unaligned joint's axis is read from its motion subspace ``S`` (6, 1): the angular part
+    for a revolute or continuous joint, the linear part for a prismatic one (Pinocchio's
+    ``JointModelRevoluteUnboundedUnaligned`` binding has no ``axis`` attribute).
+    """
+    sn = jm.shortname()
+    if sn in _REVOLUTE:
+        return "revolute", np.eye(3)[_REVOLUTE[sn]]
+    if sn in _PRISMATIC:
+        return "prismatic", np.eye(3)[_PRISMATIC[sn]]
+    if sn in _CONTINUOUS:
+        return "continuous", np.eye(3)[_CONTINUOUS[sn]]
+    if sn in _UNALIGNED:
+        kind = _UNALIGNED[sn]
+        S = np.array(jm.createData().S, dtype=float).reshape(6)
+        axis = S[:3] if kind == "prismatic" else S[3:]
+        return kind, axis / np.linalg.norm(axis)
+    return None
+
+
+def _check_joint_types(model: pin.Model) -> None:
+    for jid in range(1, model.njoints):
+        jm = model.joints[jid]
+        if _joint_kind(jm) is None:
+            sn = jm.shortname()
+            what = "a floating base" if sn == "JointModelFreeFlyer" else f"joint type {sn}"
+            raise RobotModelError(
+                f"joint {model.names[jid]!r} is {what}: overact_pin supports fixed-base chains "
+                "of revolute, continuous and prismatic joints",
+                joint=model.names[jid], joint_type=sn,
+            )
+
+
+def _actuated_joints(model: pin.Model) -> list[_Joint]:
+    joints = []
+    for jid in range(1, model.njoints):
+        jm = model.joints[jid]
+        kind = _joint_kind(jm)
+        if kind is None:  # pragma: no cover - rejected earlier by _check_joint_types
+            raise RobotModelError(f"unsupported joint {model.names[jid]!r}")
+        place = model.jointPlacements[jid]
+        joints.append(_Joint(model.names[jid], kind[0], kind[1], jm.idx_q, jm.idx_v,
+                             np.array(place.rotation), np.array(place.translation)))
+    return joints
+
+
+def _reduce_to_chain(
+    model: pin.Model, ee_frame: str, visual: Any, collision: Any
+) -> tuple[pin.Model, Any, Any]:
+    """Lock every joint that does not move ``ee_frame`` (at the neutral configuration)."""
+    if not model.existFrame(ee_frame):
+        frames = [f.name for f in model.frames if f.name != "universe"]
+        raise UnknownName(
+            f"end-effector frame {ee_frame!r} does not exist; frames: {', '.join(frames)}",
+            name=ee_frame, valid=frames,
+        )
+    support = set(model.supports[model.frames[model.getFrameId(ee_frame)].parentJoint])
+    lock = [jid for jid in range(1, model.njoints) if jid not in support]
+    if not lock:
+        return model, visual, collision
+    q_ref = pin.neutral(model)
+    if visual is not None and collision is not None:
+        reduced, (vis, col) = pin.buildReducedModel(model, [visual, collision], lock, q_ref)
+        return reduced, vis, col
+    return pin.buildReducedModel(model, lock, q_ref), None, None
+
+
+def _load_geometry(model: pin.Model, text: str, dirs: list[str]) -> tuple[Any, Any]:
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, dirs)
+            collision = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION, dirs)
+        return visual, collision
+    except (RuntimeError, ValueError, OSError) as e:
+        warnings.warn(f"robot geometry not loaded ({e}); the viewer will draw a simplified "
+                      "skeleton", stacklevel=3)
+        return None, None
+
+
+
+def _load_urdf_model(
+    urdf: str | os.PathLike[str], ee_frame: str, output: Any, *,
+    package_dirs: Sequence[str | os.PathLike[str]] | None, load_geometry: bool,
+) -> tuple[pin.Model, Any, Any, tuple[str, dict[str, Any]], str]:
+    """Parse, check and reduce a URDF: ``(model, visual, collision, source, default name)``."""
+    text, path = _read_urdf(urdf)
+    try:
+        model = pin.buildModelFromXML(text)
+    except (RuntimeError, ValueError) as e:
+        where = f"{str(path)!r}" if path else "the URDF string"
+        raise RobotModelError(f"cannot parse {where} as URDF: {e}", path=path) from e
+    _check_joint_types(model)
+    _output_rows(output)  # fail on a bad output before the (slower) geometry loading
+    visual = collision = None
+    dirs = [str(d) for d in (package_dirs or [])]
+    if path is not None:
+        dirs.append(str(Path(path).parent))
+    if load_geometry:
+        visual, collision = _load_geometry(model, text, dirs)
+    model, visual, collision = _reduce_to_chain(model, ee_frame, visual, collision)
+    source = (
+        "urdf",
+        {
+            "urdf": text,
+            "ee_frame": ee_frame,
+            "output": output,
+            "package_dirs": dirs,
+            "load_geometry": load_geometry,
+        },
+    )
+    return model, visual, collision, source, (Path(path).stem if path else model.name)
+
+
+def _load_erd_model(name: str, ee_frame: str, output: Any) -> tuple[pin.Model, Any, Any]:
+    """Load, check and reduce an example-robot-data robot: ``(model, visual, collision)``."""
+    try:
+        import example_robot_data as erd
+    except ImportError as e:  # pragma: no cover - a declared dependency
+        raise RobotModelError(
+            "example-robot-data-loaders is not installed: pip install "
+            "example-robot-data-loaders",
+            name=name,
+        ) from e
+    valid = sorted(erd.robots_loader.ROBOTS)
+    if name not in valid:
+        raise UnknownName(
+            f"example-robot-data has no robot {name!r}; available: {', '.join(valid)}",
+            name=name,
+            valid=valid,
+        )
+    _output_rows(output)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            wrapper = erd.load(name)
+    except Exception as e:  # noqa: BLE001 - loader raises various types
+        raise RobotModelError(f"example-robot-data could not load {name!r}: {e}",
+                              name=name) from e
+    model = wrapper.model
+    _check_joint_types(model)
+    return _reduce_to_chain(model, ee_frame, wrapper.visual_model, wrapper.collision_model)

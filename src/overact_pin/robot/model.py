@@ -1,0 +1,530 @@
+"""The :class:`Robot` class: a Pinocchio model seen through ``y, J, T, M, C``.
+
+This file is ~560 lines because :class:`Robot` is one concept (constructors, properties,
+single-configuration kinematics) whose public methods each carry a runnable example; its
+dynamics (:mod:`.dynamics`), coordinate conversions (:mod:`.coordinates`), batched kinematics
+(:mod:`.batch`) and model loading (:mod:`.loading`) live in their own files. The conventions
+are in the package docstring (:mod:`overact_pin.robot`).
+
+Example
+-------
+>>> import numpy as np
+>>> from overact_pin.robot import Robot
+>>> y, J, H = Robot.planar_3r().kinematics(np.zeros(3))
+>>> y.shape, J.shape, H.shape
+((2,), (2, 3), (2, 3, 3))
+"""
+
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .._validation import FloatArray, as_array, as_vector, is_finite_float64_rows
+from ..exceptions import InvalidInput, RobotModelError, UnknownName
+from .batch import _batch_pass, _prepare_batch
+from .coordinates import _plain
+from .dynamics import _Dynamics
+from .loading import _actuated_joints, _check_joint_types, _load_erd_model, _load_urdf_model
+from .output import OutputSpec, _output_rows
+from .resources import shipped_urdf
+
+# Hot-path aliases (a module-global lookup is cheaper than two attribute lookups).
+_LWA = pin.LOCAL_WORLD_ALIGNED
+_compute_joint_jacobians = pin.computeJointJacobians
+_compute_joint_hessians = pin.computeJointKinematicHessians
+_frame_jacobian = pin.getFrameJacobian
+_frame_hessian = pin.getFrameKinematicHessian
+_update_frame = pin.updateFramePlacement
+_forward_kinematics = pin.forwardKinematics
+
+
+class Robot(_Dynamics):
+    """A fixed-base robot with an end-effector output, backed by a Pinocchio model.
+
+    Use the constructors :meth:`planar_3r`, :meth:`from_urdf` and
+    :meth:`from_example_robot_data` rather than ``__init__``.
+
+    Parameters
+    ----------
+    model
+        Pinocchio model (fixed base, one actuated joint per coordinate after reduction).
+    ee_frame
+        Name of the end-effector frame.
+    output
+        ``"xy"``, ``"position"`` or a sequence of row indices in {0, 1, 2} of the frame's
+        world-aligned position.
+    visual_model, collision_model
+        Optional Pinocchio geometry models (used by the viewer only).
+    name
+        A label for reports.
+    source
+        How to rebuild this robot (used for pickling to worker processes).
+    inertia_scale
+        The per-link scale already applied to ``model``'s inertias (:meth:`with_inertia_scale`
+        records it so that a pickled copy rebuilds the same model); ``None`` = unscaled.
+
+    A robot is immutable: every attribute is set by the constructor, and assigning one raises
+    ``AttributeError`` (variants are new robots: :meth:`with_inertia_scale`).
+
+    Example
+    -------
+    >>> robot = Robot.from_example_robot_data("panda", "panda_hand_tcp", output="position")
+    >>> robot.n, robot.m
+    (7, 3)
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        ee_frame: str,
+        output: OutputSpec = "position",
+        *,
+        visual_model: pin.GeometryModel | None = None,
+        collision_model: pin.GeometryModel | None = None,
+        name: str | None = None,
+        source: tuple[str, dict[str, Any]] | None = None,
+        inertia_scale: Sequence[float] | None = None,
+    ) -> None:
+        self._inertia_scale = (None if inertia_scale is None
+                               else tuple(float(x) for x in inertia_scale))
+        self._output = output
+        self.model = model
+        self.data = model.createData()
+        self.visual_model = visual_model
+        self.collision_model = collision_model
+        self.name = name or model.name
+        self._source = source
+        if not model.existFrame(ee_frame):
+            frames = [f.name for f in model.frames if f.name != "universe"]
+            raise UnknownName(
+                f"end-effector frame {ee_frame!r} does not exist; frames: {', '.join(frames)}",
+                name=ee_frame,
+                valid=frames,
+            )
+        self.ee_frame = ee_frame
+        self.frame_id = int(model.getFrameId(ee_frame))
+        self.rows = _output_rows(output)
+        self.output_name = output if isinstance(output, str) else "rows" + str(list(self.rows))
+        _check_joint_types(model)
+        self._joints = _actuated_joints(model)
+        self._joint_ids = [int(model.getJointId(j.name)) for j in self._joints]
+        self._check_chain()
+        self._identity_q = all(j.kind != "continuous" for j in self._joints) and model.nq == len(
+            self._joints
+        )
+        n = len(self._joints)
+        self._n = n
+        self._nv = model.nv
+        self._shape = (n,)
+        self._rows_idx = np.asarray(self.rows, dtype=np.intp)
+        # a slice when the rows are a prefix (0,), (0, 1), (0, 1, 2): basic indexing is cheaper
+        m = len(self.rows)
+        self._rsel: slice | np.ndarray = (
+            slice(0, m) if self.rows == tuple(range(m)) else self._rows_idx
+        )
+        self._hshape = (self._nv, self._nv, 6)
+        # plain q -> Pinocchio q for continuous joints (cos, sin pairs)
+        cont = [i for i, j in enumerate(self._joints) if j.kind == "continuous"]
+        other = [i for i, j in enumerate(self._joints) if j.kind != "continuous"]
+        self._cont = np.array(cont, dtype=np.intp)
+        self._cont_iq = np.array([self._joints[i].idx_q for i in cont], dtype=np.intp)
+        self._other = np.array(other, dtype=np.intp)
+        self._other_iq = np.array([self._joints[i].idx_q for i in other], dtype=np.intp)
+        # crba of Pinocchio's Python bindings returns the full symmetric matrix; older bindings
+        # returned only its upper triangle: probe once (at a generic configuration) instead of
+        # symmetrising on every call; when in doubt (no lower entry at all), symmetrise
+        probe = pin.crba(model, model.createData(), self._pin_q(np.full(n, 0.3)))
+        self._crba_full = bool(np.array_equal(probe, probe.T) and np.any(np.tril(probe, -1)))
+        self._tril = np.tril_indices(self._nv, -1)
+        self._batch_plan = _prepare_batch(model, self._joints, self._joint_ids,
+                                          self.frame_id)
+        self._frozen = True
+
+    _frozen = False
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        """Set attributes during construction only: a built robot is immutable."""
+        if self._frozen:
+            raise AttributeError(f"Robot is immutable: cannot set {key!r} (build a new robot, "
+                                 "e.g. with_inertia_scale)")
+        object.__setattr__(self, key, value)
+
+    def __delattr__(self, key: str) -> None:
+        """Refuse: a built robot is immutable."""
+        raise AttributeError(f"Robot is immutable: cannot delete {key!r}")
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def planar_3r(cls) -> Robot:
+        """Build the paper's planar arm: 3 revolute joints about z, links 0.4 m, output ``"xy"``.
+
+        Loaded from the URDF shipped inside the package (``importlib.resources``); spec §0.
+
+        Example
+        -------
+        >>> Robot.planar_3r().joint_names
+        ['joint1', 'joint2', 'joint3']
+        """
+        return cls.from_urdf(shipped_urdf("planar_3r"), "ee", output="xy", name="planar_3r")
+
+    @classmethod
+    def from_urdf(
+        cls,
+        urdf: str | os.PathLike[str],
+        ee_frame: str,
+        output: OutputSpec = "position",
+        *,
+        package_dirs: Sequence[str | os.PathLike[str]] | None = None,
+        load_geometry: bool = True,
+        name: str | None = None,
+    ) -> Robot:
+        """Build a robot from a URDF file path or a URDF XML string.
+
+        Parameters
+        ----------
+        urdf
+            Path of a ``.urdf`` file, or the XML text itself (anything starting with ``<``).
+        ee_frame
+            Name of the end-effector frame (a link or a joint of the URDF).
+        output
+            ``"xy"`` (m = 2), ``"position"`` (m = 3) or explicit rows of the frame position.
+        package_dirs
+            Folders searched for ``package://`` meshes (visual geometry only).
+        load_geometry
+            Load visual/collision geometry for the viewer; a missing mesh is a warning and the
+            robot is still built without it.
+        name
+            The robot's label; ``None`` = the file's stem (or the model's name for XML text).
+
+        Raises
+        ------
+        RobotFileNotFound
+            The file does not exist.
+        RobotModelError
+            Malformed XML, floating base, or an unsupported joint type.
+        UnknownName
+            ``ee_frame`` is not a frame of the model (the message lists the frames), or
+            ``output`` is not a known output name.
+
+        Example
+        -------
+        >>> robot = Robot.from_urdf(shipped_urdf("planar_3r"), "ee", output="xy")
+        >>> robot.n, robot.m
+        (3, 2)
+        """
+        model, visual, collision, source, default = _load_urdf_model(
+            urdf, ee_frame, output, package_dirs=package_dirs, load_geometry=load_geometry)
+        return cls(model, ee_frame, output, visual_model=visual, collision_model=collision,
+                   name=default if name is None else name, source=source)
+
+    @classmethod
+    def from_example_robot_data(
+        cls, name: str, ee_frame: str, output: OutputSpec = "position", *,
+        label: str | None = None,
+    ) -> Robot:
+        """Load a robot shipped by ``example-robot-data-loaders`` (offline), e.g. ``"panda"``.
+
+        Joints outside the end-effector's chain (e.g. Panda's fingers) are locked at neutral.
+        The robot's :attr:`name` is ``label``, by default ``name``.
+
+        Raises
+        ------
+        UnknownName
+            ``name`` is not an example-robot-data robot, or ``ee_frame`` is not one of its
+            frames (each message lists the valid names).
+        RobotModelError
+            The robot cannot be loaded or has a floating base / unsupported joint.
+
+        Example
+        -------
+        >>> panda = Robot.from_example_robot_data("panda", "panda_hand_tcp", output="position")
+        >>> panda.joint_names[0]
+        'panda_joint1'
+        """
+        model, visual, collision = _load_erd_model(name, ee_frame, output)
+        source = ("erd", {"name": name, "ee_frame": ee_frame, "output": output})
+        return cls(model, ee_frame, output, visual_model=visual, collision_model=collision,
+                   name=name if label is None else label, source=source)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle by rebuilding from the source description (for worker processes)."""
+        if self._source is None:
+            raise TypeError(
+                "this Robot was built from a bare Pinocchio model and cannot be pickled"
+            )
+        return (_rebuild, (self._source, self.name, self._inertia_scale))
+
+    def with_inertia_scale(self, scale: Sequence[float] | FloatArray) -> Robot:
+        """Return a copy whose link masses and inertias are multiplied by ``scale`` (n,).
+
+        ``scale[i]`` multiplies the mass and rotational inertia of the body moved by actuated
+        joint ``i`` (centre of mass unchanged): ``1 + relative_error``. Used for the low-level
+        controller's model Ĉ with a parametric error. Scales compose: ``robot.with_inertia_scale
+        (a).with_inertia_scale(b)`` scales by ``a * b``; the copy pickles.
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> robot = Robot.planar_3r()
+        >>> heavy = robot.with_inertia_scale([2.0, 2.0, 2.0])
+        >>> q = np.zeros(3)
+        >>> bool(np.allclose(heavy.mass_matrix(q), 2 * robot.mass_matrix(q)))
+        True
+        """
+        s = as_vector(scale, "scale", self.n)
+        if np.any(s <= 0):
+            raise InvalidInput(f"scale = {s!r}, expected every entry > 0", name="scale", value=s)
+        model = self.model.copy()
+        for i, j in enumerate(self._joint_ids):
+            inertia = model.inertias[j]
+            model.inertias[j] = pin.Inertia(
+                inertia.mass * s[i], inertia.lever.copy(), inertia.inertia * s[i]
+            )
+        total = s if self._inertia_scale is None else s * np.asarray(self._inertia_scale)
+        return Robot(model, self.ee_frame, self._output, visual_model=self.visual_model,
+                     collision_model=self.collision_model, name=self.name, source=self._source,
+                     inertia_scale=tuple(float(x) for x in total))
+
+    @property
+    def inertia_scale(self) -> FloatArray:
+        """Per-link inertia scale (n,) applied by :meth:`with_inertia_scale` (ones if none)."""
+        if self._inertia_scale is None:
+            return np.ones(self.n)
+        return np.array(self._inertia_scale)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def n(self) -> int:
+        """Number of actuated joints."""
+        return self._n
+
+    @property
+    def m(self) -> int:
+        """Number of controlled outputs."""
+        return len(self.rows)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the actuated joints, in the order of ``q``."""
+        return [j.name for j in self._joints]
+
+    @property
+    def joint_kinds(self) -> list[str]:
+        """``"revolute"``, ``"continuous"`` or ``"prismatic"`` per actuated joint."""
+        return [j.kind for j in self._joints]
+
+    @property
+    def q_limits(self) -> FloatArray:
+        """Joint limits (n, 2) [rad or m], ``[lower, upper]``; ±inf for continuous joints."""
+        lim = np.empty((self.n, 2))
+        for i, j in enumerate(self._joints):
+            if j.kind == "continuous":
+                lim[i] = (-np.inf, np.inf)
+            else:
+                lim[i] = (self.model.lowerPositionLimit[j.idx_q],
+                          self.model.upperPositionLimit[j.idx_q])
+        return lim
+
+    @property
+    def velocity_limits(self) -> FloatArray:
+        """Joint rate limits (n,) [rad/s or m/s] from the URDF (inf where not given)."""
+        vl = np.array([self.model.velocityLimit[j.idx_v] for j in self._joints], dtype=float)
+        vl[~(vl > 0)] = np.inf
+        return vl
+
+    @property
+    def reach(self) -> float:
+        """Upper bound [m] of the output's distance from :attr:`base_output`.
+
+        The sum of the lengths of the chain's links (joint-to-joint offsets, then the joint-to-
+        end-effector offset) plus the largest stroke of each prismatic joint.
+        """
+        total = sum(float(np.linalg.norm(j.placement_translation)) for j in self._joints[1:])
+        total += float(np.linalg.norm(self.model.frames[self.frame_id].placement.translation))
+        for j in self._joints:
+            if j.kind == "prismatic":
+                lo, hi = self.model.lowerPositionLimit[j.idx_q], self.model.upperPositionLimit[
+                    j.idx_q]
+                stroke = max(abs(lo), abs(hi))
+                total += float(stroke) if np.isfinite(stroke) else 0.0
+        return round(total, 12)
+
+    @property
+    def base_output(self) -> FloatArray:
+        """Output-space position (m,) [m] of the first actuated joint (the arm's base)."""
+        data = self.model.createData()
+        pin.forwardKinematics(self.model, data, pin.neutral(self.model))
+        return np.array(data.oMi[self._joint_ids[0]].translation)[self._rows_idx]
+
+    @property
+    def neutral(self) -> FloatArray:
+        """The zero configuration (n,)."""
+        return np.zeros(self.n)
+
+    def __repr__(self) -> str:
+        return (f"Robot({self.name!r}, n={self.n}, m={self.m}, ee_frame={self.ee_frame!r}, "
+                f"output={self.output_name!r}, reach={self.reach:.4g} m)")
+
+    def summary(self) -> str:
+        """Describe the robot in a few human-readable lines."""
+        lines = [repr(self), f"  joints: {', '.join(self.joint_names)}",
+                 f"  kinds: {', '.join(self.joint_kinds)}",
+                 f"  total mass: {sum(i.mass for i in self.model.inertias):.4g} kg"]
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------------ kinematics
+    def output(self, q: Any) -> FloatArray:
+        """Return the controlled output y = h(q) (m,) [m].
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> (Robot.planar_3r().output(np.zeros(3)).round(12) + 0.0).tolist()
+        [1.2, 0.0]
+        """
+        qp = self._pin_q(self._vec(q, "q"))
+        _forward_kinematics(self.model, self.data, qp)
+        return _update_frame(self.model, self.data, self.frame_id).translation[self._rsel]
+
+    def jacobian(self, q: Any) -> FloatArray:
+        """Output Jacobian J = ∂h/∂q (m, n), equal bit for bit to ``kinematics(q)[1]``.
+
+        The lean path for allocators that need only J (pseudo-inverse, damped least squares).
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> (Robot.planar_3r().jacobian(np.zeros(3)).round(12) + 0.0).tolist()
+        [[0.0, 0.0, 0.0], [1.2, 0.8, 0.4]]
+        """
+        if not _plain(q, self._shape):
+            q = as_vector(q, "q", self._n)
+        if not self._identity_q:
+            q = self._pin_q(q)
+        model, data = self.model, self.data
+        _compute_joint_jacobians(model, data, q)
+        return _frame_jacobian(model, data, self.frame_id, _LWA)[self._rsel]
+
+    def hessian(self, q: Any) -> FloatArray:
+        """Kinematic Hessian H[i, j, k] = ∂²y_i/∂q_j∂q_k (m, n, n)."""
+        return self.kinematics(q)[2]
+
+    def kinematics(self, q: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(y (m,) [m], J (m, n), H (m, n, n))`` at ``q``, from one Pinocchio pass.
+
+        This is the allocators' hot path: one forward pass computes the joint Jacobians and
+        their derivatives, then the frame Jacobian, the frame kinematic Hessian and the frame
+        position are read from it. ``H`` is a (non-contiguous) view of a fresh array.
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> y, J, H = Robot.planar_3r().kinematics(np.zeros(3))
+        >>> (H[:, 2, 2].round(12) + 0.0).tolist()  # -l3 u3 (spec §0)
+        [-0.4, 0.0]
+        """
+        if not _plain(q, self._shape):
+            q = as_vector(q, "q", self._n)
+        if not self._identity_q:
+            q = self._pin_q(q)
+        model, data, fid, rows = self.model, self.data, self.frame_id, self._rsel
+        _compute_joint_jacobians(model, data, q)
+        _compute_joint_hessians(model, data)
+        J6 = _frame_jacobian(model, data, fid, _LWA)
+        H6 = _frame_hessian(model, data, fid, _LWA)
+        # Pinocchio's (6, nv, nv) tensor is column-major in memory: reading its buffer in C
+        # order as (nv, nv, 6) and reversing the axes gives H[i, j, k] = ∂J[i, j]/∂q_k (spec §0,
+        # checked against finite differences of J in the tests).
+        y = _update_frame(model, data, fid).translation
+        return y[rows], J6[rows], H6.reshape(self._hshape).T[rows]
+
+    # ------------------------------------------------------------------ batched kinematics
+    def _batch_input(self, Q: Any) -> FloatArray:
+        if is_finite_float64_rows(Q, self._n):
+            return Q
+        return as_array(Q, "Q", (None, self._n))
+
+    def kinematics_batch(self, Q: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Batched ``(Y (B, m) [m], J (B, m, n), H (B, m, n, n))`` for configurations ``Q`` (B, n).
+
+        Pure numpy over the batch (loops over the joints, none over configurations), for the
+        lock-step manoeuvre simulations and the genetic tuning. Uses the serial-chain closed
+        forms: for a revolute joint j, J_j = a_j × (p_e − p_j), for a prismatic one J_j = a_j;
+        ∂J_j/∂q_k = a_min(j,k) × J_max(j,k), 0 for a prismatic ``min(j, k)`` (a_j, p_j: world
+        axis and origin of joint j, p_e: end effector). Equal to :meth:`kinematics` to
+        round-off (tested to 1e-12; cos and sin come from the half-angle tangent, within a few
+        1e-16 of numpy's). Every operation is element-wise over the batch, so a row's result
+        does not depend on the batch size or on the other rows, bit for bit (tested): results
+        are independent of how a batch is chunked. The arrays are fresh and C-contiguous.
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> Y, J, H = Robot.planar_3r().kinematics_batch(np.zeros((4, 3)))
+        >>> Y.shape, J.shape, H.shape
+        ((4, 2), (4, 2, 3), (4, 2, 3, 3))
+        """
+        Y, J, H = _batch_pass(self._batch_plan, self.rows, self._batch_input(Q), True, True)
+        return Y, J, H  # type: ignore[return-value]
+
+    def jacobian_batch(self, Q: Any) -> tuple[FloatArray, FloatArray]:
+        """Batched ``(Y (B, m) [m], J (B, m, n))``: :meth:`kinematics_batch` without H.
+
+        The same numbers as :meth:`kinematics_batch` (bit for bit), for Jacobian-only
+        allocators.
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> Y, J = Robot.planar_3r().jacobian_batch(np.zeros((4, 3)))
+        >>> J.shape
+        (4, 2, 3)
+        """
+        Y, J, _ = _batch_pass(self._batch_plan, self.rows, self._batch_input(Q), True, False)
+        return Y, J  # type: ignore[return-value]
+
+    def output_batch(self, Q: Any) -> FloatArray:
+        """Batched outputs ``Y (B, m)`` [m] (the ``Y`` of :meth:`kinematics_batch`, bit for bit).
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> (Robot.planar_3r().output_batch(np.zeros((2, 3))).round(12) + 0.0).tolist()
+        [[1.2, 0.0], [1.2, 0.0]]
+        """
+        return _batch_pass(self._batch_plan, self.rows, self._batch_input(Q), False, False)[0]
+
+    # ------------------------------------------------------------------ helpers
+    def manipulability(self, q: Any) -> float:
+        """Yoshikawa manipulability √det(J Jᵀ) at ``q``."""
+        J = self.jacobian(q)
+        return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+
+    def _check_chain(self) -> None:
+        support = set(self.model.supports[self.model.frames[self.frame_id].parentJoint])
+        outside = [j.name for j, jid in zip(self._joints, self._joint_ids, strict=True)
+                   if jid not in support]
+        if outside:
+            raise RobotModelError(
+                f"joints {outside} do not move the end-effector frame {self.ee_frame!r}; "
+                "lock them (Robot.from_urdf does this automatically)",
+                joints=outside,
+            )
+        if not self._joints:
+            raise RobotModelError(f"frame {self.ee_frame!r} is moved by no joint")
+
+
+# ---------------------------------------------------------------------- module helpers
+def _rebuild(source: tuple[str, dict[str, Any]], name: str,
+             scale: tuple[float, ...] | None) -> Robot:
+    kind, kw = source
+    robot = (Robot.from_urdf(**kw, name=name) if kind == "urdf"
+             else Robot.from_example_robot_data(**kw, label=name))
+    return robot.with_inertia_scale(scale) if scale is not None else robot
+
