@@ -232,4 +232,5 @@ def test_spawned_workers_need_the_main_guard(tmp_path, guarded):
         assert out.returncode == 0 and "feasible True" in out.stdout, out.stderr
     else:
         assert out.returncode != 0
-        assert "if __name__ == \"__main__\":" in out.stderr and "SolverError" in out.stderr
+        assert "if __name__ == \"__main__\":" in out.stderr and "InvalidInput" in out.stderr
+        assert out.stderr.count("Traceback") == 1, out.stderr

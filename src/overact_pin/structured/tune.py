@@ -9,15 +9,15 @@ frequencies the grid missed) to the optimisation and polishes again.
 Parallel starts are deterministic for any worker count: each start is a pure function of its
 start point, the start points are drawn in the parent from ``rng``, and the best is chosen in
 start order. With the ``spawn`` / ``forkserver`` start methods a worker re-imports the user's
-script, so the call must sit under ``if __name__ == "__main__":``; a call from such a
-re-import is detected and raises an error that says so.
+script, so the call must sit under ``if __name__ == "__main__":``; a call without the guard
+(from the script's top level, or from such a re-import) raises an error that says so, and the
+workers end when the calling process dies (:mod:`overact_pin._workers`).
 """
 
 from __future__ import annotations
 
 import math
 import multiprocessing
-import sys
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .._validation import positive_int
+from .._workers import check_main_guard, watch_parent
 from ..exceptions import InfeasibleSpecification, InvalidInput, SolverError
 from .problem import StructuredProblem
 from .requirements import Requirement
@@ -51,6 +52,7 @@ _WORKER: StructuredProblem | None = None
 
 def _init_worker(problem: StructuredProblem) -> None:
     global _WORKER
+    watch_parent()
     _WORKER = problem
 
 
@@ -59,18 +61,6 @@ def _run(args: tuple[int, np.ndarray, int]) -> StartResult:
     if _WORKER is None:  # pragma: no cover - set by the initializer
         raise RuntimeError("worker not initialised")
     return _WORKER.run_start(index, x0, max_iter, final=False)
-
-
-def _guard(workers: int, method: str) -> None:
-    """Refuse a parallel call from a worker that is re-importing the user's ``__main__``."""
-    if workers > 1 and method in ("spawn", "forkserver"):
-        main = sys.modules.get("__main__")
-        if multiprocessing.parent_process() is not None and getattr(
-                main, "__name__", "") == "__mp_main__":
-            raise InvalidInput(
-                "tune_structured(workers=...) was called while a worker process was importing "
-                f"your script (start method {method!r}); put the call under "
-                "'if __name__ == \"__main__\":'", name="workers", value=workers)
 
 
 def _best(starts: Sequence[StartResult], target: float, tol: float = 0.0) -> StartResult:
@@ -122,7 +112,9 @@ def tune_structured(
     rng
         Seed or generator of the random starts; same seed, same result, for any ``workers``.
     workers
-        Processes for the starts (1: in this process).
+        Processes for the starts (1: in this process). With spawn / forkserver they import
+        your script again: call ``tune_structured`` under ``if __name__ == "__main__":`` (a
+        call from a script's top level without it raises :class:`InvalidInput`).
     mp_context
         Start method of the pool (default: multiprocessing's default).
     omega
@@ -149,7 +141,8 @@ def tune_structured(
     Raises
     ------
     InvalidInput, UnknownName
-        Bad systems, signals, blocks, bounds or requirements (the message names the item).
+        Bad systems, signals, blocks, bounds or requirements (the message names the item);
+        ``workers > 1`` with spawn / forkserver outside ``if __name__ == "__main__":``.
     SolverError
         A worker process died (with spawn / forkserver, typically a script without the
         ``if __name__ == "__main__":`` guard: the message says so).
@@ -180,7 +173,7 @@ def tune_structured(
         raise InvalidInput(f"rng = {rng!r}, expected an int seed, a numpy Generator or None",
                            name="rng", value=rng) from e
     ctx = multiprocessing.get_context(mp_context)
-    _guard(workers, ctx.get_start_method())
+    check_main_guard("tune_structured", min(workers, n_starts), ctx.get_start_method())
     prob = StructuredProblem(systems, requirements, inputs=inputs, points=points, omega=omega,
                              eps=eps, margin=margin)
     x_starts = [prob.initial] + [prob.random_start(gen) for _ in range(n_starts - 1)]

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from .._validation import FloatArray, positive_int
+from .._workers import check_main_guard, pool_context
 from ..exceptions import CheckpointError, InvalidInput
 from ..maneuvers import ManeuverSuite
 from ..paper import GA_GENERATIONS, GA_POPULATION
@@ -160,7 +161,11 @@ def tune_allocator(
     rng
         Seed of the genetic algorithm (an int gives a reproducible run; ``resume`` needs one).
     workers
-        Local worker processes evaluating each generation (1 = in this process).
+        Local worker processes evaluating each generation (1 = in this process). They start
+        with forkserver (else spawn) and import your script again, so a script must call
+        ``tune_allocator(..., workers=2)`` under ``if __name__ == "__main__":``; a call from
+        the top level of a script without that guard raises :class:`InvalidInput` before any
+        process starts. Workers end when the calling process dies.
     dask
         A dask.distributed scheduler address or ``Client``: evaluate on that cluster instead.
     checkpoint
@@ -184,7 +189,8 @@ def tune_allocator(
     ------
     InvalidInput
         Bad budget, workers, a space/suite that does not fit the robot, or a space of
-        another allocator than ``allocator``.
+        another allocator than ``allocator``; ``workers > 1`` called outside
+        ``if __name__ == "__main__":`` in a script.
     CheckpointError
         ``resume`` with a checkpoint of another run, a corrupted one, or one that the
         installed NSGA-II does not replay.
@@ -223,6 +229,8 @@ def tune_allocator(
     if dask is not None and workers > 1:
         raise InvalidInput(f"give either workers = {workers} (local processes) or dask (a "
                            "cluster), not both", name="workers", value=workers)
+    if dask is None:
+        check_main_guard("tune_allocator", workers, pool_context().get_start_method())
     if resume and checkpoint is None:
         raise InvalidInput("resume=True needs the checkpoint file to resume from",
                            name="resume", value=resume)

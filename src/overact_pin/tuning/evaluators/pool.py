@@ -1,8 +1,13 @@
-"""Evaluate a generation on local worker processes (forkserver, else spawn), in chunks."""
+"""Evaluate a generation on local worker processes (forkserver, else spawn), in chunks.
+
+Both start methods make every worker import the user's script again, so a script must start a
+parallel tuning under ``if __name__ == "__main__":``; a call without the guard is refused with
+an error that says so (:func:`overact_pin._workers.check_main_guard`). Each worker ends itself
+when the process that started it dies (:func:`overact_pin._workers.watch_parent`).
+"""
 
 from __future__ import annotations
 
-import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -10,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..._validation import FloatArray
+from ..._workers import check_main_guard, pool_context, watch_parent
 from ...exceptions import SolverError
 from ...maneuvers import ManeuverSuite
 from ...robot import Robot
@@ -21,6 +27,7 @@ _WORKER: dict[str, Any] = {}
 
 def _worker_init(robot: Robot, suite: ManeuverSuite, space: TuningSpace) -> None:
     """Process-pool initializer: keep the problem in the worker (sent once per worker)."""
+    watch_parent()
     _WORKER["args"] = (robot, suite, space)
 
 
@@ -30,12 +37,19 @@ def _worker_eval(genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
 
 
 class PoolEvaluator:
-    """Evaluates a generation on ``workers`` local processes (forkserver, else spawn)."""
+    """Evaluates a generation on ``workers`` local processes (forkserver, else spawn).
+
+    Raises
+    ------
+    InvalidInput
+        Called from the top level of a script without ``if __name__ == "__main__":`` (every
+        worker would run the script again).
+    """
 
     def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace,
                  workers: int) -> None:
-        methods = multiprocessing.get_all_start_methods()
-        ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        ctx = pool_context()
+        check_main_guard("tune_allocator", workers, ctx.get_start_method())
         self.workers = workers
         self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                          initializer=_worker_init,
@@ -48,8 +62,9 @@ class PoolEvaluator:
                        for c in chunks(len(genes), self.workers)]
             parts = [f.result() for f in futures]
         except BrokenProcessPool as e:
-            raise SolverError(f"a tuning worker process died ({e}); retry with workers=1 to see "
-                              "the error") from e
+            raise SolverError(f"a tuning worker process died ({e}); if your script starts the "
+                              "tuning at import, put the call under 'if __name__ == "
+                              "\"__main__\":'; else retry with workers=1 to see the error") from e
         return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
 
     def close(self) -> None:
