@@ -161,3 +161,12 @@ def test_workers_exit_when_the_tuning_process_is_killed(tmp_path):
             os.kill(pid, signal.SIGKILL)
         if proc.stdout is not None:
             proc.stdout.close()
+
+
+def test_examples_in_the_docstrings_run():
+    import doctest
+
+    from overact_pin import _workers
+
+    result = doctest.testmod(_workers)
+    assert result.attempted >= 5 and result.failed == 0

@@ -75,7 +75,7 @@ def unguarded_line(path: str | os.PathLike[str], line: int) -> bool:
     -------
     >>> import tempfile, pathlib
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "s.py"
-    >>> _ = p.write_text('run()\\nif __name__ == "__main__":\\n    run()\\n')
+    >>> _ = p.write_text('run()\nif __name__ == "__main__":\n    run()\n')
     >>> unguarded_line(p, 1), unguarded_line(p, 3)
     (True, False)
     """
