@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from overact_pin.allocators import EKF, EKFParams, make_allocator
-from overact_pin.allocators.ekf import _Structure, ekf_update
+from overact_pin.allocators.ekf_filter import STACK, Structure, ekf_update
 from overact_pin.exceptions import InvalidInput, SolverError
 
 
@@ -119,23 +119,25 @@ def test_matches_dense_through_the_singularity(planar):
         q = q + 0.01 * a
 
 
-def test_single_hot_path_equals_ekf_update(panda):
-    """EKF._step (arranged for speed) and ekf_update (the batch's implementation) agree."""
+def test_single_layout_equals_stack_layout(panda):
+    """ekf_update on one filter (SINGLE: np.dot, Cholesky solve) and on a stack of one
+    (STACK: matmul, LU solve) agree to round-off."""
     ekf = make_allocator("ekf", panda, kappa_gain=50.0)
     p = ekf.params
-    st = _Structure(panda.n, panda.m)
+    st = Structure(panda.n, panda.m)
     N = st.N
     v, P = np.zeros(N), np.diag(p.p0_diagonal)
     q = _q_start(panda)
     ekf.reset(q)
     rng = np.random.default_rng(3)
+    work = st.work((1,), np.array(p.qd)[None], np.array(p.rd)[None])
+    kappa = tuple(np.array([[x]]) for x in (p.kappa_gain, p.kappa_exponent, 1.0))
     for _ in range(50):
         u = rng.normal(size=3) * 0.3
         _, J, T = panda.kinematics(q)
-        v, P, _ = ekf_update(st, v[None], P[None], J[None], T[None], (u * ekf.ts)[None],
-                             np.diag(p.qd)[None], np.diag(p.rd)[None], np.sqrt(p.rd)[None],
-                             (p.kappa_gain, p.kappa_exponent, 1.0), st.new_c((1,)),
-                             np.zeros((1, N, 2 * N)))
+        v, P, _, info = ekf_update(st, STACK, v[None], P[None], J[None], T[None],
+                                   0.5 * (u * ekf.ts)[None], work, kappa)
+        assert info is None
         v, P = v[0], P[0]
         qdot = ekf.step(q, u)
         np.testing.assert_allclose(qdot, v[:panda.n] / ekf.ts, rtol=0, atol=1e-12)
@@ -329,7 +331,7 @@ def test_batch_without_per_step_eigenvalues(planar, q0):
 def _rule(P, bound):
     """The monitor's eigenvalue verdict (Health.verdict) per row of P (B, N, N)."""
     from overact_pin.allocators import Health
-    from overact_pin.allocators.ekf import _eig_extremes
+    from overact_pin.allocators.ekf_monitor import eig_extremes as _eig_extremes
     from overact_pin.open_loop import P_COND_LIMIT
 
     lo, hi, fin = _eig_extremes(P)

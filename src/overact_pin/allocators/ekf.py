@@ -1,29 +1,24 @@
 """The paper's allocator: an extended Kalman filter on (Δq, Δq∘Δq, Δy) (spec §2, paper eqs 7–9).
 
+Why over 500 lines: the parameters (validated, with their tuning genes), the single filter and
+the batch belong together; the filter's arithmetic (:mod:`.ekf_filter`) and the covariance
+monitor (:mod:`.ekf_monitor`) are already in their own modules.
+
 The filter estimates the joint increment over one sample that realises the commanded output
 increment ``w = ẏ_d Ts`` under the second-order kinematics, the constraint ``v2 = v1∘v1`` and
 the singularity-escape pseudo-measurement ``v1 = κ 1`` with ``κ = (1 + g det(J Jᵀ))^(−e)``
 (g = 1000, e = 5, eq 9), which is ≈ 0 away from singularities and → 1 at one. It returns
 ``q̇_d = v1 / Ts``.
 
-Implementation notes (the numbers are spec §2's, the arrangement exploits its structure):
+Layout: this module holds the parameters (:class:`EKFParams`), the single filter (:class:`EKF`)
+and the batch (:class:`BatchEKF`). The filter's equations exist once, in
+:func:`.ekf_filter.ekf_update`, which both call (one filter, or a stack of B filters); the
+covariance monitor (per-step record, certification) lives in :mod:`.ekf_monitor`. Both are
+tested against a dense re-implementation of spec §2 (to 1e-12).
 
-- A and Q are diagonal: ``P⁻ = (a aᵀ)∘P + diag(Qd)`` and ``v⁻ = a∘v + B w``.
-- C is written into a preallocated array whose constant identity blocks are set once.
-- ``h(v⁻) = C v⁻ + [0; v1⁻∘v1⁻; 0]``, so the innovation costs one product with C.
-- ``Kᵀ`` solves ``S Kᵀ = C P⁻`` (S symmetric positive definite; never inverted): a Cholesky
-  solve (LAPACK ``dposv``) for one filter, an LU solve (``numpy.linalg.solve``) over a batch.
-- The Joseph form ``(I − K C) P⁻ (I − K C)ᵀ + K R Kᵀ`` (valid for any gain) is evaluated in
-  factored form: with the Cholesky factor P⁻ = F Fᵀ it equals X Xᵀ for
-  X = [(I − K C) F, K R^½], which numpy computes with a symmetric rank-k product, so P is
-  exactly symmetric and positive semi-definite by construction.
-- :func:`ekf_update` works on arrays with leading batch dimensions: it is the implementation of
-  :class:`BatchEKF` (B filters, one set of parameters per row). :meth:`EKF._step` performs the
-  same operations for one filter with the fewest numpy calls (the hot path); the two are tested
-  against each other and against a dense re-implementation of spec §2 (to 1e-12).
-- The per-step monitor (λ_min, λ_max of P) keeps each step's P and computes the eigenvalues in
-  one vectorised call when :meth:`EKF.monitor` is asked (≈ 3 µs per recorded step for the
-  planar arm), not inside the step.
+The per-step monitor (λ_min, λ_max of P) keeps each step's P and computes the eigenvalues in
+one vectorised call when :meth:`EKF.monitor` is asked (≈ 3 µs per recorded step for the
+planar arm), not inside the step.
 
 Example
 -------
@@ -48,28 +43,31 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Any, ClassVar, NamedTuple, cast
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
 from .._validation import FloatArray, as_array, positive
 from ..exceptions import InvalidInput, SolverError
 from ..robot import Robot
-from .base import (
-    Allocator,
-    AllocatorParams,
-    BatchAllocator,
-    Kinematics,
-    det_rows,
-    det_small,
+from .base import Allocator, AllocatorParams, BatchAllocator, Kinematics
+from .ekf_filter import A_BLOCKS, SINGLE, STACK, Structure, ekf_update
+from .ekf_monitor import (
+    CERTIFY_SHIFT,
+    CERTIFY_TRACE_MARGIN,
+    StepRecord,
+    certify_covariances,
+    eig_extremes,
 )
 from .health import Health
-from .linalg import cholesky_flags
 from .tunable import TunableParameter
 
 BoolArray = NDArray[np.bool_]
+
+__all__ = ["A_BLOCKS", "CERTIFY_SHIFT", "CERTIFY_TRACE_MARGIN", "DEFAULT_KAPPA_EXPONENT",
+           "DEFAULT_KAPPA_GAIN", "DEFAULT_QD_BLOCKS", "DEFAULT_RD_BLOCKS", "EKF", "BatchEKF",
+           "EKFParams", "certify_covariances", "ekf_update"]
 
 # Untuned default covariances, one value per block (spec §2 [resolved]).
 DEFAULT_QD_BLOCKS = (1e-4, 1e-6, 1e-6)  # process: v1 = Δq [rad²], v2 = Δq∘Δq [rad⁴], v3 = Δy [m²]
@@ -77,8 +75,6 @@ DEFAULT_RD_BLOCKS = (1e-8, 1e-8, 2.5e-3)  # measurement: m1 (m), m2 (n), m3 (n)
 # Singularity-escape term κ = (1 + gain·det(J Jᵀ))^(−exponent) (paper eq 9).
 DEFAULT_KAPPA_GAIN = 1000.0  # [m⁻⁴ for the planar arm: det(J Jᵀ) has units m^(2m)]
 DEFAULT_KAPPA_EXPONENT = 5.0
-# Diagonal of the state transition A = blockdiag(2/3 I_n, 4/9 I_n, 1/2 I_m) (spec §2, eq 7).
-A_BLOCKS = (2.0 / 3.0, 4.0 / 9.0, 0.5)
 
 
 def _as_diagonal(x: Any, name: str) -> tuple[float, ...] | None:
@@ -241,301 +237,6 @@ class EKFParams(AllocatorParams):
         return self.qd if self.p0 is None else self.p0
 
 
-class _Structure:
-    """Constant arrays of the filter for n joints, m outputs (shared by single and batch)."""
-
-    def __init__(self, n: int, m: int) -> None:
-        self.n, self.m, self.N = n, m, 2 * n + m
-        self.a = np.repeat(A_BLOCKS, [n, n, m])  # (N,) diagonal of A
-        self.aa = np.outer(self.a, self.a)  # (N, N): A P Aᵀ = (a aᵀ)∘P
-        self.eye = np.eye(self.N)
-
-    def new_c(self, lead: tuple[int, ...]) -> tuple[FloatArray, FloatArray, FloatArray,
-                                                    FloatArray]:
-        """Return a preallocated C (lead + (N, N)) and views of its variable blocks.
-
-        The identity blocks are set; the views are −J (m, n), −½H (m, n) and the diagonal of
-        −2 diag(v1⁻) (n,).
-        """
-        n, m, N = self.n, self.m, self.N
-        C = np.zeros((*lead, N, N))
-        C[..., :m, 2 * n:] = np.eye(m)  # m1 row: + I_m on v3
-        C[..., m:m + n, n:2 * n] = np.eye(n)  # m2 row: + I_n on v2
-        C[..., m + n:, :n] = np.eye(n)  # m3 row: + I_n on v1
-        diag = np.einsum("...ii->...i", C[..., m:m + n, :n])  # writable view
-        return C, C[..., :m, :n], C[..., :m, n:2 * n], diag
-
-
-def _solve_batch(S: FloatArray, U: FloatArray) -> FloatArray:
-    """Solve S X = U for a stack of symmetric positive definite S (LU, ``numpy.linalg.solve``).
-
-    Rows that cannot be solved come back NaN (flagged by the monitor) instead of failing the
-    batch.
-    """
-    try:
-        return cast(FloatArray, np.linalg.solve(S, U))
-    except np.linalg.LinAlgError:
-        X = np.full_like(U, np.nan)
-        for b in range(S.shape[0]):
-            try:
-                X[b] = np.linalg.solve(S[b], U[b])
-            except np.linalg.LinAlgError:
-                continue
-        return X
-
-
-def _cholesky_batch(P: FloatArray) -> FloatArray:
-    """Lower Cholesky factors of a stack of matrices; NaN where not positive definite."""
-    try:
-        return cast(FloatArray, np.linalg.cholesky(P))
-    except np.linalg.LinAlgError:
-        F = np.full_like(P, np.nan)
-        for b in range(P.shape[0]):
-            try:
-                F[b] = np.linalg.cholesky(P[b])
-            except np.linalg.LinAlgError:
-                continue
-        return F
-
-
-def _swap(X: FloatArray) -> FloatArray:
-    return np.swapaxes(X, -1, -2)
-
-
-def ekf_update(
-    st: _Structure,
-    v: FloatArray,
-    P: FloatArray,
-    J: FloatArray,
-    T: FloatArray,
-    w: FloatArray,
-    Qm: FloatArray,
-    Rm: FloatArray,
-    sqrt_rd: FloatArray,
-    kappa: tuple[Any, Any, Any],
-    cbuf: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-    X: FloatArray,
-) -> tuple[FloatArray, FloatArray, Any]:
-    """One EKF step of spec §2 on arrays with leading batch dimensions ``...`` (here (B,)).
-
-    The batched filter's implementation, and the readable statement of the single filter's
-    hot path (:meth:`EKF._step` performs the same operations; tested against each other).
-
-    Parameters
-    ----------
-    st
-        The filter's constant structure (n, m, A).
-    v, P
-        Posterior state (..., N) and covariance (..., N, N) of the previous step.
-    J, T
-        Jacobian (..., m, n) and Hessian (..., m, n, n) at the measured configuration.
-    w
-        Reference increment ẏ_d Ts (..., m) [m].
-    Qm, Rm, sqrt_rd
-        diag(Qd) (..., N, N), diag(Rd) (..., N, N) and √Rd (..., N).
-    kappa
-        ``(gain, exponent, on)``, scalars or (...,) arrays; ``on`` is 1.0 or 0.0.
-    cbuf
-        Preallocated C and its variable-block views (:meth:`_Structure.new_c`).
-    X
-        Preallocated (..., N, 2N) work array of the factored Joseph form.
-
-    Returns
-    -------
-    v, P, kappa
-        Posterior state, covariance and the κ value(s) of this step.
-    """
-    n, m, N = st.n, st.m, st.N
-    C, C_J, C_H, C_diag = cbuf
-    # prediction: A diagonal, B w enters the v3 block
-    vm = st.a * v
-    vm[..., 2 * n:] += 0.5 * w
-    Pm = st.aa * P + Qm
-    v1 = vm[..., :n]
-    Hd = np.diagonal(T, axis1=-2, axis2=-1)  # (..., m, n): column i = T[:, i, i]
-    # κ = (1 + g det(J Jᵀ))^(−e) (eq 9); times 0 when disabled
-    gain, expo, on = kappa
-    kap = on * (1.0 + gain * det_small(J @ _swap(J))) ** (-expo)
-    # C = [[-J, -H/2, I], [-2 diag(v1), I, 0], [I, 0, 0]]
-    np.negative(J, out=C_J)
-    np.multiply(Hd, -0.5, out=C_H)
-    np.multiply(v1, -2.0, out=C_diag)
-    # innovation e = z − h(v⁻), h = C v⁻ + [0; v1∘v1; 0], z = [½ Σ_j v1_j H'_j v1; 0; κ 1]
-    v1sq = v1 * v1
-    quad = ((T @ v1[..., None, :, None])[..., 0] @ v1[..., :, None])[..., 0]  # v1ᵀ T_i v1
-    e = -(C @ vm[..., :, None])[..., 0]
-    e[..., :m] += 0.5 * (quad - (Hd @ v1sq[..., :, None])[..., 0])  # cross terms j ≠ k only
-    e[..., m:m + n] -= v1sq
-    e[..., m + n:] += np.asarray(kap)[..., None]
-    # gain: S Kᵀ = C P⁻ with S = C P⁻ Cᵀ + R
-    U = C @ Pm
-    S = U @ _swap(C) + Rm
-    Kt = _solve_batch(S, U)  # (..., N, N) = Kᵀ
-    K = _swap(Kt)
-    v_new = vm + (e[..., None, :] @ Kt)[..., 0, :]
-    # Joseph form (I − K C) P⁻ (I − K C)ᵀ + K R Kᵀ = X Xᵀ, X = [(I − K C) F, K R^½], P⁻ = F Fᵀ
-    X[..., :N] = (st.eye - K @ C) @ _cholesky_batch(Pm)
-    X[..., N:] = K * sqrt_rd[..., None, :]
-    P_new = X @ _swap(X)
-    return v_new, P_new, kap
-
-
-class _StepRecord:
-    """Per-step monitor of one filter.
-
-    The step only keeps a reference to its (fresh, never mutated) posterior P and κ; the
-    eigenvalues are computed in one vectorised call when :meth:`result` is asked for, or every
-    :attr:`FLUSH` steps to bound the memory (long simulations then pay ~2.5 µs per step for
-    them in the step itself).
-    """
-
-    FLUSH = 4096
-
-    def __init__(self) -> None:
-        self.P: list[FloatArray] = []
-        self.kappa: list[float] = []
-        self._done: list[tuple[FloatArray, FloatArray, BoolArray, FloatArray]] = []
-
-    def flush(self) -> None:
-        if self.P:
-            lo, hi, fin = _eig_extremes(np.stack(self.P))
-            self._done.append((lo, hi, fin, np.array(self.kappa, dtype=float)))
-            self.P.clear()
-            self.kappa.clear()
-
-    def result(self) -> dict[str, FloatArray]:
-        self.flush()
-        if not self._done:
-            return {"p_eig_min": np.empty(0), "p_eig_max": np.empty(0),
-                    "finite": np.empty(0, dtype=bool), "kappa": np.empty(0)}
-        lo, hi, fin, kap = (np.concatenate(x) for x in zip(*self._done, strict=True))
-        self._done = [(lo, hi, fin, kap)]
-        return {"p_eig_min": lo.copy(), "p_eig_max": hi.copy(), "finite": fin.copy(),
-                "kappa": kap.copy()}
-
-
-def _eig_extremes(P: FloatArray) -> tuple[FloatArray, FloatArray, BoolArray]:
-    """λ_min, λ_max (B,) of symmetric (B, N, N) and the finiteness (B,); NaN where not finite."""
-    finite: BoolArray = np.asarray(np.isfinite(P).all(axis=(-2, -1)))
-    lo: FloatArray = np.full(P.shape[0], np.nan)
-    hi: FloatArray = np.full(P.shape[0], np.nan)
-    if finite.any():
-        eig = np.linalg.eigvalsh(P[finite])
-        lo[finite] = eig[:, 0]
-        hi[finite] = eig[:, -1]
-    return lo, hi, finite
-
-
-#: Shift of the certification test relative to ``trace(P) / cond_limit``
-#: (:func:`certify_covariances`): 4 leaves a margin of 3·10⁻¹² trace(P) at the default
-#: condition limit 10¹², ~75 times the worst-case round-off of the Cholesky factorisation and
-#: of the eigenvalue solver (≲ 4·10⁻¹⁴ trace(P) for N ≤ 17, the Panda's N).
-CERTIFY_SHIFT = 4.0
-#: Relative margin of the trace test against the growth bound (covers the round-off of the
-#: computed trace and eigenvalues, ≲ N·10⁻¹⁶).
-CERTIFY_TRACE_MARGIN = 1e-6
-# The certification is trusted only when its shift stays ≥ 10⁻¹² trace(P) (a larger condition
-# limit certifies nothing) and trace(P) is far from underflow.
-_CERTIFY_MIN_SHIFT = 1e-12
-_CERTIFY_MIN_TRACE = 1e-200
-
-
-def certify_covariances(P: FloatArray, bound: FloatArray, cond_limit: float) -> BoolArray:
-    """Rows of P that certainly pass the stability monitor's eigenvalue rule (a sufficient test).
-
-    The rule (``open_loop``, spec §2) computes ``lo, hi`` = λ_min, λ_max of each P with
-    ``numpy.linalg.eigvalsh`` and accepts ``lo > hi / cond_limit``, ``0 < hi ≤ bound``, both
-    finite. This test clears a row without eigenvalues when P is finite and
-
-    - the Cholesky factorisation of ``P − s I`` succeeds, ``s = CERTIFY_SHIFT · trace(P) /
-      cond_limit``: then λ_min(P) ≥ s − ε₁ ≥ 10 λ_max(P) / cond_limit − ε₁, and
-    - ``trace(P) (1 + CERTIFY_TRACE_MARGIN) ≤ bound``: then λ_max(P) ≤ trace(P) ≤ bound
-      (P is positive definite),
-
-    where the round-off ε₁ of the factorisation and that of the computed eigenvalues are
-    ≲ 10⁻¹³ trace(P) (backward stability of Cholesky and of the symmetric eigensolver), far
-    inside the margins: a cleared row gets the same verdict as from its eigenvalues. A row
-    that is not cleared is undecided (it may still pass): evaluate the rule on it.
-
-    The factorisation runs on the whole batch at once
-    (:func:`~overact_pin.allocators.linalg.cholesky_flags`).
-    Like ``eigvalsh``, it reads only the lower triangle of P.
-
-    Parameters
-    ----------
-    P
-        Symmetric matrices (B, N, N).
-    bound
-        Upper bound on λ_max per row (B,) (NaN: the row is not cleared).
-    cond_limit
-        Largest accepted condition number λ_max/λ_min, > 0.
-
-    Returns
-    -------
-    numpy.ndarray
-        (B,) bool: True where the row certainly passes.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> P = np.stack([np.diag([1.0, 2.0]), np.diag([1.0, 1e-13]), np.diag([1.0, 2e3])])
-    >>> certify_covariances(P, np.full(3, 1e3), 1e12).tolist()
-    [True, False, False]
-    """
-    B = P.shape[0]
-    out = np.zeros(B, dtype=bool)
-    rel = CERTIFY_SHIFT / cond_limit
-    if not rel >= _CERTIFY_MIN_SHIFT or B == 0:
-        return out
-    with np.errstate(all="ignore"):
-        tr = np.einsum("bii->b", P)
-        cand = (np.isfinite(P).all(axis=(-2, -1)) & (tr > _CERTIFY_MIN_TRACE)
-                & (tr * (1.0 + CERTIFY_TRACE_MARGIN) <= bound))
-        if not cand.any():
-            return out
-        every = bool(cand.all())
-        M = P.copy() if every else P[cand]
-        np.einsum("bii->bi", M)[...] -= (rel * tr if every else rel * tr[cand])[:, None]
-        out[cand] = cholesky_flags(M)
-    return out
-
-
-class _HotPath(NamedTuple):
-    """Constants, buffers and views of the single filter's step (a tuple: unpacks at C speed).
-
-    Names and order are those :meth:`EKF._step` unpacks; built once by :meth:`EKF._setup`.
-    """
-
-    n: int
-    a: FloatArray  # (N,) diagonal of A
-    aa: FloatArray  # (N, N) a aᵀ
-    Qm: FloatArray  # (N, N) diag(Qd)
-    Rm: FloatArray  # (N, N) diag(Rd)
-    sqrt_rd: FloatArray  # (N,) √Rd
-    vm: FloatArray  # (N,) prior state buffer
-    vm3: FloatArray  # view: its v3 block (m,)
-    cw: float  # ½ Ts: B w = [0; 0; ½ Ts ẏ_d]
-    inv_ts: float  # 1 / Ts
-    gain: float  # κ gain g
-    expo: float  # κ exponent e
-    on: float  # 1.0 with κ, 0.0 without
-    C: FloatArray  # (N, N) preallocated C
-    Ct: FloatArray  # view Cᵀ
-    C_J: FloatArray  # view: −J block (m, n)
-    C_H: FloatArray  # view: −½H block (m, n)
-    C_diag: FloatArray  # view: diagonal of −2 diag(v1⁻) (n,)
-    zbuf: FloatArray  # (N,) z − [0; v1∘v1; 0]
-    z1: FloatArray  # its m1 block view (m,)
-    z2: FloatArray  # m2 block (n,)
-    z3: FloatArray  # m3 block (n,)
-    eye: FloatArray  # (N, N) identity
-    X: FloatArray  # (N, 2N) factored Joseph form
-    X_L: FloatArray  # view X[:, :N]
-    X_K: FloatArray  # view X[:, N:]
-    Xt: FloatArray  # view Xᵀ
-    kinematics: Any  # the robot's bound kinematics method
-
-
 class EKF(Allocator):
     """The paper's EKF allocator (spec §2) for one simulation.
 
@@ -577,81 +278,33 @@ class EKF(Allocator):
     Params: ClassVar[type[AllocatorParams]] = EKFParams
     params: EKFParams
 
-    _derived: ClassVar[tuple[str, ...]] = ("_st", "_hot")
+    _derived: ClassVar[tuple[str, ...]] = ("_st", "_work", "_kappa", "_cw", "_inv_ts", "_kin")
 
     def _setup(self) -> None:
         p = self.params
-        st = self._st = _Structure(self.n, self.m)
-        n, m, N = st.n, st.m, st.N
-        C, C_J, C_H, C_diag = st.new_c(())
-        # Joseph form in factored form: with P⁻ = F Fᵀ (Cholesky),
-        # (I − K C) P⁻ (I − K C)ᵀ + K R Kᵀ = X Xᵀ, X = [(I − K C) F, K R^½] (N, 2N).
-        X = np.zeros((N, 2 * N))
-        zbuf = np.zeros(N)  # z − [0; v1∘v1; 0]
-        vm = np.zeros(N)  # prior state (rewritten every step)
-        qd, rd = np.array(p.qd, dtype=float), np.array(p.rd, dtype=float)  # resolved: sized
-        self._hot = _HotPath(
-            n, st.a, st.aa, np.diag(qd), np.diag(rd), np.sqrt(rd), vm, vm[2 * n:],
-            0.5 * self.ts, 1.0 / self.ts, p.kappa_gain, p.kappa_exponent,
-            1.0 if p.kappa else 0.0, C, C.T, C_J, C_H, C_diag, zbuf, zbuf[:m], zbuf[m:m + n],
-            zbuf[m + n:], st.eye, X, X[:, :N], X[:, N:], X.T, self.robot.kinematics,
-        )
+        self._st = st = Structure(self.n, self.m)
+        self._work = st.work((), np.array(p.qd, dtype=float), np.array(p.rd, dtype=float))
+        self._kappa = (p.kappa_gain, p.kappa_exponent, 1.0 if p.kappa else 0.0)
+        self._cw, self._inv_ts = 0.5 * self.ts, 1.0 / self.ts  # B w = [0; 0; ½ Ts ẏ_d]
+        self._kin = self.robot.kinematics
 
     def _reset(self, q0: FloatArray) -> None:
         self._v = np.zeros(self._st.N)
         self._P: FloatArray = np.diag(np.array(self.params.p0_diagonal, dtype=float))
         self._k = 0
-        self._record = _StepRecord()
+        self._record = StepRecord()
 
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
-        # The single-filter hot path: the same equations as ekf_update (spec §2), arranged for
-        # the fewest numpy calls on small arrays (tested against ekf_update and against a dense
-        # re-implementation to 1e-12).
-        (n, a, aa, Qm, Rm, sqrt_rd, vm, vm3, cw, inv_ts, gain, expo, on, C, Ct, C_J, C_H, C_diag,
-         zbuf, z1, z2, z3, eye, X, X_L, X_K, Xt, kinematics) = self._hot
-        # local names: fewer lookups; np.dot has less call overhead than @ on small 2-D arrays
-        dot, multiply, negative, subtract = np.dot, np.multiply, np.negative, np.subtract
-        _, J, T = kinematics(q)
-        # prediction (A, Q diagonal; B w = [0; 0; ½ Ts ẏ_d])
-        multiply(a, self._v, out=vm)
-        vm3 += cw * ydot_d
-        Pm = aa * self._P
-        Pm += Qm
-        v1 = vm[:n]
-        Hd = T.diagonal(0, 1, 2)  # (m, n): column i = T[:, i, i]
-        # κ (eq 9)
-        kap = on * (1.0 + gain * det_rows(dot(J, J.T).tolist())) ** (-expo)
-        # C
-        negative(J, out=C_J)
-        multiply(Hd, -0.5, out=C_H)
-        multiply(v1, -2.0, out=C_diag)
-        # innovation e = z − h(v⁻) = [½ Σ_j v1_j H'_j v1; −v1∘v1; κ 1] − C v⁻
-        v1sq = v1 * v1
-        subtract(dot(dot(T, v1), v1), dot(Hd, v1sq), out=z1)
-        z1 *= 0.5
-        negative(v1sq, out=z2)
-        z3.fill(kap)
-        e = zbuf - dot(C, vm)
-        # gain Kᵀ = S⁻¹ C P⁻ (Cholesky)
-        U = dot(C, Pm)
-        S = dot(U, Ct)
-        S += Rm
-        _, Kt, info = lapack.dposv(S, U)
-        F, info_f = lapack.dpotrf(Pm, 1)  # lower
-        if info or info_f:
+        # the filter's one implementation (ekf_filter.ekf_update) on one filter
+        _, J, T = self._kin(q)
+        v, P, kap, info = ekf_update(self._st, SINGLE, self._v, self._P, J, T,
+                                     self._cw * ydot_d, self._work, self._kappa)
+        if info is not None:
             raise SolverError(
                 f"EKF covariance not positive definite at step {self._k + 1} (LAPACK info: "
-                f"S {info}, P⁻ {info_f}): the filter has diverged",
-                step=self._k + 1, info=(info, info_f))
-        v = vm + dot(e, Kt)
-        # Joseph form X Xᵀ (exactly symmetric: numpy computes X Xᵀ with syrk)
-        K = Kt.T
-        L = dot(K, C)
-        subtract(eye, L, out=L)
-        np.matmul(L, F, out=X_L)
-        multiply(K, sqrt_rd, out=X_K)
-        P = dot(X, Xt)
-        qdot = v[:n] * inv_ts
+                f"S {info[0]}, P⁻ {info[1]}): the filter has diverged",
+                step=self._k + 1, info=info)
+        qdot = v[:self._st.n] * self._inv_ts
         self._k += 1
         rec = self._record
         rec.P.append(P)
@@ -715,31 +368,27 @@ class BatchEKF(BatchAllocator):
         computes them only when :meth:`monitor` is called (last step only).
     """
 
-    _derived: ClassVar[tuple[str, ...]] = ("_Qm", "_Rm", "_sqrt_rd", "_c", "_X")
+    _derived: ClassVar[tuple[str, ...]] = ("_work",)
 
     def __init__(self, robot: Robot, ts: float, params: Sequence[AllocatorParams], *,
                  eigenvalues_every_step: bool = True) -> None:
         super().__init__(robot, ts, params)
-        self._st = _Structure(robot.n, robot.m)
+        self._st = Structure(robot.n, robot.m)
         self._every = bool(eigenvalues_every_step)
         ps: list[EKFParams] = self.params  # type: ignore[assignment]
         self._qd = np.array([p.qd for p in ps], dtype=float).reshape(self.size, self._st.N)
         self._rd = np.array([p.rd for p in ps], dtype=float).reshape(self.size, self._st.N)
         self._p0 = np.array([p.p0_diagonal for p in ps], dtype=float).reshape(self.size,
                                                                               self._st.N)
-        self._gain = np.array([p.kappa_gain for p in ps], dtype=float)
-        self._expo = np.array([p.kappa_exponent for p in ps], dtype=float)
-        self._on = np.array([1.0 if p.kappa else 0.0 for p in ps])
+        # κ's parameters (B, 1), as ekf_update takes them for a stack
+        self._gain = np.array([[p.kappa_gain] for p in ps], dtype=float).reshape(self.size, 1)
+        self._expo = np.array([[p.kappa_exponent] for p in ps],
+                              dtype=float).reshape(self.size, 1)
+        self._on = np.array([[1.0 if p.kappa else 0.0] for p in ps]).reshape(self.size, 1)
         self._build()
 
     def _build(self) -> None:
-        B, N = self.size, self._st.N
-        eye = np.eye(N)
-        self._Qm = self._qd[:, :, None] * eye
-        self._Rm = self._rd[:, :, None] * eye
-        self._sqrt_rd = np.sqrt(self._rd)
-        self._c = self._st.new_c((B,))
-        self._X = np.zeros((B, N, 2 * N))
+        self._work = self._st.work((self.size,), self._qd, self._rd)
 
     def _reset(self, Q0: FloatArray) -> None:
         B, N = self.size, self._st.N
@@ -755,10 +404,10 @@ class BatchEKF(BatchAllocator):
         """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
         _, J, T = kin
         with np.errstate(all="ignore"):  # broken rows become NaN and are flagged
-            v, P, kap = ekf_update(self._st, self._v, self._P, J, T, Ydot_d * self.ts,
-                                   self._Qm, self._Rm, self._sqrt_rd,
-                                   (self._gain, self._expo, self._on), self._c, self._X)
-        self._v, self._P, self._kap = v, P, np.asarray(kap)
+            v, P, kap, _ = ekf_update(self._st, STACK, self._v, self._P, J, T,
+                                      0.5 * (Ydot_d * self.ts), self._work,
+                                      (self._gain, self._expo, self._on))
+        self._v, self._P, self._kap = v, P, kap[:, 0]
         self._last = None
         if self._every:
             lo, hi, fin = self._extremes()
@@ -772,7 +421,7 @@ class BatchEKF(BatchAllocator):
 
     def _extremes(self) -> tuple[FloatArray, FloatArray, BoolArray]:
         if self._last is None:
-            self._last = _eig_extremes(self._P)
+            self._last = eig_extremes(self._P)
         return self._last
 
     def _keep(self, mask: FloatArray) -> None:
@@ -858,12 +507,12 @@ class BatchEKF(BatchAllocator):
             certified = certify_covariances(self._P, bound, cond_limit)
             rest = ~certified
             if rest.all():
-                lo, hi, fin = _eig_extremes(self._P)
+                lo, hi, fin = eig_extremes(self._P)
             else:
                 lo, hi = np.full(self.size, np.nan), np.full(self.size, np.nan)
                 fin = certified.copy()  # certified rows are finite
                 if rest.any():
-                    lo[rest], hi[rest], fin[rest] = _eig_extremes(self._P[rest])
+                    lo[rest], hi[rest], fin[rest] = eig_extremes(self._P[rest])
         fin = fin & np.isfinite(self._v).all(axis=1)
         return {"p_eig_min": lo, "p_eig_max": hi, "finite": fin, "certified": certified,
                 "kappa": self._kap.copy(), "always_finite": self._always.copy()}
