@@ -113,9 +113,10 @@ class Linalg(NamedTuple):
 
     dot: Callable[[Any, Any], Any]  # matrix product
     matvec: Callable[[Any, Any], Any]  # A x
-    quad: Callable[[Any, Any], Any]  # (v1ᵀ T_i v1)_i for T (…, m, n, n), v1 (…, n)
+    tmatvec: Callable[[Any, Any], Any]  # T v1 for T (…, m, n, n), v1 (…, n)
     vecmat: Callable[[Any, Any], Any]  # xᵀ A
     det: Callable[[Any], Any]  # det(J Jᵀ), shaped like κ's parameters
+    fill: Callable[[Any, Any], Any]  # write κ into the m3 block of z
     factor: Callable[[Any, Any, Any], Any]  # (S, U, P⁻) -> (Kᵀ = S⁻¹U, chol(P⁻), info)
 
 
@@ -163,9 +164,10 @@ def _cholesky_stack(P: FloatArray) -> FloatArray:
 SINGLE = Linalg(
     dot=np.dot,
     matvec=np.dot,
-    quad=lambda T, v1: np.dot(np.dot(T, v1), v1),
+    tmatvec=np.dot,
     vecmat=np.dot,
     det=lambda M: det_rows(M.tolist()),
+    fill=np.ndarray.fill,
     factor=_factor_single,
 )
 
@@ -174,9 +176,10 @@ SINGLE = Linalg(
 STACK = Linalg(
     dot=np.matmul,
     matvec=lambda A, x: (A @ x[..., :, None])[..., 0],
-    quad=lambda T, v1: ((T @ v1[..., None, :, None])[..., 0] @ v1[..., :, None])[..., 0],
+    tmatvec=lambda T, v1: (T @ v1[..., None, :, None])[..., 0],
     vecmat=lambda x, A: (x[..., None, :] @ A)[..., 0, :],
     det=lambda M: det_small(M)[..., None],
+    fill=np.copyto,
     factor=lambda S, U, Pm: (_solve_stack(S, U), _cholesky_stack(Pm), None),
 )
 
@@ -214,7 +217,7 @@ def ekf_update(st: Structure, la: Linalg, v: FloatArray, P: FloatArray, J: Float
     n = st.n
     (Qm, Rm, sqrt_rd, vm, vm3, C, Ct, C_J, C_H, C_diag, zbuf, z1, z2, z3, X, X_L, X_K,
      Xt) = work
-    dot = la.dot
+    dot, matvec, tmatvec, vecmat, det, fill, factor = la
     # prediction (A, Q diagonal; B w enters the v3 block)
     multiply(st.a, v, out=vm)
     vm3 += bw
@@ -224,7 +227,7 @@ def ekf_update(st: Structure, la: Linalg, v: FloatArray, P: FloatArray, J: Float
     Hd = T.diagonal(0, -2, -1)  # (…, m, n): column i = T[…, :, i, i]
     # κ = (1 + g det(J Jᵀ))^(−e) (eq 9); times 0 when disabled
     gain, expo, on = kappa
-    kap = on * (1.0 + gain * la.det(dot(J, J.mT))) ** (-expo)
+    kap = on * (1.0 + gain * det(dot(J, J.mT))) ** (-expo)
     # C = [[-J, -H/2, I], [-2 diag(v1), I, 0], [I, 0, 0]]
     negative(J, out=C_J)
     multiply(Hd, -0.5, out=C_H)
@@ -232,19 +235,19 @@ def ekf_update(st: Structure, la: Linalg, v: FloatArray, P: FloatArray, J: Float
     # innovation e = z − h(v⁻) = [½ Σ_j v1_j H'_j v1; −v1∘v1; κ 1] − C v⁻ (cross terms j ≠ k
     # only in the m1 block)
     v1sq = v1 * v1
-    subtract(la.quad(T, v1), la.matvec(Hd, v1sq), out=z1)
+    subtract(matvec(tmatvec(T, v1), v1), matvec(Hd, v1sq), out=z1)  # v1ᵀ T_i v1 − …
     z1 *= 0.5
     negative(v1sq, out=z2)
-    z3[...] = kap
-    e = zbuf - la.matvec(C, vm)
+    fill(z3, kap)
+    e = zbuf - matvec(C, vm)
     # gain Kᵀ = S⁻¹ C P⁻, S = C P⁻ Cᵀ + R
     U = dot(C, Pm)
     S = dot(U, Ct)
     S += Rm
-    Kt, F, info = la.factor(S, U, Pm)
+    Kt, F, info = factor(S, U, Pm)
     if info is not None:
         return vm, Pm, kap, info
-    v_new = vm + la.vecmat(e, Kt)
+    v_new = vm + vecmat(e, Kt)
     # Joseph form (I − K C) P⁻ (I − K C)ᵀ + K R Kᵀ = X Xᵀ, X = [(I − K C) F, K R^½]
     K = Kt.mT
     L = dot(K, C)
