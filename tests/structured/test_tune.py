@@ -234,3 +234,24 @@ def test_spawned_workers_need_the_main_guard(tmp_path, guarded):
         assert out.returncode != 0
         assert "if __name__ == \"__main__\":" in out.stderr and "InvalidInput" in out.stderr
         assert out.stderr.count("Traceback") == 1, out.stderr
+
+
+def test_stability_gradient_stays_inside_the_bounds():
+    # a filter time constant at its lower bound 1e-6: the central difference would step to
+    # tf = 0 (no filter, 1/tf = inf); next to a bound the difference is one-sided
+    from overact_pin.structured import PID
+    from overact_pin.structured.engine import Engine
+    from overact_pin.structured.interconnect import Interconnection
+
+    G = control.tf([10.0], [1.0, 10.0, 0.0], inputs="u", outputs="y")
+    net = Interconnection([G, control.summing_junction(["r", "-y"], "e")],
+                          [PID("K", "e", "u", kp=1.0, ki=1.0, kd=0.1, tf=0.01,
+                               tune_filter=True)], inputs=["r"], points=["y"])
+    eng = Engine(net, [Sensitivity("y").compile(net)])
+    x = np.array([1.0, 1.0, 0.1, net.lower[3]])
+    a, g = eng.alpha_gradient(x)
+    assert np.isfinite(a) and np.all(np.isfinite(g))
+    h = 1e-6
+    xp = x.copy()
+    xp[3] += h
+    assert g[3] == pytest.approx((eng.alpha_gradient(xp)[0] - a) / h, rel=1e-9)

@@ -426,13 +426,19 @@ class Engine:
 
     def _fd(self, fn: object, x: FloatArray) -> FloatArray:
         f = fn  # a callable of x
+        lo, hi = self.net.lower, self.net.upper
         g = np.zeros(x.size)
         for k in range(x.size):
             h = 1e-6 * max(1.0, abs(float(x[k])))
             xp, xm = x.copy(), x.copy()
             xp[k] += h
             xm[k] -= h
-            g[k] = (f(xp) - f(xm)) / (2 * h)  # type: ignore[operator]
+            # one-sided next to a bound (e.g. a filter time constant at its lower bound 1e-6,
+            # where x - h = 0 is no filter at all)
+            clipped = xp[k] > hi[k] or xm[k] < lo[k]
+            xp[k], xm[k] = min(xp[k], hi[k]), max(xm[k], lo[k])
+            step = (xp[k] - xm[k]) if clipped else 2 * h
+            g[k] = (f(xp) - f(xm)) / step  # type: ignore[operator]
         return g
 
     def alpha_gradient(self, x: FloatArray) -> tuple[float, FloatArray]:
