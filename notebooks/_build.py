@@ -1241,6 +1241,148 @@ NB06 = [
     viewer_cell("panda", "closed"),
 ]
 
+# ----------------------------------------------------------------------------- 07
+NB07 = [
+    md("""
+        # 7. Structured H∞ beyond the paper's PI: `tune_structured`
+
+        Stage 3 of the procedure (paper §5, `spec/procedure.md` §6) designs one PI by
+        structured H∞ over the identified box of models, with the coupling between the axes
+        handled by a small-gain bound. `overact_pin.structured.tune_structured` is the general
+        tool behind it (`spec/structured-hinf.md`): fixed-structure blocks (gains, PI, PID,
+        fixed-order transfer functions and state space) connected by signal name, many models,
+        soft and hard requirements, a nonsmooth BFGS on the peak singular vectors, and every
+        reported value certified by an exact H∞ norm on a denser model grid.
+
+        This notebook states four problems with it: the paper's PI, a PID with a derivative
+        filter on the same problem, a design on the coupled 2×2 model itself (no small-gain
+        bound), and the delay margin of the designs.
+        """),
+    setup_code("""
+        from overact_pin import synthesize_pi
+        from overact_pin.structured import (
+            PI,
+            PID,
+            ModelSet,
+            Sensitivity,
+            delay_margin,
+            tune_structured,
+        )
+        from overact_pin.structured.paper import pi_problem, synthesize_pi_structured
+        from overact_pin.structured.problem import StructuredProblem
+        """, third_party=("import control", "import numpy as np")),
+    md("""
+        ## The paper's PI through the general tool
+
+        `pi_problem` states the paper's problem (paper §5): per axis the plant
+        $t_1/(s(s+t_2))$ on the box $t_1, t_2 \\in [8, 12]$, the soft requirement
+        $\\|S/S_{des}\\|_\\infty$ (the template $S_{des} = s^2/(s^2 + 2\\xi\\omega_d s +
+        \\omega_d^2)$, $\\xi = 0.7$, $\\omega_d = 3$ rad/s) and the hard small-gain
+        requirement $\\|T_c\\|_\\infty \\le 1/c_{max}$ ($c_{max} = 0.66$). The general tool
+        and the dedicated `synthesize_pi` agree to three digits on the gains and to $10^{-5}$ on
+        $\\gamma$ (the cell asserts it).
+        """),
+    code("""
+        BOX, C_MAX = ((8.0, 12.0), (8.0, 12.0)), 0.66
+        general = synthesize_pi_structured(*BOX, C_MAX)
+        today = synthesize_pi(*BOX, C_MAX)
+        kp, ki = general.parameters["K.kp"], general.parameters["K.ki"]
+        print(f"tune_structured: K = {kp:.4f} + {ki:.4f}/s, gamma {general.soft_value:.6f}, "
+              f"worst ||T_c|| c_max = {general.value('coupling'):.6f} (<= 1)")
+        print(f"synthesize_pi:   K = {today.kp:.4f} + {today.ki:.4f}/s, "
+              f"gamma {today.gamma_perf:.6f}")
+        assert abs(kp / today.kp - 1) < 1e-3 and abs(ki / today.ki - 1) < 1e-3
+        assert abs(general.soft_value - today.gamma_perf) < 1e-5 and general.feasible
+        """),
+    code("""
+        general.plot()
+        """, figure=True),
+    md("""
+        ## A PID with a derivative filter on the same problem
+
+        The paper's conclusion asks for controllers with more degrees of freedom. Swapping the
+        block is one line: $K(s) = k_p + k_i/s + k_d s/(t_f s + 1)$ with the filter time
+        constant fixed at $t_f = 0.02$ s. The derivative action buys phase where the coupling
+        constraint bites, and the worst-case $\\gamma$ drops well below the PI's (asserted:
+        by more than half).
+        """),
+    code("""
+        systems, reqs, kw = pi_problem(*BOX, C_MAX)
+        pid_block = PID("K", "e", "u", kp=kp, ki=ki, kd=0.05, tf=0.02)
+        pid = tune_structured([systems[0], systems[1], pid_block], reqs, n_starts=2, **kw)
+        print("PID:", {k: round(v, 4) for k, v in pid.parameters.items()},
+              f"gamma {pid.soft_value:.4f}, coupling {pid.value('coupling'):.4f} (<= 1)")
+        assert pid.feasible and pid.soft_value < 0.5 * general.soft_value
+        """),
+    md("""
+        ## Designing on the coupled 2×2 model
+
+        The identified model is coupled (paper §4, eq 10): $\\dot y = t_1 C_c u - t_2 \\dot y$
+        per axis with $C_c = [[1, c], [c, 1]]$. Instead of the small-gain bound, the coupling
+        $c \\in [-c_{max}, c_{max}]$ can be a model dimension: two PIs (one per axis, tuned
+        separately) against the MIMO sensitivity $\\|S/S_{des}\\|_\\infty$ at the outputs,
+        on the 2×2×3 grid of $(t_1, t_2, c)$ vertices and $c = 0$, certified on a 7×7×7 grid.
+        Then the small-gain PI above is evaluated on the same coupled models.
+        """),
+    code("""
+        def coupled(t1, t2, c):
+            Cc = np.array([[1.0, c], [c, 1.0]])
+            A = np.block([[-t2 * np.eye(2), np.zeros((2, 2))], [np.eye(2), np.zeros((2, 2))]])
+            B = np.vstack([t1 * Cc, np.zeros((2, 2))])
+            C = np.hstack([np.zeros((2, 2)), np.eye(2)])
+            return control.ss(A, B, C, np.zeros((2, 2)), inputs=["u1", "u2"],
+                              outputs=["y1", "y2"])
+
+
+        plants = ModelSet.grid(coupled, {"t1": BOX[0], "t2": BOX[1], "c": (-C_MAX, 0.0, C_MAX)},
+                               points=None)
+        errors = [control.summing_junction([f"r{k}", f"-y{k}"], f"e{k}") for k in (1, 2)]
+        s = control.tf("s")
+        template = Sensitivity(("y1", "y2"), max_gain=s**2 / (s**2 + 4.2 * s + 9))
+        io = {"inputs": ["r1", "r2"], "points": ["y1", "y2"]}
+
+
+        def two_pis(kp0, ki0):
+            return [PI(f"K{k}", f"e{k}", f"u{k}", kp=kp0, ki=ki0) for k in (1, 2)]
+
+
+        mimo = tune_structured([plants, *errors, *two_pis(kp, ki)], [template], n_starts=2, **io)
+        check = StructuredProblem([plants, *errors, *two_pis(kp, ki)], [template], **io)
+        small_gain_on_coupled = float(check.certify(check.initial).values.max())
+        print("coupled design:", {k: round(v, 4) for k, v in mimo.parameters.items()})
+        print(f"worst ||S/S_des|| on {mimo.values.shape[1]} coupled models: coupled design "
+              f"{mimo.soft_value:.4f}, small-gain PI {small_gain_on_coupled:.4f}")
+        assert mimo.feasible and mimo.values.shape[1] == 343
+        assert mimo.soft_value < general.soft_value < small_gain_on_coupled
+        """),
+    md("""
+        The small-gain design's $\\gamma$ is a per-axis number with the coupling as a bounded
+        disturbance; on the coupled models themselves its MIMO $\\|S/S_{des}\\|_\\infty$ is
+        larger than that $\\gamma$, while the design made on the coupled models is below it
+        (both asserted above). The slow direction of $C_c$ (gain $1 - c_{max}$) is what the
+        small-gain design does not see.
+
+        ## Delay margin
+
+        `delay_margin` gives, per certification model, the largest loop delay the design
+        tolerates: $\\min_c PM_c/\\omega_c$ over the crossovers of $L = 1/S - 1$, evaluated on
+        the exact closed loop (no Padé approximation). The cell checks it against
+        python-control's `stability_margins` on the worst model.
+        """),
+    code("""
+        for label, res in (("PI", general), ("PID", pid)):
+            dm = delay_margin(res, "y")
+            j = dm.worst_model
+            t1, t2 = res.model_labels[j]["t1"], res.model_labels[j]["t2"]
+            K = control.tf(res.blocks["K"])
+            _, pm, _, _, wgc, _ = control.stability_margins(control.tf([t1], [1.0, t2, 0.0]) * K)
+            assert abs(dm.delay[j] - np.radians(pm) / wgc) < 1e-8 * dm.delay[j]
+            print(f"{label}: delay margin {dm.delay[j] * 1e3:.1f} ms at t1 = {t1:g}, t2 = {t2:g} "
+                  f"(crossover {dm.crossover[j]:.3f} rad/s, phase margin "
+                  f"{dm.phase_margin[j]:.1f} deg)")
+        """),
+]
+
 NOTEBOOKS: dict[str, list[nbformat.NotebookNode]] = {
     "01_robot_model": NB01,
     "02_allocators": NB02,
@@ -1248,6 +1390,7 @@ NOTEBOOKS: dict[str, list[nbformat.NotebookNode]] = {
     "04_identification_and_hinf": NB04,
     "05_closed_loop": NB05,
     "06_your_robot": NB06,
+    "07_structured_hinf": NB07,
 }
 
 

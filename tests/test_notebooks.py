@@ -34,6 +34,7 @@ EXPECTED = (
     "04_identification_and_hinf",
     "05_closed_loop",
     "06_your_robot",
+    "07_structured_hinf",
 )
 #: Seconds allowed per cell (the slowest cell, a fast-budget pipeline on the Panda, takes ~10 s).
 CELL_TIMEOUT = 180
@@ -83,7 +84,7 @@ def _execute(nb, cwd: Path, jupyter_dir: Path):
 
 
 # ---------------------------------------------------------------------- static checks
-def test_the_six_notebooks_are_committed():
+def test_the_seven_notebooks_are_committed():
     assert [p.stem for p in _notebook_paths()] == list(EXPECTED)
 
 
