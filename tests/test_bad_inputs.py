@@ -110,6 +110,14 @@ def _v2_truncated(tmp: Path) -> Path:
     return _checkpoint(tmp, data[:50])  # cut inside the header line
 
 
+def _planar_urdf(tmp: Path, old: str, new: str) -> str:
+    """The planar arm's URDF with its first ``old`` replaced by ``new``, written under ``tmp``."""
+    text = (Path(__file__).resolve().parents[1] / "urdf" / "planar_3r.urdf").read_text()
+    assert old in text
+    (tmp / "bad.urdf").write_text(text.replace(old, new, 1))
+    return str(tmp / "bad.urdf")
+
+
 Setup = Callable[[Path], list[str]]
 
 #: (id, setup returning argv, message fragment). Every case must fail with exit 2.
@@ -178,6 +186,12 @@ CLI_CASES: list[tuple[str, Setup, str]] = [
     ("identify-missing", lambda t: ["identify", str(t / "nope")], "not found"),
     ("view-nothing", lambda t: ["view", str(_cfg(t, "") and t), "--no-open", "--no-wait"],
      "no viewable result"),
+    ("negative-mass", lambda t: ["info", "--urdf", _planar_urdf(t, 'mass value="1.0"',
+                                                                'mass value="-1.0"'),
+                                 "--ee-frame", "ee"], "link 'link1' has mass -1 kg"),
+    ("nan-joint-origin", lambda t: ["info", "--urdf", _planar_urdf(t, 'xyz="0.4 0 0"',
+                                                                   'xyz="nan 0 0"'),
+                                    "--ee-frame", "ee"], "<origin> xyz = 'nan 0 0' holds NaN"),
     ("design-cmax", lambda t: ["design", "--t1", "8", "12", "--t2", "8", "12", "--cmax", "1.5",
                                "--out", str(t / "o")], "c_max"),
 ]
@@ -244,6 +258,21 @@ def _api_cases() -> list[tuple[str, Callable[[Path], object], type[Exception], s
          "none.urdf"),
         ("empty-urdf", lambda t: Robot.from_urdf(_cfg(t, ""), "tip"), RobotModelError,
          "cannot parse"),
+        ("negative-mass", lambda t: Robot.from_urdf(
+            _planar_urdf(t, 'mass value="1.0"', 'mass value="-1.0"'), "ee"), RobotModelError,
+         "link 'link1' has mass -1 kg, expected > 0"),
+        ("zero-mass", lambda t: Robot.from_urdf(
+            _planar_urdf(t, 'mass value="1.0"', 'mass value="0"'), "ee"), RobotModelError,
+         "link 'link1' has mass 0 kg but a non-zero inertia"),
+        ("indefinite-inertia", lambda t: Robot.from_urdf(
+            _planar_urdf(t, 'ixx="0.0002"', 'ixx="-0.0002"'), "ee"), RobotModelError,
+         "not positive definite"),
+        ("nan-mass", lambda t: Robot.from_urdf(
+            _planar_urdf(t, 'mass value="1.0"', 'mass value="nan"'), "ee"), RobotModelError,
+         "<mass> value = 'nan' holds NaN"),
+        ("nan-joint-limit", lambda t: Robot.from_urdf(
+            _planar_urdf(t, 'lower="-6.283185307"', 'lower="nan"'), "ee"), RobotModelError,
+         "<limit> lower = 'nan' holds NaN"),
         ("rng-string", lambda t: tune_allocator(robot, ManeuverSuite(n_directions=4),
                                                 generations=1, population=4, rng="abc"),
          InvalidInput, "rng = 'abc'"),
@@ -265,7 +294,7 @@ def test_api_bad_input(case, tmp_path):
     assert match in str(err.value)
     created = set(snapshot(tmp_path)) - set(before)
     assert not (tmp_path / "o").exists()
-    assert {Path(c).parts[0] for c in created} <= {"saved", "c.toml", "mine"}  # setup files
+    assert {Path(c).parts[0] for c in created} <= {"saved", "c.toml", "mine", "bad.urdf"}
 
 
 def test_sigint_mid_run_is_one_line_and_resumes(tmp_path):

@@ -596,6 +596,8 @@ def simulate_closed_loop(
     SolverError
         ``solve_ivp`` failed (scipy's message is included), the state diverged, or the
         allocator returned a non-finite rate.
+    RobotModelError
+        ``dynamics="rigid"`` on a robot whose M(q0) is not positive definite.
 
     Example
     -------
@@ -663,6 +665,7 @@ def simulate_closed_loop(
 
     plant = None
     if dynamics == "rigid":
+        robot.check_mass_matrix(q_init)  # once: the integrator's dynamics are unchecked
         model = robot if errors is None else robot.with_inertia_scale(1.0 + np.asarray(errors))
         plant = _RigidBody(robot, model, kw)
     decay = math.exp(-kw * ts)

@@ -9,9 +9,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import pinocchio as pin
 
 from .._validation import FloatArray, as_vector
+from ..exceptions import RobotModelError
 from .coordinates import _Coordinates, _plain
 
 # Hot-path aliases (a module-global lookup is cheaper than two attribute lookups).
@@ -75,12 +77,52 @@ class _Dynamics(_Coordinates):
         return (self._identity_q and _plain(q, shape) and _plain(v, shape)
                 and _plain(w, shape))
 
+    def check_mass_matrix(self, q: Any) -> FloatArray:
+        """Return M(q) (n, n) [kg m²] after checking that it is positive definite.
+
+        Raises
+        ------
+        RobotModelError
+            M(q) is not positive definite (e.g. a joint that moves only massless bodies):
+            the message gives its smallest eigenvalue.
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> from overact_pin import Robot
+        >>> Robot.planar_3r().check_mass_matrix(np.zeros(3)).shape
+        (3, 3)
+        """
+        M = self.mass_matrix(q)
+        try:
+            if not np.isfinite(M).all():
+                raise np.linalg.LinAlgError("non-finite entries")
+            np.linalg.cholesky(M)
+        except np.linalg.LinAlgError as e:
+            eig = np.linalg.eigvalsh(M) if np.isfinite(M).all() else np.array([np.nan])
+            raise RobotModelError(
+                f"the mass matrix M(q) of robot {getattr(self, 'name', '?')!r} is not positive "
+                f"definite at q = {np.asarray(q, dtype=float).tolist()} (smallest eigenvalue "
+                f"{float(eig.min()):.6g} kg m²): a joint moves no mass or inertia, or a mass "
+                "is not physical", eigenvalues=eig) from e
+        return M
+
     def forward_dynamics(self, q: Any, v: Any, tau: Any) -> FloatArray:
-        """Joint accelerations q̈ = M⁻¹(τ − C v − g) (n,) [rad/s²] (Pinocchio's ABA)."""
+        """Joint accelerations q̈ = M⁻¹(τ − C v − g) (n,) [rad/s²] (Pinocchio's ABA).
+
+        Raises
+        ------
+        RobotModelError
+            The accelerations are not finite because M(q) is not positive definite.
+        """
         if self._plain_triple(q, v, tau):
-            return _aba(self.model, self.data, q, v, tau)
-        qp, v = self._state(q, v)
-        return _aba(self.model, self.data, qp, v, self._vec(tau, "tau"))
+            a = _aba(self.model, self.data, q, v, tau)
+        else:
+            qp, v = self._state(q, v)
+            a = _aba(self.model, self.data, qp, v, self._vec(tau, "tau"))
+        if not np.isfinite(a @ a):  # the failure path only: say why
+            self.check_mass_matrix(q)
+        return a
 
     def inverse_dynamics(self, q: Any, v: Any, a: Any) -> FloatArray:
         """Joint torques τ = M a + C v + g (n,) [N m] (Pinocchio's RNEA)."""

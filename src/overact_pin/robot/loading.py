@@ -20,6 +20,7 @@ import pinocchio as pin
 
 from .._validation import FloatArray
 from ..exceptions import RobotFileNotFound, RobotModelError, UnknownName
+from .inertia import check_urdf_links
 from .output import _output_rows
 
 _REVOLUTE = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
@@ -147,6 +148,7 @@ def _load_urdf_model(
 ) -> tuple[pin.Model, Any, Any, tuple[str, dict[str, Any]], str]:
     """Parse, check and reduce a URDF: ``(model, visual, collision, source, default name)``."""
     text, path = _read_urdf(urdf)
+    check_urdf_links(text)  # per <link>, before fixed joints merge them into one body
     try:
         model = pin.buildModelFromXML(text)
     except (RuntimeError, ValueError) as e:

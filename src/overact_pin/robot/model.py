@@ -30,6 +30,7 @@ from ..exceptions import InvalidInput, RobotModelError, UnknownName
 from .batch import _batch_pass, _prepare_batch
 from .coordinates import _plain
 from .dynamics import _Dynamics
+from .inertia import check_model
 from .loading import _actuated_joints, _check_joint_types, _load_erd_model, _load_urdf_model
 from .output import OutputSpec, _output_rows
 from .resources import shipped_urdf
@@ -112,6 +113,7 @@ class Robot(_Dynamics):
         self.rows = _output_rows(output)
         self.output_name = output if isinstance(output, str) else "rows" + str(list(self.rows))
         _check_joint_types(model)
+        check_model(model)  # impossible masses, inertias, NaN origins or limits
         self._joints = _actuated_joints(model)
         self._joint_ids = [int(model.getJointId(j.name)) for j in self._joints]
         self._check_chain()
