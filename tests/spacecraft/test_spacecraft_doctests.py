@@ -7,8 +7,8 @@ import importlib
 
 import pytest
 
-MODULES = ["attitude", "cluster", "design", "dynamics", "identify", "integrators", "model",
-           "plotting", "slew", "steering"]
+MODULES = ["attitude", "cluster", "compare", "design", "dynamics", "identify", "integrators",
+           "model", "plotting", "slew", "steering"]
 
 
 @pytest.mark.parametrize("name", MODULES)
