@@ -65,7 +65,9 @@ def steering_law(name: str, spacecraft: Spacecraft) -> Any:
 
     registry_name = name.split(":", 1)[1] if name.startswith("allocator:") else name
     robot = Robot.cmg_pyramid(spacecraft.beta, spacecraft.h0)  # type: ignore[attr-defined]
-    return AllocatorSteering(make_allocator(registry_name, robot))
+    steer = AllocatorSteering(make_allocator(registry_name, robot))
+    steer.name = name   # "allocator:pinv" stays distinct from "pinv" in tables
+    return steer
 
 
 @dataclasses.dataclass(frozen=True)
