@@ -404,3 +404,41 @@ def plot_closed_loop(result: Any, open_loop: Any = None, fig: Figure | None = No
     fig.suptitle(f"{result.allocator} on {result.dynamics} dynamics, K = {result.controller}"
                  + (f", model error {result.model_error}" if result.model_error else ""))
     return fig
+
+
+# --- issue 15: every allocator tuned on the same suite ---------------------------------------
+def plot_pareto_fronts(comparison: Any, fig: Figure | None = None) -> Figure:
+    """Paper Fig 5 for every allocator: the Pareto fronts and chosen points, overlaid.
+
+    ``comparison`` is a :class:`~overact_pin.pipeline.compare.Comparison`; deviation on a log
+    axis, the common hypervolume reference as a dashed corner.
+    """
+    import numpy as np
+
+    if fig is None:
+        fig, ax = new_figure(figsize=(7.5, 5))
+    else:
+        ax = fig.subplots()
+    markers = "os^Dv<>P*X"
+    for i, entry in enumerate(comparison.entries):
+        front = np.asarray(entry.front)
+        if not len(front):
+            continue
+        (line,) = ax.step(front[:, 0], front[:, 1], "-", where="post", lw=1.3,
+                          label=f"{entry.label} (HV {entry.hypervolume:.3g})")
+        ax.plot(front[:, 0], front[:, 1], markers[i % len(markers)], color=line.get_color(),
+                ms=4, mfc="none")
+        c = entry.tuning.chosen_criteria
+        ax.plot([c[0]], [c[1]], markers[i % len(markers)], color=line.get_color(), ms=11,
+                mec="k")
+    r = comparison.reference
+    ax.axvline(r[0], color="0.5", ls="--", lw=0.8)
+    ax.axhline(r[1], color="0.5", ls="--", lw=0.8, label="hypervolume reference")
+    ax.set_xscale("log")
+    ax.set_xlabel("max deviation [deg]")
+    ax.set_ylabel("mean time to saturation [s]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"Pareto fronts on {comparison.robot}: {comparison.generations} generations × "
+                 f"{comparison.population} individuals, seed {comparison.seed} (large: chosen)")
+    return fig

@@ -1,7 +1,8 @@
 """The ``overact-pin`` command line.
 
-One sub-command per module of this package (``reproduce``, ``tune``, ``identify``, ``design``,
-``view``, ``info``); each module exposes ``register(subparsers)`` which adds its parser and sets
+One sub-command per module of this package (``reproduce``, ``tune``, ``compare``,
+``identify``, ``design``, ``view``, ``info``); each module exposes ``register(subparsers)``
+which adds its parser and sets
 ``func`` to a handler ``(args) -> int``. :func:`main` turns every :class:`OveractError` (and
 ``OSError``/``KeyboardInterrupt``) into a one-line message on stderr and a non-zero exit code:
 users never see a deep traceback for bad input. Only this package prints or exits.
@@ -17,7 +18,7 @@ from collections.abc import Sequence
 from ..exceptions import OveractError
 
 #: Sub-command modules, in the order ``--help`` lists them.
-COMMANDS = ("reproduce", "tune", "identify", "design", "view", "info")
+COMMANDS = ("reproduce", "tune", "compare", "identify", "design", "view", "info")
 
 EXIT_ERROR = 2
 EXIT_INTERRUPTED = 130

@@ -44,6 +44,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="replace the run in --out (another command's, or other settings'), "
                         "starting afresh; a folder of files of no run is never written into")
     p.add_argument("--no-progress", action="store_true", help="no progress display")
+    p.add_argument("--compare", action="store_true",
+                   help="then tune every allocator with the same budget and seed, run each "
+                        "chosen point with the designed PI (OUT/compare, and a section of "
+                        "results.json and report.md)")
     p.set_defaults(func=run)
 
 
@@ -90,8 +94,18 @@ def run(args: argparse.Namespace) -> int:
     print(f"closed loop on direction {c['direction_index']}: max path deviation "
           f"{c['max_path_deviation_closed_m']:.4g} m (open loop "
           f"{c['max_path_deviation_open_m']:.4g} m)")
+    if args.compare:
+        from ..pipeline.compare import compare_reproduced
+
+        cmp = compare_reproduced(result, workers=args.workers, resume=not args.restart,
+                                 progress=None if args.no_progress else _compare_progress)
+        print(cmp.markdown())
     print(f"wrote {args.out}/results.json, {args.out}/report.md and the figures")
     return 0
+
+
+def _compare_progress(label: str, g: int, total: int, info: dict[str, Any]) -> None:
+    print(f"compare {label}: generation {g}/{total}", file=sys.stderr, flush=True)
 
 
 class _Progress:

@@ -50,7 +50,7 @@ FORMAT = 1
 
 #: The flag of each command that replaces the run(s) in its output folder.
 OVERRIDE_FLAG = {"reproduce": "--restart", "tune": "--force", "identify": "--force",
-                 "design": "--force"}
+                 "design": "--force", "compare": "--restart"}
 
 #: Runs a command may write beside (files disjoint): the later stages of a tuning run.
 JOINS: Mapping[str, frozenset[str]] = {

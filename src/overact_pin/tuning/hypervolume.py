@@ -18,8 +18,6 @@ Example
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -28,7 +26,7 @@ from ..exceptions import InvalidInput
 from .result import pareto_front
 
 
-def hypervolume(points: ArrayLike, reference: Sequence[float]) -> float:
+def hypervolume(points: ArrayLike, reference: ArrayLike) -> float:
     """Area [deg·s] dominated by ``points`` (k, 2) below ``reference`` (2,).
 
     Points need not be a front (dominated ones add nothing); an empty set has 0.
@@ -51,7 +49,8 @@ def hypervolume(points: ArrayLike, reference: Sequence[float]) -> float:
     return float(np.sum((r[0] - front[:, 0]) * (f2_prev - front[:, 1])))
 
 
-def common_reference(fronts: Sequence[ArrayLike], *, margin: float = 0.1) -> FloatArray:
+def common_reference(fronts: list[ArrayLike] | tuple[ArrayLike, ...], *,
+                     margin: float = 0.1) -> FloatArray:
     """One reference point (2,) for several fronts: their worst values, ``margin`` beyond.
 
     Per criterion, ``worst + margin × (worst − best)`` over every point of every front (a
