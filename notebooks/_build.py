@@ -603,6 +603,76 @@ NB03 = [
         fig
         """, figure=True),
     md("""
+        ## Is the EKF the better allocator? Every allocator tuned the same way
+
+        The paper tunes only its EKF. A fair comparison tunes the classical allocators too,
+        with the same NSGA-II, budget, seed and suite. Each parameter class declares what may
+        be tuned (`params.tunable(robot)`: log or linear bounds around its documented
+        default): λ of the damped least squares (and the threshold w0 of its Nakamura–Hanafusa
+        variant), the null-space gain of the gradient projection, the damping of the QP (its
+        rate limits are the robot's). `tune_allocator(robot, suite, allocator="dls")` tunes
+        any of them; `compare_allocators` tunes them all, overlays their fronts (Fig 5 for
+        every allocator), measures each front's hypervolume against one common reference
+        point, and runs each chosen point in closed loop (the paper's PI, 6.56 + 13.74/s) on
+        its worst open-loop direction. Same small budget as above for every allocator:
+        3 generations of 8 on 12 directions.
+        """),
+    code("""
+        from overact_pin.allocators import DLSParams
+        from overact_pin.pipeline.compare import Candidate, compare_allocators
+
+        for params in (DLSParams(), DLSParams(variant="nakamura")):
+            for p in params.tunable(robot):
+                print(f"{type(params).__name__}({params.variant}): {p.name} in "
+                      f"[{p.lower:.3g}, {p.upper:.3g}] {p.unit} ({p.scale}), default {p.default}")
+        candidates = [Candidate("ekf", "ekf"), Candidate("dls", "dls"),
+                      Candidate("dls_nakamura", "dls", DLSParams(variant="nakamura")),
+                      Candidate("gradient_projection", "gradient_projection"),
+                      Candidate("qp", "qp")]
+        comparison = compare_allocators(robot, suite, candidates=candidates, generations=3,
+                                        population=8, rng=0)
+        print()
+        for row in comparison.table():
+            print(f"{row['label']:20s} best max dev {row['best_max_deviation_deg']:7.3f} deg, "
+                  f"best mean T_sat {row['best_mean_time_to_saturation_s']:.3f} s, HV "
+                  f"{row['hypervolume_deg_s']:6.3f} deg·s, closed loop max path deviation "
+                  f"{1e3 * row['closed_loop_max_path_deviation_m']:5.1f} mm")
+        """),
+    code("""
+        comparison.plot()
+        """, figure=True),
+    md("""
+        **Reading it.** In the open-loop criteria the tuned classical allocators do better
+        than the EKF at this budget: each reaches a smaller deviation and each front has a
+        larger hypervolume. They are first-order exact (notebook 2), so one or two
+        parameters suffice, while the EKF searches 16 genes with 24 evaluations. In closed
+        loop the order reverses: the EKF's chosen point keeps the ramp closest to its path
+        (its low-pass state smooths the joint-rate commands the PI sees). The cell below
+        checks these statements on the numbers above; at the paper's budget, `overact-pin
+        compare` (or `reproduce --compare`) writes the same table into `results.json` and
+        `report.md`.
+        """),
+    code("""
+        import numpy as np
+
+        from overact_pin.paper import PI_GAINS
+
+        rows = {row["label"]: row for row in comparison.table()}
+        ekf = rows.pop("ekf")
+        assert all(r["best_max_deviation_deg"] < ekf["best_max_deviation_deg"]
+                   for r in rows.values())
+        assert all(r["hypervolume_deg_s"] > ekf["hypervolume_deg_s"] for r in rows.values())
+        assert all(r["closed_loop_max_path_deviation_m"] > ekf["closed_loop_max_path_deviation_m"]
+                   for r in rows.values())
+        assert all(np.all(e.front < comparison.reference)  # one reference beyond every front
+                   for e in comparison.entries)
+        assert PI_GAINS == (6.56, 13.74) and suite.n_directions == 12
+        assert comparison.entries[0].tuning.space.size == 16
+        assert all(len(e.tuning.individuals) == 24 == 3 * 8 for e in comparison.entries)
+        assert max(e.tuning.space.size for e in comparison.entries[1:]) <= 2
+        print("checked:", ", ".join(rows), "vs ekf")
+        """),
+    md("""
         ## At full scale
 
         The paper's budget, with checkpoints, on two local processes:
