@@ -440,5 +440,6 @@ def plot_pareto_fronts(comparison: Any, fig: Figure | None = None) -> Figure:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"Pareto fronts on {comparison.robot}: {comparison.generations} generations × "
-                 f"{comparison.population} individuals, seed {comparison.seed} (large: chosen)")
+                 f"{comparison.population}, seed {comparison.seed}\n(large markers: the chosen "
+                 "points)", fontsize=10)
     return fig
