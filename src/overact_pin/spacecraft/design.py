@@ -145,9 +145,10 @@ class AttitudeDesign:
 
     def describe(self) -> str:
         """One line: gains, γ, coupling and margins."""
+        (a, b), (c, d), (e, f) = self.t1_bounds, self.t2_bounds, self.inertia_range
         return (f"PD k̂p = {self.kp_hat:.4g} 1/s², k̂d = {self.kd_hat:.4g} 1/s over t1 in "
-                f"{self.t1_bounds}, t2 in {self.t2_bounds}, c_max = {self.c_max:.3g}, "
-                f"J/J̄ in {self.inertia_range}: γ = {self.gamma:.4f}, coupling "
+                f"[{a:.5g}, {b:.5g}], t2 in [{c:.5g}, {d:.5g}] 1/s, c_max = {self.c_max:.3g}, "
+                f"J/J̄ in [{e:.3g}, {f:.3g}]: γ = {self.gamma:.4f}, coupling "
                 f"{self.coupling:.3g}, margins {self.margins:.3g}")
 
 
