@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import control
 import matplotlib
@@ -375,8 +376,20 @@ def test_solver_failures_raise_solver_error_with_scipy_message(robot: Robot,
         def step(self, q, ydot_d):
             return np.full(3, 1e200)
 
+    # a robot without joint limits (continuous joints, no velocity limit): nothing saturates
+    # the exploding rate, so the state diverges (with limits it is saturated: see
+    # test_joint_limits_saturate_the_closed_loop)
+    import re
+
+    text = re.sub(r"<limit [^>]*/>", "", robot_urdf_text().replace('type="revolute"',
+                                                                  'type="continuous"'))
+    free = Robot.from_urdf(text, "ee", output="xy")
+    assert np.isinf(free.q_limits).all() and np.isinf(free.velocity_limits).all()
     with pytest.raises(SolverError, match="diverged"):
-        simulate_closed_loop(robot, Exploding(), None, Ramp.from_angle(0.0), 0.1)
+        simulate_closed_loop(free, Exploding(), None, Ramp.from_angle(0.0), 0.1)
+    res = simulate_closed_loop(robot, Exploding(), None, Ramp.from_angle(0.0), 0.1,
+                               dynamics="kinematic")
+    assert np.abs(np.diff(res.q, axis=0) / TS).max() <= 10.0 + 1e-9  # URDF: 10 rad/s
 
     class Broken(Exploding):
         def step(self, q, ydot_d):
@@ -433,3 +446,9 @@ def test_allocator_of_another_robot_is_rejected(robot: Robot, panda: Robot) -> N
                        "n = 7, m = 3; robot 'planar_3r' has n = 3"):
         simulate_closed_loop(robot, make_allocator("pinv", panda), PAPER_PI,
                              Ramp.from_angle(0.0), 0.05)
+
+
+def robot_urdf_text() -> str:
+    from overact_pin.robot import shipped_urdf
+
+    return Path(shipped_urdf("planar_3r")).read_text()

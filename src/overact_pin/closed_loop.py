@@ -47,6 +47,12 @@ Three models of the joint motion (``dynamics``):
   low-level loop with an exact model): ``q̇(t_k + s) = q̇_d + (q̇_k − q̇_d) e^{−k_w s}``;
 - ``"kinematic"``: the allocator's design model ``q_{k+1} = q_k + Ts q̇_d`` (spec §1).
 
+Joint limits hold in all three: the rate sent to the low-level loop is saturated by the URDF
+velocity limits and by the position limits over one Ts
+(:func:`overact_pin.robot.limits.rate_bounds`), and a joint that still passes a position limit
+stops there (its rate set to 0, an inelastic end stop). ``qdot_d`` records the allocator's
+command before the saturation.
+
 Example
 -------
 >>> import control
@@ -84,6 +90,7 @@ from .exceptions import InvalidInput, OveractError, SolverError, UnknownName
 from .open_loop import MOTION_THRESHOLD
 from .references import Reference, as_reference
 from .robot import Robot
+from .robot.limits import check_within_limits, rate_bounds
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -569,7 +576,7 @@ def simulate_closed_loop(
     rng
         Seed or generator of the noise draws (same seed, same run).
     q0
-        Initial joint angles (n,) [rad], at rest; default the robot's
+        Initial joint angles (n,) [rad], at rest, within the joint limits; default the robot's
         (:func:`~overact_pin.robot_spec.robot_default_q0`: the paper's q0 on the planar arm).
     feedforward
         Add the reference rate to the controller's output (default ``False``: the paper's
@@ -639,6 +646,9 @@ def simulate_closed_loop(
     outer, controller_desc = _outer_loop(controller, ts, m, discretization)
     feedforward = bool(feedforward)
     q_init = _default_q0(robot) if q0 is None else as_array(q0, "q0", (n,))
+    q_lim, v_lim = robot.q_limits, robot.velocity_limits
+    check_within_limits(q_lim, q_init, "q0")
+    limited = bool(np.isfinite(q_lim).any())
 
     K = max(1, math.ceil(duration / ts - 1e-9))
     t: FloatArray = np.arange(K + 1, dtype=np.float64) * ts
@@ -700,6 +710,8 @@ def simulate_closed_loop(
         if d_steps:
             pending.append(qd)
             qd = pending.popleft()
+        lo, hi = rate_bounds(q_lim, v_lim, q, ts)  # the actuators' rate and stroke limits
+        qd = np.minimum(np.maximum(qd, lo), hi)
         if plant is not None:
             plant.qdot_d = qd
             if noise_model is not None:
@@ -716,6 +728,11 @@ def simulate_closed_loop(
         else:
             q = q + ts * qd
             v = qd
+        if limited:  # a joint at a position limit stops there (inelastic end stop)
+            stop = (q < q_lim[:, 0]) | (q > q_lim[:, 1])
+            if stop.any():
+                q = np.minimum(np.maximum(q, q_lim[:, 0]), q_lim[:, 1])
+                v = np.where(stop, 0.0, v)
         Q[k + 1], V[k + 1] = q, v
 
     Y = robot.kinematics_batch(Q)[0]

@@ -1,7 +1,10 @@
 """One allocator on the kinematic model ``q_{k+1} = q_k + Ts q̇_d`` (spec §1).
 
 The model the paper tunes and identifies the allocator on: the low-level joint-rate loop is
-taken as exact, so the joints move by exactly ``Ts q̇_d`` per sample. At each sample time
+taken as exact, so the joints move by exactly ``Ts q̇_d`` per sample — saturated by the
+robot's joint limits: the rate by the URDF velocity limits, the position by the position
+limits (:func:`overact_pin.robot.limits.step_within_limits`; ``qdot_d`` records the
+allocator's command, ``q`` the saturated motion). At each sample time
 ``t_k = k Ts`` the command ``ẏ_d = ydot_d_fn(t_k, y_k)`` (or a constant) goes to the allocator,
 which returns ``q̇_d`` from the measured ``q_k``.
 
@@ -33,6 +36,7 @@ from .allocators.base import Allocator, AllocatorParams, checked_vector
 from .allocators.resolve import resolve_allocator
 from .exceptions import InvalidInput
 from .robot import Robot
+from .robot.limits import check_within_limits, step_within_limits
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -168,8 +172,8 @@ def simulate_kinematic(
     Raises
     ------
     InvalidInput
-        Bad ``q0``, ``duration``, a command of the wrong shape or non-finite, or an allocator
-        built for a robot of other sizes.
+        Bad ``q0`` (or outside the joint limits), ``duration``, a command of the wrong
+        shape or non-finite, or an allocator built for a robot of other sizes.
     UnknownName
         Unknown allocator name.
     SolverError
@@ -187,6 +191,7 @@ def simulate_kinematic(
     allocator = resolve_allocator(robot, allocator)
     n, m, ts = robot.n, robot.m, allocator.ts
     q0 = as_vector(q0, "q0", n)
+    check_within_limits(robot.q_limits, q0, "q0")
     duration = positive(duration, "duration")
     steps = int(round(duration / ts))
     if steps < 1:
@@ -209,11 +214,12 @@ def simulate_kinematic(
     q[0] = q0
     y[0] = robot.output(q0)
     qk = q0
+    q_lim, v_lim = robot.q_limits, robot.velocity_limits
     for k in range(steps):
         u = checked_vector(command(float(t[k]), y[k].copy()), "ydot_d_fn(t, y)", m)
         cmd[k] = u
         qdot[k] = allocator.step(qk, u)
-        qk = qk + ts * qdot[k]
+        qk = step_within_limits(q_lim, v_lim, qk, qdot[k], ts)[0]
         q[k + 1] = qk
         y[k + 1] = robot.output(qk)
     ydot = np.diff(y, axis=0) / ts

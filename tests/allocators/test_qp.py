@@ -10,6 +10,7 @@ from scipy.optimize import lsq_linear
 
 from overact_pin.allocators import available_allocators, make_allocator
 from overact_pin.exceptions import SolverError
+from overact_pin.robot.limits import rate_bounds
 
 
 def test_equals_dls_when_limits_inactive(planar, q0):
@@ -30,7 +31,8 @@ def test_never_exceeds_limits_and_degrades_gracefully(robots):
     qmax = np.full(robot.n, 0.5)
     rho = 1e-4
     qp = make_allocator("qp", robot, qdot_max=tuple(qmax), damping=rho)
-    Q = rng.uniform(-2, 2, size=(2000, robot.n))
+    lim = robot.q_limits  # configurations within the joint limits (and [-2, 2] rad)
+    Q = rng.uniform(np.maximum(-2, lim[:, 0]), np.minimum(2, lim[:, 1]), size=(2000, robot.n))
     U = rng.normal(size=(2000, robot.m))
     U *= 10.0 / np.linalg.norm(U, axis=1, keepdims=True)
     batch = qp.batched(len(Q))
@@ -41,7 +43,10 @@ def test_never_exceeds_limits_and_degrades_gracefully(robots):
     for b in range(0, 2000, 100):
         J = kin[1][b]
         A = np.vstack([J, np.sqrt(rho) * np.eye(robot.n)])
-        ref = lsq_linear(A, np.concatenate([U[b], np.zeros(robot.n)]), bounds=(-qmax, qmax),
+        # the box: the rate limits and, over one Ts, the position limits (issue 10 item 4;
+        # the Panda's limits are narrower than the sampled [-2, 2] rad on some joints)
+        lo, hi = rate_bounds(robot.q_limits, qmax, Q[b], qp.ts)
+        ref = lsq_linear(A, np.concatenate([U[b], np.zeros(robot.n)]), bounds=(lo, hi),
                          tol=1e-12).x
         cost = lambda x, J=J, b=b: np.sum((J @ x - U[b]) ** 2) + rho * np.sum(x**2)  # noqa: E731
         assert cost(out[b]) <= cost(ref) + 1e-9

@@ -1,8 +1,11 @@
 """Joint-rate-limited allocator (actuator saturation) as a small quadratic program.
 
-    min_q̇ ‖J q̇ − ẏ_d‖² + ρ ‖q̇‖²   s.t.  −q̇_max ≤ q̇ ≤ q̇_max
+    min_q̇ ‖J q̇ − ẏ_d‖² + ρ ‖q̇‖²   s.t.  q̇_lo(q) ≤ q̇ ≤ q̇_hi(q)
 
-i.e. ``P = JᵀJ + ρ I``, ``c = −Jᵀ ẏ_d`` (positive definite for ρ > 0, so the problem always
+with the box of the joint limits: ``|q̇| ≤ q̇_max`` (the rate limits) and, over one Ts, the
+position limits ``(lower − q)/Ts ≤ q̇ ≤ (upper − q)/Ts``
+(:func:`overact_pin.robot.limits.rate_bounds`); ``P = JᵀJ + ρ I``, ``c = −Jᵀ ẏ_d``
+(positive definite for ρ > 0, so the problem always
 has a unique solution, also at singularities). When the limits are inactive it equals the
 damped least squares ``Jᵀ(J Jᵀ + ρ I)⁻¹ ẏ_d``; when ẏ_d is out of reach it returns the closest
 achievable output rate with the saturated joints at their limits (graceful degradation). It is
@@ -35,6 +38,7 @@ import numpy as np
 from .._validation import FloatArray, positive
 from ..exceptions import InvalidInput, SolverError
 from ..robot import Robot
+from ..robot.limits import rate_bounds
 from .base import DEFAULT_TS, Allocator, AllocatorParams, BatchAllocator, Kinematics
 from .tunable import TunableParameter
 
@@ -70,7 +74,8 @@ class QPParams(AllocatorParams):
         ρ > 0 [m²/rad²], weight of ‖q̇‖² (default 1e-4 = the ``"dls"`` λ²).
     qdot_max
         Joint rate limits (n,) [rad/s] (> 0, ``inf`` allowed); ``None`` = the robot's
-        :attr:`~overact_pin.robot.Robot.velocity_limits` (resolved at construction).
+        :attr:`~overact_pin.robot.Robot.velocity_limits` (resolved at construction). The
+        robot's position limits always bound the rates too, over one Ts.
     """
 
     damping: float = DEFAULT_QP_DAMPING
@@ -117,19 +122,19 @@ class QPParams(AllocatorParams):
 
 
 def qp_rates(qpsolvers: Any, J: FloatArray, ydot: FloatArray, damping: float,
-             qdot_max: FloatArray) -> FloatArray:
-    """Solve the rate-limited least squares for one J (m, n), ẏ (m,) → q̇ (n,)."""
+             lower: FloatArray, upper: FloatArray) -> FloatArray:
+    """Solve the rate-limited least squares for one J (m, n), ẏ (m,) → q̇ (n,) in the box."""
     n = J.shape[1]
     P = J.T @ J + damping * np.eye(n)
     c = -(J.T @ ydot)
     try:
-        x = qpsolvers.solve_qp(P, c, lb=-qdot_max, ub=qdot_max, solver="daqp")
+        x = qpsolvers.solve_qp(P, c, lb=lower, ub=upper, solver="daqp")
     except Exception as e:  # noqa: BLE001 - backend errors of any type
         raise SolverError(f"qpsolvers/daqp failed on the rate-limited QP: {e}") from e
     if x is None or not np.all(np.isfinite(x)):
         raise SolverError(f"qpsolvers/daqp found no solution of the rate-limited QP "
-                          f"(ẏ_d = {ydot!r}, q̇_max = {qdot_max!r})", value=ydot)
-    return np.clip(x, -qdot_max, qdot_max)
+                          f"(ẏ_d = {ydot!r}, q̇ in [{lower!r}, {upper!r}])", value=ydot)
+    return np.minimum(np.maximum(x, lower), upper)
 
 
 class QPAllocator(Allocator):
@@ -168,15 +173,17 @@ class QPAllocator(Allocator):
         _require_qp()  # fail before validating anything else
         super().__init__(robot, ts, params, **overrides)
 
-    _derived: ClassVar[tuple[str, ...]] = ("_qpsolvers", "_jac", "_qmax")
+    _derived: ClassVar[tuple[str, ...]] = ("_qpsolvers", "_jac", "_qmax", "_qlim")
 
     def _setup(self) -> None:
         self._qpsolvers = _require_qp()
         self._jac = self.robot.jacobian
         self._qmax = np.array(self.params.qdot_max)
+        self._qlim = self.robot.q_limits
 
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
-        return qp_rates(self._qpsolvers, self._jac(q), ydot_d, self.params.damping, self._qmax)
+        lo, hi = rate_bounds(self._qlim, self._qmax, q, self.ts)
+        return qp_rates(self._qpsolvers, self._jac(q), ydot_d, self.params.damping, lo, hi)
 
     def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchAllocator:
         return BatchQP(self.robot, self.ts, params)
@@ -185,7 +192,7 @@ class QPAllocator(Allocator):
 class BatchQP(BatchAllocator):
     """B rate-limited QP allocators: a loop of per-row QP solves (no vectorisation)."""
 
-    _derived: ClassVar[tuple[str, ...]] = ("_qpsolvers",)
+    _derived: ClassVar[tuple[str, ...]] = ("_qpsolvers", "_qlim")
 
     def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams]) -> None:
         super().__init__(robot, ts, params)
@@ -194,6 +201,7 @@ class BatchQP(BatchAllocator):
 
     def _build(self) -> None:
         self._qpsolvers = _require_qp()
+        self._qlim = self.robot.q_limits
 
     def _arrays(self) -> None:
         ps: list[QPParams] = self.params  # type: ignore[assignment]
@@ -205,7 +213,8 @@ class BatchQP(BatchAllocator):
         J = kin[1]
         out = np.empty((self.size, self.robot.n))
         for b in range(self.size):
-            out[b] = qp_rates(self._qpsolvers, J[b], Ydot_d[b], self._damping[b], self._qmax[b])
+            lo, hi = rate_bounds(self._qlim, self._qmax[b], Q[b], self.ts)
+            out[b] = qp_rates(self._qpsolvers, J[b], Ydot_d[b], self._damping[b], lo, hi)
         return out
 
     def _keep(self, mask: FloatArray) -> None:
