@@ -388,7 +388,7 @@ def test_solver_failures_raise_solver_error_with_scipy_message(robot: Robot,
     with pytest.raises(SolverError, match="diverged"):
         simulate_closed_loop(free, Exploding(), None, Ramp.from_angle(0.0), 0.1)
     res = simulate_closed_loop(robot, Exploding(), None, Ramp.from_angle(0.0), 0.1,
-                               dynamics="kinematic")
+                               dynamics="kinematic", rate_limits=True)
     assert np.abs(np.diff(res.q, axis=0) / TS).max() <= 10.0 + 1e-9  # URDF: 10 rad/s
 
     class Broken(Exploding):

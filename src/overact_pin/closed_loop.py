@@ -47,11 +47,13 @@ Three models of the joint motion (``dynamics``):
   low-level loop with an exact model): ``q̇(t_k + s) = q̇_d + (q̇_k − q̇_d) e^{−k_w s}``;
 - ``"kinematic"``: the allocator's design model ``q_{k+1} = q_k + Ts q̇_d`` (spec §1).
 
-Joint limits hold in all three: the rate sent to the low-level loop is saturated by the URDF
-velocity limits and by the position limits over one Ts
-(:func:`overact_pin.robot.limits.rate_bounds`), and a joint that still passes a position limit
+Joint limits hold in all three: the rate sent to the low-level loop is saturated by the
+position limits over one Ts (and by the URDF velocity limits with ``rate_limits=True``;
+:func:`overact_pin.robot.limits.rate_bounds`), and a joint that still passes a position limit
 stops there (its rate set to 0, an inelastic end stop). ``qdot_d`` records the allocator's
-command before the saturation.
+command before the saturation. The rate limits are off by default: the paper's loop has none,
+and the planar arm's 10 rad/s (a setting of its URDF for the ``"qp"`` allocator) is exceeded
+in the paper's closed-loop validation.
 
 Example
 -------
@@ -525,6 +527,7 @@ def simulate_closed_loop(
     feedforward: bool = False,
     dynamics: Literal["rigid", "lag", "kinematic"] = "rigid",
     discretization: str = "tustin",
+    rate_limits: bool = False,
 ) -> ClosedLoopResult:
     """Simulate the sampled outer loop + allocator on the robot's dynamics (paper §5, Fig 12).
 
@@ -587,6 +590,9 @@ def simulate_closed_loop(
     discretization
         :func:`control.c2d` method for a continuous controller: ``"tustin"`` (default),
         ``"zoh"``, ``"foh"``, ``"euler"``, ``"backward_diff"``.
+    rate_limits
+        Also saturate the rate sent to the low-level loop by the URDF velocity limits
+        (default ``False``; the position limits always hold).
 
     Returns
     -------
@@ -646,7 +652,8 @@ def simulate_closed_loop(
     outer, controller_desc = _outer_loop(controller, ts, m, discretization)
     feedforward = bool(feedforward)
     q_init = _default_q0(robot) if q0 is None else as_array(q0, "q0", (n,))
-    q_lim, v_lim = robot.q_limits, robot.velocity_limits
+    q_lim = robot.q_limits
+    v_lim = robot.velocity_limits if rate_limits else np.full(n, np.inf)
     check_within_limits(q_lim, q_init, "q0")
     limited = bool(np.isfinite(q_lim).any())
 

@@ -2,9 +2,9 @@
 
 The model the paper tunes and identifies the allocator on: the low-level joint-rate loop is
 taken as exact, so the joints move by exactly ``Ts q̇_d`` per sample — saturated by the
-robot's joint limits: the rate by the URDF velocity limits, the position by the position
-limits (:func:`overact_pin.robot.limits.step_within_limits`; ``qdot_d`` records the
-allocator's command, ``q`` the saturated motion). At each sample time
+robot's position limits, and by its URDF velocity limits with ``rate_limits=True``
+(:func:`overact_pin.robot.limits.step_within_limits`; ``qdot_d`` records the allocator's
+command, ``q`` the saturated motion). At each sample time
 ``t_k = k Ts`` the command ``ẏ_d = ydot_d_fn(t_k, y_k)`` (or a constant) goes to the allocator,
 which returns ``q̇_d`` from the measured ``q_k``.
 
@@ -146,6 +146,8 @@ def simulate_kinematic(
     q0: Any,
     ydot_d_fn: Command,
     duration: float,
+    *,
+    rate_limits: bool = False,
 ) -> KinematicResult:
     """Run ``allocator`` on the kinematic model ``q_{k+1} = q_k + Ts q̇_d`` for ``duration``.
 
@@ -164,6 +166,9 @@ def simulate_kinematic(
         current output ``y_k``, or a constant (m,) array.
     duration
         Simulated time [s] (> 0); ``round(duration / Ts)`` samples.
+    rate_limits
+        Also saturate the rates by the URDF velocity limits (default ``False``: the paper's
+        kinematic model has no rate limit; the position limits always hold).
 
     Returns
     -------
@@ -214,7 +219,8 @@ def simulate_kinematic(
     q[0] = q0
     y[0] = robot.output(q0)
     qk = q0
-    q_lim, v_lim = robot.q_limits, robot.velocity_limits
+    q_lim = robot.q_limits
+    v_lim = robot.velocity_limits if rate_limits else np.full(n, np.inf)
     for k in range(steps):
         u = checked_vector(command(float(t[k]), y[k].copy()), "ydot_d_fn(t, y)", m)
         cmd[k] = u

@@ -72,7 +72,9 @@ def test_kinematic_simulation_stops_at_the_limits_in_every_direction(slide, allo
         u = 0.8 * np.array([np.cos(angle), np.sin(angle)])
         res = simulate_kinematic(slide, allocator, Q0, u, 3.0)
         assert _inside(slide, res.q), (angle, res.q[:, 1].min(), res.q[:, 1].max())
-        rates = np.diff(res.q, axis=0) / ts
+        limited = simulate_kinematic(slide, allocator, Q0, u, 3.0, rate_limits=True)
+        assert _inside(slide, limited.q)
+        rates = np.diff(limited.q, axis=0) / ts
         assert np.all(np.abs(rates) <= slide.velocity_limits + 1e-9)
 
 
@@ -90,6 +92,9 @@ def test_closed_loop_stops_at_the_limits(slide, dynamics):
         ramp = Ramp.from_angle(float(angle), slope=0.8)
         res = simulate_closed_loop(slide, "pinv", None, ramp, 2.0, q0=Q0, dynamics=dynamics)
         assert _inside(slide, res.q), (dynamics, angle, res.q[:, 1].min(), res.q[:, 1].max())
+        res = simulate_closed_loop(slide, "pinv", None, ramp, 2.0, q0=Q0, dynamics=dynamics,
+                                   rate_limits=True)
+        assert _inside(slide, res.q)
         if dynamics != "rigid":  # the ideal loops follow the saturated command exactly
             assert np.all(np.abs(res.qdot) <= slide.velocity_limits + 1e-9)
 
@@ -112,7 +117,7 @@ def test_qp_allocator_uses_the_position_limits_as_rate_bounds(slide):
     qdot = qp.step(q, np.array([5.0, 0.0]))  # pushes outward along the slide
     assert qdot[1] <= 0.001 / qp.ts + 1e-12  # at most 1 mm in one Ts
     assert np.all(np.abs(qdot) <= slide.velocity_limits + 1e-12)
-    res = simulate_kinematic(slide, qp, Q0, np.array([0.8, 0.3]), 3.0)
+    res = simulate_kinematic(slide, qp, Q0, np.array([0.8, 0.3]), 3.0, rate_limits=True)
     assert _inside(slide, res.q)
     for k in range(len(res.qdot_d)):
         lo, hi = rate_bounds(slide.q_limits, slide.velocity_limits, res.q[k], qp.ts)
@@ -148,3 +153,12 @@ def test_inside_the_limits_nothing_changes_bit_for_bit():
 def test_examples_in_the_docstrings_run():
     result = doctest.testmod(limits)
     assert result.attempted >= 6 and result.failed == 0
+
+
+def test_rate_limits_are_off_by_default(slide):
+    """The paper's loop has no rate limit: by default only the position limits hold."""
+    u = np.array([0.0, 3.0])
+    free = simulate_kinematic(slide, "pinv", Q0, u, 0.3)
+    limited = simulate_kinematic(slide, "pinv", Q0, u, 0.3, rate_limits=True)
+    assert np.abs(np.diff(free.q[:, 1]) / 0.01).max() > VMAX  # the slide beyond 2 m/s
+    assert np.all(np.abs(np.diff(limited.q, axis=0) / 0.01) <= slide.velocity_limits + 1e-9)
