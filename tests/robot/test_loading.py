@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -73,3 +75,35 @@ def test_unaligned_kinematics_match_finite_differences_and_the_batch(robot):
         fd = np.column_stack([(robot.output(q + eps * e) - robot.output(q - eps * e)) / (2 * eps)
                               for e in np.eye(3)])
         np.testing.assert_allclose(J, fd, atol=1e-8)
+
+
+def test_a_missing_mesh_is_named_in_the_warning(tmp_path):
+    """Issue 10 item 7: the warning said "Argument geometry_model should be a GeometryModel"."""
+    import warnings
+
+    from overact_pin import Robot
+    from overact_pin.robot import shipped_urdf
+
+    text = Path(shipped_urdf("planar_3r")).read_text()
+    old = '<geometry><cylinder radius="0.05" length="0.06"/></geometry>'
+    assert old in text
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(text.replace(old, '<geometry><mesh filename="package://arm/base.stl"/>'
+                                      "</geometry>", 1))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        robot = Robot.from_urdf(urdf, "ee", output="xy")
+    messages = [str(w.message) for w in caught]
+    assert robot.visual_model is None
+    assert any("mesh file 'package://arm/base.stl' not found" in m and str(tmp_path) in m
+               for m in messages), messages
+    assert not any("GeometryModel" in m for m in messages)
+    # once the mesh exists where package:// points, the geometry loads (no warning)
+    (tmp_path / "arm").mkdir()
+    (tmp_path / "arm" / "base.stl").write_text(
+        "solid b\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+        "vertex 0 1 0\nendloop\nendfacet\nendsolid b\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        robot = Robot.from_urdf(urdf, "ee", output="xy", package_dirs=[tmp_path])
+    assert robot.visual_model is not None, [str(w.message) for w in caught]

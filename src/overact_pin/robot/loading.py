@@ -128,14 +128,58 @@ def _reduce_to_chain(
     return pin.buildReducedModel(model, lock, q_ref), None, None
 
 
+def missing_meshes(text: str, dirs: Sequence[str]) -> list[str]:
+    """Return the mesh file names of a URDF text that are found in none of ``dirs``.
+
+    ``package://pkg/file`` is looked up as ``dir/pkg/file`` (and ``dir/file``), ``file://``
+    and absolute names as they are, relative names under each directory.
+
+    Example
+    -------
+    >>> missing_meshes('<robot name="r"><link name="a"><visual><geometry>'
+    ...                '<mesh filename="package://p/m.stl"/></geometry></visual></link></robot>',
+    ...                [])
+    ['package://p/m.stl']
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError:
+        return []
+    missing = []
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name.startswith("package://"):
+            rest = name.removeprefix("package://")
+            tails = [rest, rest.split("/", 1)[-1]]
+            found = any((Path(d) / t).is_file() for d in dirs for t in tails)
+        elif name.startswith("file://") or Path(name).is_absolute():
+            found = Path(name.removeprefix("file://")).is_file()
+        else:
+            found = any((Path(d) / name).is_file() for d in dirs)
+        if not found and name not in missing:
+            missing.append(name)
+    return missing
+
+
 def _load_geometry(model: pin.Model, text: str, dirs: list[str]) -> tuple[Any, Any]:
+    env = [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    missing = missing_meshes(text, [*dirs, *env])  # Pinocchio searches ROS_PACKAGE_PATH too
+    if missing:  # Pinocchio would print the first one and raise an unrelated TypeError
+        where = f" (searched {', '.join(repr(d) for d in dirs)})" if dirs else ""
+        warnings.warn(f"robot geometry not loaded: mesh file{'s' if len(missing) > 1 else ''} "
+                      f"{', '.join(repr(m) for m in missing)} not found{where}; the viewer "
+                      "will draw a simplified skeleton (give package_dirs to find them)",
+                      stacklevel=3)
+        return None, None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             visual = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL, dirs)
             collision = pin.buildGeomFromUrdfString(model, text, pin.GeometryType.COLLISION, dirs)
         return visual, collision
-    except (RuntimeError, ValueError, OSError) as e:
+    except (RuntimeError, ValueError, OSError, TypeError) as e:
         warnings.warn(f"robot geometry not loaded ({e}); the viewer will draw a simplified "
                       "skeleton", stacklevel=3)
         return None, None
