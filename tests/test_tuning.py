@@ -31,7 +31,9 @@ from overact_pin.tuning import (
 )
 
 #: A small budget: 3 generations of 8 individuals on 8 directions of at most 2 s.
-SMALL = {"generations": 3, "population": 8, "rng": 7}
+# the numpy backend: its runs re-evaluate bit for bit through evaluate_open_loop and through
+# every evaluator (processes, dask); the numba backend is compared in tests/kernels
+SMALL = {"generations": 3, "population": 8, "rng": 7, "backend": "numpy"}
 
 
 @pytest.fixture(scope="module")
@@ -154,7 +156,8 @@ def test_small_run_front_individuals_and_choice(planar, small_suite, small_run):
     assert res.front.criteria[0, 0] == F[feas, 0].min()
     # every individual re-evaluates to its recorded criteria (bit for bit)
     for i in (0, 9, res.chosen_index):
-        again = evaluate_open_loop(planar, space.to_params(ind.genes[i]), small_suite)
+        again = evaluate_open_loop(planar, space.to_params(ind.genes[i]), small_suite,
+                                   backend="numpy")
         np.testing.assert_array_equal(again.criteria, F[i])
         assert again.feasible == ok[i]
     assert isinstance(res.chosen, EKFParams)
@@ -404,8 +407,9 @@ def test_cli_tune_config_typo(tmp_path, capsys):
 def test_paper_budget_beats_the_untuned_default(planar):
     """10 generations of 40 individuals (paper §3.2) on the paper's suite (N = 36)."""
     suite = ManeuverSuite()
-    res = tune_allocator(planar, suite, generations=10, population=40, rng=0, workers=2)
-    chosen = evaluate_open_loop(planar, res.chosen, suite)
+    res = tune_allocator(planar, suite, generations=10, population=40, rng=0, workers=2,
+                         backend="numpy")
+    chosen = evaluate_open_loop(planar, res.chosen, suite, backend="numpy")
     untuned = evaluate_open_loop(planar, EKFParams(), suite)
     assert chosen.feasible and chosen.reached.all()
     assert chosen.max_deviation_deg < untuned.max_deviation_deg
@@ -418,8 +422,9 @@ def test_tuning_another_robot(four_joint_urdf):
 
     robot = Robot.from_urdf(four_joint_urdf, "tip", output="xy")
     suite = ManeuverSuite.for_robot(robot, n_directions=4, t_max=1.5)
-    res = tune_allocator(robot, suite, generations=1, population=4, rng=0, workers=2)
+    res = tune_allocator(robot, suite, generations=1, population=4, rng=0, workers=2,
+                         backend="numpy")
     assert res.space.size == 2 * (2 * 4 + 2) and res.individuals.genes.shape == (4, 20)
     assert len(res.chosen.qd) == 10 and len(res.chosen.rd) == 10
-    again = evaluate_open_loop(robot, res.chosen, suite)
+    again = evaluate_open_loop(robot, res.chosen, suite, backend="numpy")
     np.testing.assert_array_equal(again.criteria, res.chosen_criteria)

@@ -55,6 +55,7 @@ from .allocators.base import Allocator, AllocatorParams, BatchAllocator
 from .allocators.health import BoolArray, Health
 from .allocators.resolve import resolve_allocator as resolve
 from .exceptions import InvalidInput, SolverError, UnknownName
+from .kernels.backend import resolve_backend
 from .maneuvers import ManeuverSuite
 from .robot import Robot
 
@@ -242,6 +243,7 @@ def evaluate_open_loop(
     suite: ManeuverSuite | None = None,
     *,
     method: Method = "batched",
+    backend: str | None = None,
 ) -> OpenLoopResult:
     """Run every manoeuvre of ``suite`` with an allocator on the kinematic model (spec §1, §3).
 
@@ -258,6 +260,9 @@ def evaluate_open_loop(
     method
         ``"batched"`` (all directions in lock-step, the fast path) or ``"reference"`` (one
         simulation at a time, for tests).
+    backend
+        Backend of an allocator built here from a name or parameters (``"numba"``,
+        ``"numpy"``, ``None``: numba where it imports); an allocator instance keeps its own.
 
     Returns
     -------
@@ -274,7 +279,8 @@ def evaluate_open_loop(
     """
     suite = ManeuverSuite.for_robot(robot) if suite is None else suite
     q0 = suite.check_robot(robot)
-    alloc = resolve_allocator(robot, allocator_or_params, suite.ts)
+    alloc = resolve(robot, allocator_or_params, ts=suite.ts, name="allocator_or_params",
+                    backend=backend)
     directions = suite.directions(robot.m)
     if method == "batched":
         batch = alloc.batched(len(directions), params=[alloc.params] * len(directions))
@@ -318,6 +324,8 @@ def evaluate_batch(
     suite: ManeuverSuite,
     *,
     allocator: str = "ekf",
+    backend: str | None = None,
+    workers: int | None = None,
 ) -> BatchEvaluation:
     """Criteria of P parameter settings: P·N manoeuvres in one lock-step batch.
 
@@ -336,6 +344,14 @@ def evaluate_batch(
         The manoeuvres.
     allocator
         Registry name of the allocator the parameters belong to (default ``"ekf"``).
+    backend
+        ``"numba"``, ``"numpy"`` or ``None`` (numba where it imports). With numba, the EKF on
+        a planar arm runs as one compiled kernel per call
+        (:func:`overact_pin.kernels.maneuver.evaluate_planar_batch`, rows in parallel);
+        otherwise this driver runs with the allocator's compiled batch step.
+    workers
+        Threads of the compiled manoeuvre kernel (default: numba's current setting); ignored
+        by the numpy backend.
 
     Returns
     -------
@@ -356,7 +372,8 @@ def evaluate_batch(
         raise InvalidInput("params_list is empty, expected at least one parameter setting",
                            name="params_list", value=params_list)
     q0 = suite.check_robot(robot)
-    proto = resolve_allocator(robot, allocator, suite.ts)
+    backend = resolve_backend(backend)
+    proto = resolve(robot, allocator, ts=suite.ts, name="allocator", backend=backend)
     ptype = type(proto).Params
     for i, p in enumerate(params_list):
         if not isinstance(p, ptype):
@@ -364,6 +381,15 @@ def evaluate_batch(
                 f"params_list[{i}] is a {type(p).__name__}, expected {ptype.__name__} for the "
                 f"{allocator!r} allocator", name="params_list", value=p,
             )
+    if backend == "numba" and proto.name == "ekf":
+        from .kernels.planar import planar_geometry_or_none
+
+        geom = planar_geometry_or_none(robot)
+        if geom is not None:
+            from .kernels.maneuver import evaluate_planar_batch
+
+            return evaluate_planar_batch(robot, params_list, suite,  # type: ignore[arg-type]
+                                         geometry=geom, workers=workers)
     dirs = suite.directions(robot.m)
     N, P = len(dirs), len(params_list)
     rows = [p for p in params_list for _ in range(N)]

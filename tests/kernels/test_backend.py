@@ -82,3 +82,29 @@ def test_set_workers_bounds_threads() -> None:
         assert backend.set_workers(cap + 5) == cap
     finally:
         numba.set_num_threads(before)
+
+
+def test_environment_variable_sets_the_default(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "numpy")
+    assert backend.default_backend() == "numpy"
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "fortran")
+    with pytest.raises(UnknownName, match="valid backends"):
+        backend.default_backend()
+
+
+def test_allocators_and_evaluation_run_without_numba() -> None:
+    code = ("import sys; sys.modules['numba'] = None\n"
+            "import numpy as np\n"
+            "from overact_pin import Robot\n"
+            "from overact_pin.allocators import make_allocator\n"
+            "from overact_pin.maneuvers import ManeuverSuite\n"
+            "from overact_pin.open_loop import evaluate_batch\n"
+            "from overact_pin.allocators import EKFParams\n"
+            "robot = Robot.planar_3r()\n"
+            "for name in ('ekf', 'pinv', 'dls', 'gradient_projection'):\n"
+            "    a = make_allocator(name, robot)\n"
+            "    assert a.backend == 'numpy', a.backend\n"
+            "    a.reset(np.full(3, 0.3)); a.step(np.full(3, 0.3), np.array([0.1, 0.0]))\n"
+            "ev = evaluate_batch(robot, [EKFParams()], ManeuverSuite(n_directions=2))\n"
+            "print(ev.feasible.tolist())\n")
+    assert _run(code) == "[True]"

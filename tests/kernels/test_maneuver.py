@@ -34,7 +34,7 @@ def test_well_posed_individuals_to_1e_10(planar: Robot, suite: ManeuverSuite) ->
     space = SearchSpace.default(planar)
     params = [EKFParams(), EKFParams(kappa=False), space.to_params(space.center),
               EKFParams(kappa_exponent=3.0, kappa_gain=300.0)]
-    ev = evaluate_batch(planar, params, suite)
+    ev = evaluate_batch(planar, params, suite, backend="numpy")
     kv = maneuver.evaluate_planar_batch(planar, params, suite, workers=2)
     assert np.abs(kv.criteria - ev.criteria).max() <= 1e-10
     assert np.abs(kv.deviation_deg - ev.deviation_deg).max() <= 1e-10
@@ -57,7 +57,7 @@ def test_random_population_against_the_numpy_spread(planar: Robot) -> None:
     rng = np.random.default_rng(0)
     lo, hi = np.asarray(space.lower), np.asarray(space.upper)
     params = [space.to_params(g) for g in lo + (hi - lo) * rng.uniform(size=(16, space.size))]
-    ev = evaluate_batch(planar, params, suite)
+    ev = evaluate_batch(planar, params, suite, backend="numpy")
     kv = maneuver.evaluate_planar_batch(planar, params, suite)
     ref = np.array([evaluate_open_loop(planar, p, suite, method="reference").deviation_deg
                     for p in params])

@@ -89,7 +89,8 @@ def allocator_class(name: str) -> type[Allocator]:
 
 
 def make_allocator(name: str, robot: Robot, ts: float = DEFAULT_TS,
-                   params: AllocatorParams | None = None, **overrides: Any) -> Allocator:
+                   params: AllocatorParams | None = None, *, backend: str | None = None,
+                   **overrides: Any) -> Allocator:
     """Build the allocator ``name`` for ``robot``.
 
     Parameters
@@ -102,6 +103,8 @@ def make_allocator(name: str, robot: Robot, ts: float = DEFAULT_TS,
         Sampling period [s] (default 0.01 s, paper §3.1).
     params
         The allocator's parameter dataclass; ``None`` = defaults.
+    backend
+        ``"numba"``, ``"numpy"`` or ``None`` (numba where it imports); see :class:`Allocator`.
     **overrides
         Parameter fields (``kappa=False``, ``damping=0.05``, ``variant="nakamura"``...).
 
@@ -120,7 +123,7 @@ def make_allocator(name: str, robot: Robot, ts: float = DEFAULT_TS,
     >>> make_allocator("ekf", Robot.planar_3r(), kappa=False).params.kappa
     False
     """
-    return allocator_class(name)(robot, ts, params, **overrides)
+    return allocator_class(name)(robot, ts, params, backend=backend, **overrides)
 
 
 __all__ = [

@@ -66,6 +66,7 @@ from .._validation import (
     positive_int,
 )
 from ..exceptions import InvalidInput, UnknownName
+from ..kernels.backend import Backend, resolve_backend
 from ..robot import Robot
 from .health import Health
 from .tunable import TunableParameter
@@ -178,6 +179,10 @@ class Allocator(abc.ABC):
         Sampling period [s] (default 0.01 s, paper §3.1).
     params
         A parameter dataclass of the allocator's own type; ``None`` = defaults.
+    backend
+        ``"numba"`` (compiled kernels where this allocator has them: EKF, pseudo-inverse, DLS,
+        gradient projection), ``"numpy"``, or ``None``: numba where it imports
+        (:func:`overact_pin.kernels.backend.resolve_backend`).
     **overrides
         Parameter fields to override (``make_allocator("dls", robot, damping=0.05)``); an
         unknown name raises :class:`~overact_pin.exceptions.UnknownName`.
@@ -204,6 +209,8 @@ class Allocator(abc.ABC):
         robot: Robot,
         ts: float = DEFAULT_TS,
         params: AllocatorParams | None = None,
+        *,
+        backend: str | None = None,
         **overrides: Any,
     ) -> None:
         if not isinstance(robot, Robot):
@@ -219,6 +226,8 @@ class Allocator(abc.ABC):
         self._n, self._m = robot.n, robot.m
         self.ts = positive(ts, "ts")
         self.params = make_params(type(self), params, overrides).resolve(robot)
+        #: ``"numba"`` (compiled kernels where the allocator has them) or ``"numpy"``.
+        self.backend: Backend = resolve_backend(backend)
         self._q0: FloatArray | None = None
         self._setup()
         self.reset(robot.neutral)
@@ -317,6 +326,7 @@ class Allocator(abc.ABC):
                         f"for the {self.name!r} allocator", name="params", value=p)
             rows = [p.resolve(self.robot) for p in rows]
         batch = self._make_batch(rows, **options)
+        batch.backend = self.backend
         batch.reset(np.broadcast_to(self.robot.neutral, (size, self.n)))
         return batch
 
@@ -359,6 +369,9 @@ class BatchAllocator(abc.ABC):
 
     #: Attributes :meth:`_build` derives (buffers and their views, modules): not pickled, rebuilt.
     _derived: ClassVar[tuple[str, ...]] = ()
+
+    #: ``"numba"`` or ``"numpy"``: set by :meth:`Allocator.batched` to the allocator's backend.
+    backend: Backend = "numpy"
 
     def __init__(self, robot: Robot, ts: float, params: Sequence[AllocatorParams]) -> None:
         self.robot = robot

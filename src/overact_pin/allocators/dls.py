@@ -142,18 +142,25 @@ class DLS(Allocator):
     Params: ClassVar[type[AllocatorParams]] = DLSParams
     params: DLSParams
 
-    _derived: ClassVar[tuple[str, ...]] = ("_hot",)
+    _derived: ClassVar[tuple[str, ...]] = ("_hot", "_kernel")
 
     def _setup(self) -> None:
         p = self.params
         m = self.m
         self._hot = (self.robot.jacobian, p.variant == "nakamura", p.damping**2,
                      p.damping**2 * np.eye(m), p.w0, np.eye(m))
+        self._kernel: Any = None
+        if self.backend == "numba":
+            from ..kernels.classical import dls_step
+
+            self._kernel = dls_step
 
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
         # The single-step hot path of dls_rates (the same formulas; Cholesky instead of LU).
         jacobian, nakamura, lam2, lam2_eye, w0, eye = self._hot
         J = jacobian(q)
+        if self._kernel is not None:
+            return self._kernel(J, ydot_d, self.params.damping, nakamura, w0)
         M = np.dot(J, J.T)
         if nakamura:
             w = math.sqrt(max(det_rows(M.tolist()), 0.0))
@@ -184,6 +191,11 @@ class BatchDLS(BatchAllocator):
 
     def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
         """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
+        if self.backend == "numba":
+            from ..kernels.classical import dls_batch
+
+            return dls_batch(np.ascontiguousarray(kin[1]), Ydot_d, self._damping,
+                             self._nakamura, self._w0)
         return dls_rates(kin[1], Ydot_d, self._damping, self._nakamura, self._w0)
 
     def _keep(self, mask: FloatArray) -> None:

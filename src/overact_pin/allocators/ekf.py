@@ -278,10 +278,14 @@ class EKF(Allocator):
     Params: ClassVar[type[AllocatorParams]] = EKFParams
     params: EKFParams
 
-    _derived: ClassVar[tuple[str, ...]] = ("_st", "_work", "_kappa", "_cw", "_inv_ts", "_kin")
+    _derived: ClassVar[tuple[str, ...]] = ("_st", "_work", "_kappa", "_cw", "_inv_ts", "_kin",
+                                               "_compiled")
 
     def _setup(self) -> None:
         p = self.params
+        self._compiled: tuple[Any, ...] | None = None
+        if self.backend == "numba":  # kernels imported (and compiled or loaded) on first use
+            self._compiled = _compiled_single(self.robot, p)
         self._st = st = Structure(self.n, self.m)
         self._work = st.work((), np.array(p.qd, dtype=float), np.array(p.rd, dtype=float))
         self._kappa = (p.kappa_gain, p.kappa_exponent, 1.0 if p.kappa else 0.0)
@@ -295,10 +299,12 @@ class EKF(Allocator):
         self._record = StepRecord()
 
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
-        # the filter's one implementation (ekf_filter.ekf_update) on one filter
-        _, J, T = self._kin(q)
-        v, P, kap, info = ekf_update(self._st, SINGLE, self._v, self._P, J, T,
-                                     self._cw * ydot_d, self._work, self._kappa)
+        if self._compiled is not None:
+            v, P, kap, info = self._step_compiled(q, ydot_d)
+        else:  # the filter's one numpy implementation (ekf_filter.ekf_update) on one filter
+            _, J, T = self._kin(q)
+            v, P, kap, info = ekf_update(self._st, SINGLE, self._v, self._P, J, T,
+                                         self._cw * ydot_d, self._work, self._kappa)
         if info is not None:
             raise SolverError(
                 f"EKF covariance not positive definite at step {self._k + 1} (LAPACK info: "
@@ -316,6 +322,17 @@ class EKF(Allocator):
                               step=self._k, value=qdot)
         self._v, self._P = v, P
         return qdot
+
+    def _step_compiled(self, q: FloatArray, ydot_d: FloatArray) -> tuple[Any, Any, Any, Any]:
+        """Run the numba kernel's step (:mod:`overact_pin.kernels.ekf`): ``(v, P, κ, info)``."""
+        step, planar, geom, qd, rd, kappa = self._compiled  # type: ignore[misc]
+        w = ydot_d * self.ts
+        if geom is not None:  # planar arm: closed-form kinematics in the same call
+            v, P, kap, ok = planar(q, w, self._v, self._P, qd, rd, kappa, geom)
+        else:
+            _, J, T = self._kin(q)
+            v, P, kap, ok = step(self._v, self._P, J, np.ascontiguousarray(T), w, qd, rd, kappa)
+        return v, P, float(kap), (None if ok else (1, 1))
 
     @property
     def state(self) -> FloatArray:
@@ -347,6 +364,20 @@ class EKF(Allocator):
 
     def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchEKF:
         return BatchEKF(self.robot, self.ts, params, **options)
+
+
+def _kappa_row(p: EKFParams) -> FloatArray:
+    """``(g, e, on)`` (3,) of the compiled kernels."""
+    return np.array([p.kappa_gain, p.kappa_exponent, 1.0 if p.kappa else 0.0])
+
+
+def _compiled_single(robot: Robot, p: EKFParams) -> tuple[Any, ...]:
+    """Return the compiled step functions and arrays of one filter (imports the kernels)."""
+    from ..kernels.ekf import ekf_step, ekf_step_planar
+    from ..kernels.planar import planar_geometry_or_none
+
+    return (ekf_step, ekf_step_planar, planar_geometry_or_none(robot),
+            np.array(p.qd, dtype=float), np.array(p.rd, dtype=float), _kappa_row(p))
 
 
 class BatchEKF(BatchAllocator):
@@ -403,11 +434,23 @@ class BatchEKF(BatchAllocator):
     def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
         """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
         _, J, T = kin
+        if self.backend == "numba":
+            from ..kernels.ekf import ekf_batch
+
+            kappa = np.concatenate([self._gain, self._expo, self._on], axis=1)
+            v, P, kap, _ = ekf_batch(self._v, self._P, np.ascontiguousarray(J),
+                                     np.ascontiguousarray(T), Ydot_d * self.ts, self._qd,
+                                     self._rd, kappa)
+            return self._after_step(v, P, kap)
         with np.errstate(all="ignore"):  # broken rows become NaN and are flagged
             v, P, kap, _ = ekf_update(self._st, STACK, self._v, self._P, J, T,
                                       0.5 * (Ydot_d * self.ts), self._work,
                                       (self._gain, self._expo, self._on))
-        self._v, self._P, self._kap = v, P, kap[:, 0]
+        return self._after_step(v, P, kap[:, 0])
+
+    def _after_step(self, v: FloatArray, P: FloatArray, kap: FloatArray) -> FloatArray:
+        """Keep the posterior, update the monitor, return the rates (B, n)."""
+        self._v, self._P, self._kap = v, P, kap
         self._last = None
         if self._every:
             lo, hi, fin = self._extremes()

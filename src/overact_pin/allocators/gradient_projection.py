@@ -151,13 +151,21 @@ class GradientProjection(Allocator):
     Params: ClassVar[type[AllocatorParams]] = GPParams
     params: GPParams
 
-    _derived: ClassVar[tuple[str, ...]] = ("_kin",)
+    _derived: ClassVar[tuple[str, ...]] = ("_kin", "_kernel")
 
     def _setup(self) -> None:
         self._kin = self.robot.kinematics
+        self._kernel: Any = None
+        if self.backend == "numba":
+            from ..kernels.classical import gp_step
+
+            self._kernel = gp_step
 
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
         _, J, H = self._kin(q)
+        if self._kernel is not None:
+            return self._kernel(J, np.ascontiguousarray(H), ydot_d,
+                                self.params.gain, self.params.rcond)
         return gp_rates(J, H, ydot_d, self.params.gain, self.params.rcond)
 
     def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchAllocator:
@@ -178,6 +186,11 @@ class BatchGradientProjection(BatchAllocator):
 
     def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
         """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
+        if self.backend == "numba":
+            from ..kernels.classical import gp_batch
+
+            return gp_batch(np.ascontiguousarray(kin[1]),
+                            np.ascontiguousarray(kin[2]), Ydot_d, self._gain, self._rcond)
         return gp_rates(kin[1], kin[2], Ydot_d, self._gain, self._rcond)
 
     def _keep(self, mask: FloatArray) -> None:

@@ -96,12 +96,19 @@ class PseudoInverse(Allocator):
     Params: ClassVar[type[AllocatorParams]] = PinvParams
     params: PinvParams
 
-    _derived: ClassVar[tuple[str, ...]] = ("_jac",)
+    _derived: ClassVar[tuple[str, ...]] = ("_jac", "_kernel")
 
     def _setup(self) -> None:
         self._jac = self.robot.jacobian
+        self._kernel: Any = None
+        if self.backend == "numba":
+            from ..kernels.classical import pinv_step
+
+            self._kernel = pinv_step
 
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
+        if self._kernel is not None:
+            return self._kernel(self._jac(q), ydot_d, self.params.rcond)
         return pinv_rates(self._jac(q), ydot_d, self.params.rcond)
 
     def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchAllocator:
@@ -117,6 +124,10 @@ class BatchPseudoInverse(BatchAllocator):
 
     def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
         """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
+        if self.backend == "numba":
+            from ..kernels.classical import pinv_batch
+
+            return pinv_batch(np.ascontiguousarray(kin[1]), Ydot_d, self._rcond)
         return pinv_rates(kin[1], Ydot_d, self._rcond)
 
     def _keep(self, mask: FloatArray) -> None:

@@ -64,7 +64,8 @@ def allocator_name_for(params: AllocatorParams) -> str:
 
 
 def resolve_allocator(robot: Robot, spec: Any, *, ts: float | None = None,
-                      name: str = "allocator", protocol: bool = False) -> Allocator:
+                      name: str = "allocator", protocol: bool = False,
+                      backend: str | None = None) -> Allocator:
     """Return the allocator that ``spec`` names for ``robot``.
 
     Parameters
@@ -83,6 +84,9 @@ def resolve_allocator(robot: Robot, spec: Any, *, ts: float | None = None,
     protocol
         Also accept an object with ``reset``, ``step`` and ``ts`` that is not an
         :class:`Allocator` (returned as is, after the n/m check when it has ``n``/``m``).
+    backend
+        Backend of an allocator built here (``"numba"``, ``"numpy"``, ``None``: numba where
+        it imports); an allocator instance keeps its own.
 
     Returns
     -------
@@ -107,10 +111,11 @@ def resolve_allocator(robot: Robot, spec: Any, *, ts: float | None = None,
     from . import make_allocator
 
     if isinstance(spec, str):
-        return make_allocator(spec, robot, ts=DEFAULT_TS if ts is None else ts)
+        return make_allocator(spec, robot, ts=DEFAULT_TS if ts is None else ts,
+                              backend=backend)
     if isinstance(spec, AllocatorParams):
         return make_allocator(allocator_name_for(spec), robot,
-                              ts=DEFAULT_TS if ts is None else ts, params=spec)
+                              ts=DEFAULT_TS if ts is None else ts, params=spec, backend=backend)
     duck = protocol and all(hasattr(spec, a) for a in ("reset", "step", "ts"))
     if not (isinstance(spec, Allocator) or duck):
         raise InvalidInput(

@@ -1,9 +1,11 @@
 """Choice of the compute backend: ``"numba"`` (compiled kernels) or ``"numpy"`` (the reference).
 
-The default is ``"numba"`` when numba imports, ``"numpy"`` otherwise; it is decided once per
-process (:func:`default_backend` caches its answer) so that every stage of a run uses the same
-backend and a result can report it. Importing this module does not import numba: the probe runs
-on the first call of :func:`default_backend` or :func:`resolve_backend`.
+The default is ``"numba"`` when numba imports, ``"numpy"`` otherwise, unless the environment
+variable ``OVERACT_PIN_BACKEND`` names one (e.g. ``OVERACT_PIN_BACKEND=numpy overact-pin
+reproduce``, the reference numbers). The numba probe runs once per process (cached), so that
+every stage of a run uses the same backend and a result can report it. Importing this module
+does not import numba: the probe runs on the first call of :func:`default_backend` or
+:func:`resolve_backend`.
 
 Example
 -------
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import os
 from typing import Any, Literal
 
 from ..exceptions import InvalidInput, UnknownName
@@ -36,8 +39,21 @@ def numba_module() -> Any:
         return None
 
 
+#: Environment variable that sets the default backend (``"numba"`` or ``"numpy"``).
+ENVIRONMENT_VARIABLE = "OVERACT_PIN_BACKEND"
+
+
 def default_backend() -> Backend:
-    """Return ``"numba"`` if numba imports in this process, else ``"numpy"`` (decided once)."""
+    """Return ``$OVERACT_PIN_BACKEND`` if set, else ``"numba"`` if numba imports, else ``"numpy"``.
+
+    Raises
+    ------
+    UnknownName, InvalidInput
+        As :func:`resolve_backend`, for an invalid ``OVERACT_PIN_BACKEND``.
+    """
+    asked = os.environ.get(ENVIRONMENT_VARIABLE)
+    if asked:
+        return resolve_backend(asked)
     return "numba" if numba_module() is not None else "numpy"
 
 

@@ -156,3 +156,18 @@ def planar_geometry(robot: Robot, *, check_points: int = 8) -> FloatArray:
                 f"{err:.3g} at q = {q.tolist()} (expected ≤ {GEOMETRY_CHECK_ATOL})",
                 robot=robot.name, error=err)
     return geom
+
+
+def planar_geometry_or_none(robot: Robot) -> FloatArray | None:
+    """:func:`planar_geometry` of a planar arm, ``None`` for any other robot.
+
+    Example
+    -------
+    >>> from overact_pin import Robot
+    >>> planar_geometry_or_none(Robot.planar_3r()).shape
+    (4, 3)
+    """
+    try:
+        return planar_geometry(robot)
+    except RobotModelError:
+        return None

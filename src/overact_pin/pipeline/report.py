@@ -15,6 +15,7 @@ import numpy as np
 from .. import paper as _paper
 from .._io import atomic_write_json, atomic_write_text
 from .._version import __version__
+from ..kernels.backend import default_backend
 from ..open_loop import OpenLoopResult
 from .result import ReproduceResult
 
@@ -67,6 +68,7 @@ def summarize(result: ReproduceResult) -> dict[str, Any]:
     chosen_genes = result.tuning.individuals.genes[result.tuning.chosen_index]
     return {
         "overact_pin_version": __version__,
+        "backend": default_backend(),
         "robot": result.config.robot.label,
         "robot_model": robot_facts(result.robot if result.robot is not None
                                    else result.config.robot.build()),

@@ -37,6 +37,7 @@ import numpy as np
 from .._validation import FloatArray, positive_int
 from .._workers import check_main_guard, pool_context
 from ..exceptions import CheckpointError, InvalidInput
+from ..kernels.backend import resolve_backend
 from ..maneuvers import ManeuverSuite
 from ..paper import GA_GENERATIONS, GA_POPULATION
 from ..robot import Robot
@@ -139,6 +140,7 @@ def tune_allocator(
     checkpoint: str | os.PathLike[str] | None = None,
     resume: bool = False,
     progress: ProgressCallback | None = None,
+    backend: str | None = None,
 ) -> TuningResult:
     """Tune an allocator with NSGA-II on the manoeuvre suite (paper §3; the EKF's Qd, Rd).
 
@@ -179,6 +181,10 @@ def tune_allocator(
         ``progress(generation, generations, info)`` after each generation, ``info`` a dict
         with ``evaluated``, ``feasible``, ``best_deviation_deg``, ``front_size``,
         ``elapsed_s``. An exception it raises stops the run (the checkpoint stays).
+    backend
+        ``"numba"``, ``"numpy"`` or ``None`` (numba where it imports,
+        :func:`overact_pin.kernels.backend.resolve_backend`). With numba (and no dask) each
+        generation runs in this process, the compiled kernels on ``workers`` threads.
 
     Returns
     -------
@@ -226,10 +232,11 @@ def tune_allocator(
     generations = positive_int(generations, "generations")
     population = positive_int(population, "population", minimum=2)
     workers = positive_int(workers, "workers")
+    backend = resolve_backend(backend)
     if dask is not None and workers > 1:
         raise InvalidInput(f"give either workers = {workers} (local processes) or dask (a "
                            "cluster), not both", name="workers", value=workers)
-    if dask is None:
+    if dask is None and backend == "numpy":  # numba: threads in this process
         check_main_guard("tune_allocator", workers, pool_context().get_start_method())
     if resume and checkpoint is None:
         raise InvalidInput("resume=True needs the checkpoint file to resume from",
@@ -250,21 +257,22 @@ def tune_allocator(
             _replay(nsga, state, Path(str(checkpoint)))
         state = _search(nsga, state, robot, suite, space, generations=generations,
                         workers=workers, dask=dask, checkpoint=checkpoint, settings=settings,
-                        progress=progress)
+                        progress=progress, backend=backend)
     return _result(state, space, suite, robot, generations, population, seed)
 
 
 def _search(nsga: _NSGA2, state: TuningState, robot: Robot, suite: ManeuverSuite,
             space: TuningSpace, *, generations: int, workers: int, dask: Any,
             checkpoint: str | os.PathLike[str] | None, settings: str,
-            progress: ProgressCallback | None) -> TuningState:
+            progress: ProgressCallback | None, backend: str) -> TuningState:
     """Run the generations after ``state.generation`` up to ``generations``."""
     start = time.perf_counter()
     evaluator: Evaluator | None = None
     try:
         for g in range(state.generation + 1, generations + 1):
             if evaluator is None:
-                evaluator = make_evaluator(robot, suite, space, workers=workers, dask=dask)
+                evaluator = make_evaluator(robot, suite, space, workers=workers, dask=dask,
+                                           backend=backend)
             X = nsga.ask()
             F, ok = evaluator(X)
             nsga.tell(F, ok)

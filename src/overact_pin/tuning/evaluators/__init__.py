@@ -18,8 +18,11 @@ from .serial import SerialEvaluator
 
 
 def make_evaluator(robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
-                   workers: int = 1, dask: Any = None) -> Evaluator:
+                   workers: int = 1, dask: Any = None, backend: str = "numpy") -> Evaluator:
     """Return the evaluator of a run: dask if ``dask`` is given, a pool if ``workers > 1``.
+
+    With ``backend="numba"`` (and no dask) the generation runs in this process, its compiled
+    kernels on ``workers`` threads (no worker processes to start, nothing to recompile).
 
     Example
     -------
@@ -34,6 +37,8 @@ def make_evaluator(robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
     """
     if dask is not None:
         return DaskEvaluator(robot, suite, space, dask)
+    if backend == "numba":
+        return SerialEvaluator(robot, suite, space, backend="numba", workers=workers)
     if workers > 1:
         return PoolEvaluator(robot, suite, space, workers)
     return SerialEvaluator(robot, suite, space)

@@ -31,8 +31,12 @@ class Evaluator(Protocol):
 
 
 def evaluate_genes(robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
-                   genes: ArrayLike) -> tuple[FloatArray, np.ndarray]:
+                   genes: ArrayLike, backend: str | None = "numpy",
+                   workers: int | None = None) -> tuple[FloatArray, np.ndarray]:
     """Criteria (P, 2) and feasibility (P,) of P gene vectors (P, G), in one lock-step batch.
+
+    ``backend`` and ``workers`` (threads of the compiled kernels) are those of
+    :func:`overact_pin.open_loop.evaluate_batch`.
 
     Example
     -------
@@ -48,7 +52,8 @@ def evaluate_genes(robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
     """
     G = as_array(genes, "genes", (None, space.size))
     params = [space.to_params(g) for g in G]
-    ev = evaluate_batch(robot, params, suite, allocator=space.allocator)
+    ev = evaluate_batch(robot, params, suite, allocator=space.allocator, backend=backend,
+                        workers=workers)
     return ev.criteria, ev.feasible
 
 
