@@ -1453,6 +1453,77 @@ NB07 = [
         """),
 ]
 
+# ----------------------------------------------------------------------------- 08
+NB08 = [
+    md("""
+        # 8. A spacecraft slewing on control-moment gyros
+
+        The paper's procedure closed in its own field (issue 14): a 100 kg bus carrying the
+        four-CMG pyramid (`spec/cmg.md`) as one free-flying Pinocchio model — bus, gimbals and
+        spinning rotors with all their gyroscopic couplings — with the paper's low-level rate
+        controller on every gimbal and rotor (paper §2, generalised to a floating base). The
+        attitude controller asks for a torque $\\tau_d$, the steering law (the allocator) turns
+        $\\dot h_d = -\\tau_d - \\omega \\times h$ into gimbal rates, and the package's own
+        Dormand–Prince integrates the whole system at a 10 ms sampling period.
+        """),
+    setup_code("""
+        from overact_pin.spacecraft import SRDitherSteering, build_spacecraft, singular_slew
+        from overact_pin.spacecraft.compare import compare_slews
+        from overact_pin.spacecraft.design import design_from_identification
+        from overact_pin.spacecraft.identify import identify_steering
+        """),
+    md("""
+        ## Identification of "steering law + gimbal loops" (paper §4)
+
+        Steps of $\\dot h_d$ along 14 directions from two gimbal configurations, through the
+        steering law, the gimbal rate loops and the multibody dynamics; the package's
+        identification fits the coupled first-order model with $m = 3$. The gimbal loops'
+        gain $k_w = 100$/s is what comes out as $t_2$, and the coupling is small.
+        """),
+    code("""
+        sc = build_spacecraft()
+        ident = identify_steering(sc, SRDitherSteering(h0=sc.h0))
+        print(ident.summary())
+        assert 99.0 < ident.t2_bounds[0] <= ident.t2_bounds[1] < 101.0 and ident.c_max_all < 0.01
+        """),
+    md("""
+        ## The attitude PD by structured H∞ (paper §5)
+
+        One PD for the three axes (gains scaled by each axis' inertia), tuned with
+        `tune_structured` over the identified box and a ±20 % inertia uncertainty: a
+        sensitivity template (the ideal PD loop's, $\\omega_d = 0.4$ rad/s, $\\zeta = 0.9$),
+        the paper's small-gain coupling constraint and 6 dB / 45° disk margins at the plant
+        input. A value below 1 meets a hard requirement; $\\gamma$ close to 1 means the
+        template is followed over the whole inertia range.
+        """),
+    code("""
+        design = design_from_identification(ident, sc.total_inertia(sc.configuration()))
+        print(design.describe())
+        assert design.feasible and design.gamma < 1.05
+        """),
+    md("""
+        ## The slew through the elliptic singularity, three allocators
+
+        From $\\delta = (-90°, 0, 90°, 0)$, where no gimbal rate gives torque along $x$, a
+        30° slew about $-x$ (its first demand is along the singular direction). The
+        pseudo-inverse asks for unbounded rates along the symmetric path and stalls at the
+        rate limit; the SR inverse with dither and the EKF (with its singularity
+        pseudo-measurement $\\kappa$, paper §3) accept a torque error, leave the singularity and
+        complete the slew. The columns are those of the paper's Fig 12 comparison.
+        """),
+    code("""
+        cmp = compare_slews(sc, ["pinv", "sr_dither", "ekf"], singular_slew(), duration=25.0,
+                            controller=design.controller)
+        print(cmp.table())
+        rows = {r["steering"]: r for r in cmp.rows()}
+        assert not rows["pinv"]["completed"] and rows["pinv"]["saturation_fraction"] > 0.95
+        assert rows["sr_dither"]["completed"] and rows["ekf"]["completed"]
+        """),
+    code("""
+        cmp.plot()
+        """, figure=True),
+]
+
 NOTEBOOKS: dict[str, list[nbformat.NotebookNode]] = {
     "01_robot_model": NB01,
     "02_allocators": NB02,
