@@ -1532,6 +1532,7 @@ NOTEBOOKS: dict[str, list[nbformat.NotebookNode]] = {
     "05_closed_loop": NB05,
     "06_your_robot": NB06,
     "07_structured_hinf": NB07,
+    "08_spacecraft_slew": NB08,
 }
 
 

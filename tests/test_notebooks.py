@@ -35,6 +35,7 @@ EXPECTED = (
     "05_closed_loop",
     "06_your_robot",
     "07_structured_hinf",
+    "08_spacecraft_slew",
 )
 #: Seconds allowed per cell (the slowest cell, a fast-budget pipeline on the Panda, takes ~10 s).
 CELL_TIMEOUT = 180
@@ -84,7 +85,7 @@ def _execute(nb, cwd: Path, jupyter_dir: Path):
 
 
 # ---------------------------------------------------------------------- static checks
-def test_the_seven_notebooks_are_committed():
+def test_the_eight_notebooks_are_committed():
     assert [p.stem for p in _notebook_paths()] == list(EXPECTED)
 
 
