@@ -1471,7 +1471,7 @@ NB08 = [
         from overact_pin.spacecraft.compare import compare_slews
         from overact_pin.spacecraft.design import design_from_identification
         from overact_pin.spacecraft.identify import identify_steering
-        """),
+        """, third_party=()),
     md("""
         ## Identification of "steering law + gimbal loops" (paper §4)
 
