@@ -225,3 +225,34 @@ def test_page_fetches_nothing_but_from_loopback(page, server, robot):
     assert hosts == {"127.0.0.1"}, page.requests
     assert any(u.endswith("/static/main.min.js") for u in page.requests)
     assert any(u.startswith("ws://127.0.0.1:") for u in page.requests)
+
+
+def test_default_camera_frames_the_workspace_from_above(page, server, robot):
+    """Issue 10 item 7: without a camera set by the caller, the arm and every reference path
+    are inside the picture, seen from above, and fill a good part of it (meshcat's default
+    camera showed the arm running off the screen and the paths barely visible)."""
+    res = open_loop(robot, n_directions=12)
+    with show(robot, res, zmq_url=server.zmq_url) as handle:
+        # white, no grid or axes: only the drawing is coloured (the camera is not touched)
+        handle.set_background((1.0, 1.0, 1.0))
+        handle.meshcat["/Grid"].set_property("visible", False)
+        handle.meshcat["/Axes"].set_property("visible", False)
+        load(page, handle.url)
+        seek(page, 0.0)
+        img = wait_for(page, lambda m: m.sum() > 300)
+    drawn = np.abs(img.astype(float) - 255.0).max(axis=2) > 40  # anything but the background
+    drawn[:24, W // 3:] = False  # meshcat's "Open Controls" bar (black, top right)
+    green = np.linalg.norm(img.astype(float) - [0x2C, 0xA0, 0x2C], axis=2) < 80  # references
+    ys, xs = np.nonzero(drawn)
+    assert xs.size > 300 and green.sum() > 100
+    margin = 5
+    # nothing touches the border: the whole workspace (arm, paths) is inside the frame
+    assert xs.min() >= margin and xs.max() <= W - 1 - margin, (xs.min(), xs.max())
+    assert ys.min() >= margin and ys.max() <= H - 1 - margin, (ys.min(), ys.max())
+    # and it is framed, not a speck: the 12 paths span a good part of the picture's height
+    gy, gx = np.nonzero(green)
+    assert gy.max() - gy.min() > 0.4 * H and gx.max() - gx.min() > 0.4 * H
+    # centred on the workspace: the star of the 12 paths (about the base, the centre of the
+    # workspace) sits in the middle of the picture
+    centre = np.array([0.5 * (gx.min() + gx.max()), 0.5 * (gy.min() + gy.max())])
+    assert np.linalg.norm(centre - [W / 2, H / 2]) < 0.1 * H, centre
