@@ -16,7 +16,7 @@ LAYERS = {
     "tuning": 3, "hinf": 3, "plots": 3,
     "pipeline": 4, "viewer": 5, "cli": 6,
 }
-CORE = ("robot", "robot_spec", "_validation", "allocators", "open_loop", "kinematic",
+CORE = ("robot", "robot_spec", "_validation", "allocators", "kernels", "open_loop", "kinematic",
         "closed_loop", "references", "maneuvers", "identification")
 OUTER = [p for p in SRC.rglob("*.py") if p.relative_to(SRC).parts[0].removesuffix(".py")
          in LAYERS]
