@@ -594,7 +594,8 @@ BAD_ROBOTS = [
     ("unknown-frame", lambda tmp: Robot.from_urdf(shipped_urdf("planar_3r"), "tool"), UnknownName,
      r"end-effector frame 'tool' does not exist; frames: .*link3.*, ee"),
     ("unknown-output", lambda tmp: Robot.from_urdf(shipped_urdf("planar_3r"), "ee", output="xyz"),
-     UnknownName, r"unknown output 'xyz'; expected one of \['position', 'xy'\]"),
+     UnknownName, r"unknown output 'xyz'; expected one of \['orientation', 'pose', 'position', "
+     r"'xy'\]"),
     ("output-row-3", lambda tmp: Robot.from_urdf(shipped_urdf("planar_3r"), "ee", output=[0, 3]),
      InvalidInput, r"output rows \[0, 3\] invalid"),
     ("output-repeated", lambda tmp: Robot.from_urdf(shipped_urdf("planar_3r"), "ee",

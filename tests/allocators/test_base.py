@@ -19,7 +19,7 @@ from overact_pin.allocators import (
 from overact_pin.allocators.base import LoopBatch, checked_vector
 from overact_pin.exceptions import InvalidInput, OveractError, UnknownName
 
-ALLOCATORS = ("dls", "ekf", "gradient_projection", "pinv", "qp")
+ALLOCATORS = ("dls", "ekf", "gradient_projection", "pinv", "qp", "sr_dither")
 
 # A 2-joint arm with a 3-D output: m = 3 > n = 2.
 URDF_2R = """<robot name="arm2r">
@@ -172,6 +172,13 @@ def _row_params(name, robot, B):
         return [GPParams(gain=0.5 * i) for i in range(B)]
     if name == "pinv":
         return [PinvParams(rcond=10.0 ** -(8 + i)) for i in range(B)]
+    if name == "sr_dither":
+        from overact_pin.allocators import SRDitherParams
+        from overact_pin.allocators.sr_dither import default_phases
+
+        phases = tuple(default_phases(m))  # resolved, as the batch stores them
+        return [SRDitherParams(lambda0=0.01 * (1 + i), eps0=0.005 * i, phases=phases)
+                for i in range(B)]
     return [QPParams(damping=1e-4 * (1 + i), qdot_max=tuple([0.2 + 0.3 * i] * n))
             for i in range(B)]
 

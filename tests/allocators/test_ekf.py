@@ -33,7 +33,9 @@ class DenseEKF:
         self.R = np.diag(p.rd)
         self.v = np.zeros(N)
         self.P = np.diag(p.qd if p.p0 is None else p.p0)
-        self.gain, self.expo, self.use_kappa = p.kappa_gain, p.kappa_exponent, p.kappa
+        # the scale-free κ: det(J Jᵀ) / d_ref (d_ref = 1 on the planar arm)
+        self.gain = p.kappa_gain / robot.kappa_reference
+        self.expo, self.use_kappa = p.kappa_exponent, p.kappa
 
     def step(self, q, u_d):
         n, m = self.n, self.m
@@ -131,7 +133,8 @@ def test_single_layout_equals_stack_layout(panda):
     ekf.reset(q)
     rng = np.random.default_rng(3)
     work = st.work((1,), np.array(p.qd)[None], np.array(p.rd)[None])
-    kappa = tuple(np.array([[x]]) for x in (p.kappa_gain, p.kappa_exponent, 1.0))
+    kappa = tuple(np.array([[x]]) for x in (p.kappa_gain / panda.kappa_reference,
+                                            p.kappa_exponent, 1.0))
     for _ in range(50):
         u = rng.normal(size=3) * 0.3
         _, J, T = panda.kinematics(q)

@@ -30,8 +30,10 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(a - b).max() / max(1.0, float(np.abs(b).max())))
 
 
-def _kappa(p: EKFParams) -> np.ndarray:
-    return np.array([p.kappa_gain, p.kappa_exponent, 1.0 if p.kappa else 0.0])
+def _kappa(p: EKFParams, robot: Robot) -> np.ndarray:
+    """The kernel's ``(g / d_ref, e, on)``: the scale-free κ's effective gain."""
+    return np.array([p.kappa_gain / robot.kappa_reference, p.kappa_exponent,
+                     1.0 if p.kappa else 0.0])
 
 
 CASES = {
@@ -61,7 +63,7 @@ def test_single_filter_200_steps(case: str, request: pytest.FixtureRequest) -> N
     p = ekf.params
     numpy_batch = BatchEKF(robot, TS, [p])
     numpy_batch.reset(q[None])
-    qd, rd, kap = np.array(p.qd), np.array(p.rd), _kappa(p)
+    qd, rd, kap = np.array(p.qd), np.array(p.rd), _kappa(p, robot)
     v, P = np.zeros(len(qd)), np.diag(np.array(p.p0_diagonal))
     worst = np.zeros(3)  # kernel vs numpy single filter: state, rates, covariance
     spread = np.zeros(3)  # numpy batch vs numpy single filter
@@ -90,7 +92,7 @@ def test_single_filter_200_steps(case: str, request: pytest.FixtureRequest) -> N
 def test_planar_fused_step_equals_step(planar: Robot) -> None:
     geom = planar_geometry(planar)
     p = EKFParams.default(3, 2)
-    qd, rd, kap = np.array(p.qd), np.array(p.rd), _kappa(p)
+    qd, rd, kap = np.array(p.qd), np.array(p.rd), _kappa(p, planar)
     rng = np.random.default_rng(5)
     v, P = np.zeros(8), np.diag(qd)
     for q in np.vstack([np.zeros(3), rng.uniform(-3, 3, (20, 3))]):
@@ -121,7 +123,7 @@ def test_batch_200_steps_against_batch_ekf(rname: str, request: pytest.FixtureRe
     P = np.stack([np.diag(np.array(p.p0_diagonal)) for p in params])
     QD = np.array([p.qd for p in params])
     RD = np.array([p.rd for p in params])
-    KA = np.array([_kappa(p) for p in params])
+    KA = np.array([_kappa(p, robot) for p in params])
     worst_v = worst_p = 0.0
     for _ in range(STEPS):
         kin = robot.kinematics_batch(Q)
@@ -138,7 +140,7 @@ def test_batch_200_steps_against_batch_ekf(rname: str, request: pytest.FixtureRe
 
 def test_broken_filter_is_flagged(planar: Robot) -> None:
     p = EKFParams.default(3, 2)
-    qd, rd, kap = np.array(p.qd), np.array(p.rd), _kappa(p)
+    qd, rd, kap = np.array(p.qd), np.array(p.rd), _kappa(p, planar)
     _, J, H = planar.kinematics(np.zeros(3))
     P = -np.eye(8)  # not positive definite: P⁻ is not either
     v, P2, _, ok = ekf_step(np.zeros(8), P, J, np.ascontiguousarray(H), np.zeros(2), qd, rd, kap)

@@ -50,6 +50,7 @@ from .health import Health
 from .pinv import PinvParams, PseudoInverse
 from .qp import QPParams, qp_available
 from .resolve import allocator_name_for, resolve_allocator
+from .sr_dither import BatchSRDither, SRDither, SRDitherParams
 
 #: Registry: name → ``"module:Class"`` (imported on use, so a missing optional dependency of one
 #: allocator never breaks the others).
@@ -59,6 +60,7 @@ _REGISTRY: dict[str, str] = {
     "gradient_projection": "gradient_projection:GradientProjection",
     "pinv": "pinv:PseudoInverse",
     "qp": "qp:QPAllocator",
+    "sr_dither": "sr_dither:SRDither",
 }
 
 
@@ -144,6 +146,9 @@ __all__ = [
     "PinvParams",
     "PseudoInverse",
     "QPParams",
+    "SRDither",
+    "SRDitherParams",
+    "BatchSRDither",
     "allocator_class",
     "allocator_name_for",
     "available_allocators",

@@ -120,7 +120,9 @@ class EKFParams(AllocatorParams):
         i.e. ``qd`` — kept ``None`` by :meth:`resolve` so that a variant with another ``qd``
         keeps P0 = Q (see :attr:`p0_diagonal`).
     kappa_gain
-        g in κ = (1 + g det(J Jᵀ))^(−e) [m^(−2m)], ≥ 0 (paper eq 9: 1000). Note that g = 0 makes
+        g in κ = (1 + g det(J Jᵀ)/d_ref)^(−e), ≥ 0 (paper eq 9: 1000), with d_ref the robot's
+        :attr:`~overact_pin.robot.Robot.kappa_reference` (1 on the planar arm: scale-free
+        elsewhere; :mod:`overact_pin.robot.characteristic`). Note that g = 0 makes
         κ ≡ 1 (always pushing); use ``kappa=False`` to remove the term.
     kappa_exponent
         e in κ, > 0 (paper eq 9: 5).
@@ -288,7 +290,9 @@ class EKF(Allocator):
             self._compiled = _compiled_single(self.robot, p)
         self._st = st = Structure(self.n, self.m)
         self._work = st.work((), np.array(p.qd, dtype=float), np.array(p.rd, dtype=float))
-        self._kappa = (p.kappa_gain, p.kappa_exponent, 1.0 if p.kappa else 0.0)
+        # the scale-free κ: the effective gain g / d_ref (overact_pin.robot.characteristic)
+        self._kappa = (p.kappa_gain / self.robot.kappa_reference, p.kappa_exponent,
+                       1.0 if p.kappa else 0.0)
         self._cw, self._inv_ts = 0.5 * self.ts, 1.0 / self.ts  # B w = [0; 0; ½ Ts ẏ_d]
         self._kin = self.robot.kinematics
 
@@ -412,7 +416,9 @@ class BatchEKF(BatchAllocator):
         self._p0 = np.array([p.p0_diagonal for p in ps], dtype=float).reshape(self.size,
                                                                               self._st.N)
         # κ's parameters (B, 1), as ekf_update takes them for a stack
-        self._gain = np.array([[p.kappa_gain] for p in ps], dtype=float).reshape(self.size, 1)
+        # the scale-free κ: the effective gain g / d_ref (overact_pin.robot.characteristic)
+        self._gain = (np.array([[p.kappa_gain] for p in ps], dtype=float).reshape(self.size, 1)
+                      / robot.kappa_reference)
         self._expo = np.array([[p.kappa_exponent] for p in ps],
                               dtype=float).reshape(self.size, 1)
         self._on = np.array([[1.0 if p.kappa else 0.0] for p in ps]).reshape(self.size, 1)

@@ -244,7 +244,8 @@ def evaluate_planar_batch(robot: Robot, params_list: Sequence[EKFParams], suite:
     QD = np.repeat(np.array([p.qd for p in res], dtype=float), N, axis=0)
     RD = np.repeat(np.array([p.rd for p in res], dtype=float), N, axis=0)
     P0 = np.repeat(np.array([p.p0_diagonal for p in res], dtype=float), N, axis=0)
-    KAPPA = np.repeat(np.array([[p.kappa_gain, p.kappa_exponent, 1.0 if p.kappa else 0.0]
+    d_ref = robot.kappa_reference  # the scale-free κ (1 on the planar arm)
+    KAPPA = np.repeat(np.array([[p.kappa_gain / d_ref, p.kappa_exponent, 1.0 if p.kappa else 0.0]
                                 for p in res]), N, axis=0)
     scale = np.repeat(covariance_scale(res), N)
     n_steps, reached, min_cos, time, finite, stable = maneuver_kernel(

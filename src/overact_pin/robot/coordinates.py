@@ -40,6 +40,17 @@ class _Coordinates:
         qp[self._cont_iq + 1] = np.sin(angle)
         return qp
 
+    def _pin_q_batch(self, Q: FloatArray) -> FloatArray:
+        """Plain coordinates (B, n) -> Pinocchio configurations (B, nq)."""
+        if self._identity_q:
+            return Q
+        QP = np.empty((Q.shape[0], self.model.nq))
+        QP[:, self._other_iq] = Q[:, self._other]
+        angle = Q[:, self._cont]
+        QP[:, self._cont_iq] = np.cos(angle)
+        QP[:, self._cont_iq + 1] = np.sin(angle)
+        return QP
+
     def pin_configuration(self, q: Any) -> FloatArray:
         """Pinocchio configuration vector (nq,) for the plain coordinates ``q`` (n,)."""
         return np.array(self._pin_q(self._q(q)))

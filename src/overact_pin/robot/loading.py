@@ -21,7 +21,7 @@ import pinocchio as pin
 from .._validation import FloatArray
 from ..exceptions import RobotFileNotFound, RobotModelError, UnknownName
 from .inertia import check_urdf_links
-from .output import _output_rows
+from .output import _check_output_name
 
 _REVOLUTE = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
 _PRISMATIC = {"JointModelPX": 0, "JointModelPY": 1, "JointModelPZ": 2}
@@ -199,7 +199,7 @@ def _load_urdf_model(
         where = f"{str(path)!r}" if path else "the URDF string"
         raise RobotModelError(f"cannot parse {where} as URDF: {e}", path=path) from e
     _check_joint_types(model)
-    _output_rows(output)  # fail on a bad output before the (slower) geometry loading
+    _check_output_name(output)  # fail on a bad output before the (slower) geometry loading
     visual = collision = None
     dirs = [str(d) for d in (package_dirs or [])]
     if path is not None:
@@ -237,7 +237,7 @@ def _load_erd_model(name: str, ee_frame: str, output: Any) -> tuple[pin.Model, A
             name=name,
             valid=valid,
         )
-    _output_rows(output)
+    _check_output_name(output)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

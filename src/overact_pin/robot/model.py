@@ -1,6 +1,6 @@
 """The :class:`Robot` class: a Pinocchio model seen through ``y, J, T, M, C``.
 
-This file is ~560 lines because :class:`Robot` is one concept (constructors, properties,
+This file is ~650 lines because :class:`Robot` is one concept (constructors, properties,
 single-configuration kinematics) whose public methods each carry a runnable example; its
 dynamics (:mod:`.dynamics`), coordinate conversions (:mod:`.coordinates`), batched kinematics
 (:mod:`.batch`) and model loading (:mod:`.loading`) live in their own files. The conventions
@@ -18,22 +18,34 @@ Example
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
 
 from .._validation import FloatArray, as_array, as_vector, is_finite_float64_rows
 from ..exceptions import InvalidInput, RobotModelError, UnknownName
+from ..outputs import FramePosition
 from .batch import _batch_pass, _prepare_batch
 from .coordinates import _plain
 from .dynamics import _Dynamics
+from .general import (
+    GeneralOutput,
+    check_dimensions,
+    check_support,
+    is_output_object,
+    named_output,
+)
 from .inertia import check_model
 from .loading import _actuated_joints, _check_joint_types, _load_erd_model, _load_urdf_model
-from .output import OutputSpec, _output_rows
+from .output import NAMED_OUTPUTS, OutputSpec, _output_rows
 from .resources import shipped_urdf
+
+#: Wie's skew angle of the CMG pyramid [rad] (54.73°; :mod:`overact_pin.systems.cmg`).
+DEFAULT_BETA = float(np.deg2rad(54.73))
 
 # Hot-path aliases (a module-global lookup is cheaper than two attribute lookups).
 _LWA = pin.LOCAL_WORLD_ALIGNED
@@ -83,8 +95,8 @@ class Robot(_Dynamics):
     def __init__(
         self,
         model: pin.Model,
-        ee_frame: str,
-        output: OutputSpec = "position",
+        ee_frame: str | None,
+        output: OutputSpec | Any = "position",
         *,
         visual_model: pin.GeometryModel | None = None,
         collision_model: pin.GeometryModel | None = None,
@@ -101,22 +113,36 @@ class Robot(_Dynamics):
         self.collision_model = collision_model
         self.name = name or model.name
         self._source = source
-        if not model.existFrame(ee_frame):
-            frames = [f.name for f in model.frames if f.name != "universe"]
-            raise UnknownName(
-                f"end-effector frame {ee_frame!r} does not exist; frames: {', '.join(frames)}",
-                name=ee_frame,
-                valid=frames,
-            )
+        obj: Any = None
+        if isinstance(output, str) and output in NAMED_OUTPUTS:
+            _check_frame(model, ee_frame)
+            obj = named_output(model, str(ee_frame), output)
+        elif is_output_object(output):
+            obj = output
+            frames = list(getattr(obj, "frames", ()))
+            if ee_frame is None and frames:
+                ee_frame = str(frames[0])
+        if obj is None or ee_frame is not None:
+            _check_frame(model, ee_frame)
         self.ee_frame = ee_frame
-        self.frame_id = int(model.getFrameId(ee_frame))
-        self.rows = _output_rows(output)
-        self.output_name = output if isinstance(output, str) else "rows" + str(list(self.rows))
+        self.frame_id = 0 if ee_frame is None else int(model.getFrameId(ee_frame))
         _check_joint_types(model)
         check_model(model)  # impossible masses, inertias, NaN origins or limits
         self._joints = _actuated_joints(model)
         self._joint_ids = [int(model.getJointId(j.name)) for j in self._joints]
-        self._check_chain()
+        self._general: GeneralOutput | None = None
+        if obj is None:
+            self.rows = _output_rows(output)
+            self.output_name = (output if isinstance(output, str)
+                                else "rows" + str(list(self.rows)))
+            self._check_chain()
+        else:
+            self._general = GeneralOutput(obj, model, [j.idx_v for j in self._joints])
+            check_support(model, obj, self._joint_ids, [j.name for j in self._joints])
+            check_dimensions(self._general.m, len(self._joints), obj)
+            self.rows = tuple(range(self._general.m))
+            self.output_name = (output if isinstance(output, str)
+                                else str(getattr(obj, "name", type(obj).__name__)))
         self._identity_q = all(j.kind != "continuous" for j in self._joints) and model.nq == len(
             self._joints
         )
@@ -144,8 +170,8 @@ class Robot(_Dynamics):
         probe = pin.crba(model, model.createData(), self._pin_q(np.full(n, 0.3)))
         self._crba_full = bool(np.array_equal(probe, probe.T) and np.any(np.tril(probe, -1)))
         self._tril = np.tril_indices(self._nv, -1)
-        self._batch_plan = _prepare_batch(model, self._joints, self._joint_ids,
-                                          self.frame_id)
+        self._batch_plan = (None if self._general is not None else
+                            _prepare_batch(model, self._joints, self._joint_ids, self.frame_id))
         self._frozen = True
 
     _frozen = False
@@ -174,6 +200,36 @@ class Robot(_Dynamics):
         ['joint1', 'joint2', 'joint3']
         """
         return cls.from_urdf(shipped_urdf("planar_3r"), "ee", output="xy", name="planar_3r")
+
+    @classmethod
+    def cmg_pyramid(cls, beta: float = DEFAULT_BETA, h0: float = 1.0) -> Robot:
+        """Build the four-CMG pyramid cluster: n = 4 gimbal angles, output its momentum (m = 3).
+
+        The model of :func:`overact_pin.systems.cmg.build_model` (skew angle ``beta`` [rad],
+        default 54.73°; zero gravity: a spacecraft) with its rotor joints locked
+        (:func:`~overact_pin.systems.cmg.lock_rotors`: the rotor angle does not change the
+        momentum), and the output h(δ) = Σ_i h0 R_i(δ) s_i [N·m·s] in the bus frame
+        (:func:`~overact_pin.systems.cmg.momentum_output`, ``h0`` [N·m·s] per rotor). The locked
+        model's gimbal dynamics are exact for a bus held fixed: a spinning rotor's gyroscopic
+        torque ω_g × h is perpendicular to its gimbal axis (taken by the bearings).
+
+        Example
+        -------
+        >>> import numpy as np
+        >>> cmg = Robot.cmg_pyramid()
+        >>> cmg.n, cmg.m, cmg.joint_names[0]
+        (4, 3, 'gimbal1')
+        >>> (cmg.output(np.array([-np.pi / 2, 0, np.pi / 2, 0])).round(4) + 0.0).tolist()
+        [1.1549, 0.0, 0.0]
+        """
+        from ..systems import cmg
+
+        model = cmg.lock_rotors(cmg.build_model(beta))
+        model.gravity.setZero()
+        output = cmg.momentum_output(model, h0=h0)
+        output.name = "momentum"  # type: ignore[attr-defined]
+        return cls(model, None, output, name="cmg_pyramid",
+                   source=("cmg", {"beta": float(beta), "h0": float(h0)}))
 
     @classmethod
     def from_urdf(
@@ -345,8 +401,15 @@ class Robot(_Dynamics):
         """Upper bound [m] of the output's distance from :attr:`base_output`.
 
         The sum of the lengths of the chain's links (joint-to-joint offsets, then the joint-to-
-        end-effector offset) plus the largest stroke of each prismatic joint.
+        end-effector offset) plus the largest stroke of each prismatic joint. For an output
+        object (in its own units): the largest ‖y − base_output‖ over 256 configurations drawn
+        within the joint limits (±π where unbounded; seed 0), an estimate for plot scales.
         """
+        if self._general is not None:
+            lim = np.clip(self.q_limits, -np.pi, np.pi)
+            Q = np.random.default_rng(0).uniform(lim[:, 0], lim[:, 1], size=(256, self.n))
+            d = self.output_batch(Q) - self.base_output
+            return round(float(np.max(np.linalg.norm(d, axis=1))), 12)
         total = sum(float(np.linalg.norm(j.placement_translation)) for j in self._joints[1:])
         total += float(np.linalg.norm(self.model.frames[self.frame_id].placement.translation))
         for j in self._joints:
@@ -359,10 +422,31 @@ class Robot(_Dynamics):
 
     @property
     def base_output(self) -> FloatArray:
-        """Output-space position (m,) [m] of the first actuated joint (the arm's base)."""
+        """Output-space position (m,) [m] of the first actuated joint (the arm's base).
+
+        The same for a :class:`~overact_pin.outputs.FramePosition` output (its rows); for any
+        other output object: the output at the neutral configuration q = 0 (the centre of the
+        CMG cluster's momentum envelope, h(0) = 0).
+        """
+        rows = self._rows_idx
+        if self._general is not None:
+            if not isinstance(self._general.output, FramePosition):
+                return np.array(self.output(np.zeros(self.n)))
+            rows = np.asarray(self._general.output.rows, dtype=np.intp)
         data = self.model.createData()
         pin.forwardKinematics(self.model, data, pin.neutral(self.model))
-        return np.array(data.oMi[self._joint_ids[0]].translation)[self._rows_idx]
+        return np.array(data.oMi[self._joint_ids[0]].translation)[rows]
+
+    @functools.cached_property
+    def kappa_reference(self) -> float:
+        """Characteristic value d_ref of det(J Jᵀ) (units of det(J Jᵀ) / m⁴), 1 on the planar arm.
+
+        The EKF's κ term uses det(J Jᵀ) / d_ref (:mod:`overact_pin.robot.characteristic`).
+        Computed on first use (a batch of 1024 configurations), then kept.
+        """
+        from .characteristic import kappa_reference
+
+        return kappa_reference(self)
 
     @property
     def neutral(self) -> FloatArray:
@@ -370,8 +454,9 @@ class Robot(_Dynamics):
         return np.zeros(self.n)
 
     def __repr__(self) -> str:
+        unit = " m" if self._general is None else ""
         return (f"Robot({self.name!r}, n={self.n}, m={self.m}, ee_frame={self.ee_frame!r}, "
-                f"output={self.output_name!r}, reach={self.reach:.4g} m)")
+                f"output={self.output_name!r}, reach={self.reach:.4g}{unit})")
 
     def summary(self) -> str:
         """Describe the robot in a few human-readable lines."""
@@ -391,6 +476,8 @@ class Robot(_Dynamics):
         [1.2, 0.0]
         """
         qp = self._pin_q(self._vec(q, "q"))
+        if self._general is not None:
+            return self._general.value(self.data, qp)
         _forward_kinematics(self.model, self.data, qp)
         return _update_frame(self.model, self.data, self.frame_id).translation[self._rsel]
 
@@ -409,6 +496,8 @@ class Robot(_Dynamics):
             q = as_vector(q, "q", self._n)
         if not self._identity_q:
             q = self._pin_q(q)
+        if self._general is not None:
+            return self._general.jacobian(self.data, q)
         model, data = self.model, self.data
         _compute_joint_jacobians(model, data, q)
         return _frame_jacobian(model, data, self.frame_id, _LWA)[self._rsel]
@@ -435,6 +524,8 @@ class Robot(_Dynamics):
             q = as_vector(q, "q", self._n)
         if not self._identity_q:
             q = self._pin_q(q)
+        if self._general is not None:
+            return self._general.kinematics(self.data, q)
         model, data, fid, rows = self.model, self.data, self.frame_id, self._rsel
         _compute_joint_jacobians(model, data, q)
         _compute_joint_hessians(model, data)
@@ -472,6 +563,8 @@ class Robot(_Dynamics):
         >>> Y.shape, J.shape, H.shape
         ((4, 2), (4, 2, 3), (4, 2, 3, 3))
         """
+        if self._batch_plan is None:
+            return self._general_batch(Q)
         Y, J, H = _batch_pass(self._batch_plan, self.rows, self._batch_input(Q), True, True)
         return Y, J, H  # type: ignore[return-value]
 
@@ -488,6 +581,8 @@ class Robot(_Dynamics):
         >>> J.shape
         (4, 2, 3)
         """
+        if self._batch_plan is None:
+            return self._general_batch(Q)[:2]
         Y, J, _ = _batch_pass(self._batch_plan, self.rows, self._batch_input(Q), True, False)
         return Y, J  # type: ignore[return-value]
 
@@ -500,7 +595,14 @@ class Robot(_Dynamics):
         >>> (Robot.planar_3r().output_batch(np.zeros((2, 3))).round(12) + 0.0).tolist()
         [[1.2, 0.0], [1.2, 0.0]]
         """
+        if self._batch_plan is None:
+            return self._general_batch(Q)[0]
         return _batch_pass(self._batch_plan, self.rows, self._batch_input(Q), False, False)[0]
+
+    def _general_batch(self, Q: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Evaluate the output object at the Pinocchio configurations of ``Q`` (B, n)."""
+        general = cast(GeneralOutput, self._general)
+        return general.kinematics_batch(self.data, self._pin_q_batch(self._batch_input(Q)))
 
     # ------------------------------------------------------------------ helpers
     def manipulability(self, q: Any) -> float:
@@ -523,10 +625,24 @@ class Robot(_Dynamics):
 
 
 # ---------------------------------------------------------------------- module helpers
+def _check_frame(model: pin.Model, ee_frame: Any) -> None:
+    if not isinstance(ee_frame, str) or not model.existFrame(ee_frame):
+        frames = [f.name for f in model.frames if f.name != "universe"]
+        raise UnknownName(
+            f"end-effector frame {ee_frame!r} does not exist; frames: {', '.join(frames)}",
+            name=ee_frame,
+            valid=frames,
+        )
+
+
 def _rebuild(source: tuple[str, dict[str, Any]], name: str,
              scale: tuple[float, ...] | None) -> Robot:
     kind, kw = source
-    robot = (Robot.from_urdf(**kw, name=name) if kind == "urdf"
-             else Robot.from_example_robot_data(**kw, label=name))
+    if kind == "cmg":
+        robot = Robot.cmg_pyramid(**kw)
+    elif kind == "urdf":
+        robot = Robot.from_urdf(**kw, name=name)
+    else:
+        robot = Robot.from_example_robot_data(**kw, label=name)
     return robot.with_inertia_scale(scale) if scale is not None else robot
 

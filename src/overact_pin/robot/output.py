@@ -19,15 +19,27 @@ OutputSpec = Literal["xy", "position"] | Sequence[int]
 #: Output selections by name: rows of the frame's linear (position) part.
 OUTPUT_ROWS: dict[str, tuple[int, ...]] = {"xy": (0, 1), "position": (0, 1, 2)}
 
+#: Output names that build an output object on the end-effector frame
+#: (:func:`overact_pin.robot.general.named_output`): the frame's full pose (m = 6) or its
+#: orientation error (m = 3).
+NAMED_OUTPUTS = ("orientation", "pose")
+
+
+def _check_output_name(output: Any) -> None:
+    """Refuse an unknown output name or a bad row selection (before a slow model load)."""
+    if not (isinstance(output, str) and output in NAMED_OUTPUTS):
+        _output_rows(output)
+
 
 def _output_rows(output: Any) -> tuple[int, ...]:
     if isinstance(output, str):
         if output not in OUTPUT_ROWS:
+            valid = sorted([*OUTPUT_ROWS, *NAMED_OUTPUTS])
             raise UnknownName(
-                f"unknown output {output!r}; expected one of {sorted(OUTPUT_ROWS)} or a list of "
+                f"unknown output {output!r}; expected one of {valid} or a list of "
                 "rows in {0, 1, 2}",
                 name=output,
-                valid=sorted(OUTPUT_ROWS),
+                valid=valid,
             )
         return OUTPUT_ROWS[output]
     try:

@@ -64,7 +64,7 @@ def steering_law(name: str, spacecraft: Spacecraft) -> Any:
     from ..allocators import make_allocator
 
     registry_name = name.split(":", 1)[1] if name.startswith("allocator:") else name
-    robot = Robot.cmg_pyramid(spacecraft.beta, spacecraft.h0)  # type: ignore[attr-defined]
+    robot = Robot.cmg_pyramid(spacecraft.beta, spacecraft.h0)
     steer = AllocatorSteering(make_allocator(registry_name, robot))
     steer.name = name   # "allocator:pinv" stays distinct from "pinv" in tables
     return steer
