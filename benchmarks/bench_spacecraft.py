@@ -6,7 +6,8 @@ Scenarios (default integrator: the package's adaptive Dormand–Prince at rtol 3
 right-hand sides per sample; the former default RK4 × 2, 8 per sample, beside it):
 the nominal 30° slew about x from δ = 0, and the slew through the elliptic singularity
 (:func:`overact_pin.spacecraft.singular_slew`), each with the SR-dither inverse and the
-pseudo-inverse. Baseline, in the same run: the planar arm's 3 s closed loop of
+pseudo-inverse, and the singular slew with the EKF allocator (registry, on
+``Robot.cmg_pyramid``). Baseline, in the same run: the planar arm's 3 s closed loop of
 ``benchmarks/bench_closed_loop.py`` (EKF, K = 6.56 + 13.74/s, ramp at 0.3 m/s along the EKF's
 worst direction), per simulated second. Each repeat runs every contender in turn, so machine load
 affects all alike; medians over the repeats, ratios per repeat then median.
@@ -44,6 +45,7 @@ from overact_pin.spacecraft import (
     simulate_slew,
     singular_slew,
 )
+from overact_pin.spacecraft.compare import steering_law
 
 PAPER_PI = control.tf([6.56, 13.74], [1, 0])  # paper §5
 TARGET_SPEEDUP = 20.0  # issue 14: a 60 s slew >= 20x faster than real time
@@ -81,6 +83,8 @@ def main() -> None:
                                                              integrator="rk4"), T),
         "singular slew, SR dither": (lambda: simulate_slew(sc, sr, singular, duration=T), T),
         "singular slew, pinv (stalls)": (lambda: simulate_slew(sc, pinv, singular, duration=T), T),
+        "singular slew, EKF": (lambda: simulate_slew(sc, steering_law("ekf", sc), singular,
+                                                     duration=T), T),
     }
     robot = Robot.planar_3r()
     ol = evaluate_open_loop(robot, "ekf", ManeuverSuite())
@@ -119,7 +123,7 @@ def main() -> None:
           f"30° SR-dither slew {T / w_sr:.1f}x on the wall clock "
           f"({'met' if T / w_sr >= TARGET_SPEEDUP else 'MISSED'}), {T / c_sr:.1f}x in CPU time "
           f"({'met' if T / c_sr >= TARGET_SPEEDUP else 'MISSED'})")
-    for name in list(contenders)[:5]:
+    for name in [n for n in contenders if n != base]:
         res = info[name]
         print(f"  {name}: slew time {res.slew_time:.2f} s, final error "  # type: ignore[attr-defined]
               f"{res.final_error_deg:.3g}°, drift "  # type: ignore[attr-defined]

@@ -1502,21 +1502,22 @@ NB08 = [
         assert design.feasible and design.gamma < 1.05
         """),
     md("""
-        ## The slew through the elliptic singularity, two steering laws
+        ## The slew through the elliptic singularity, three allocators
 
         From $\\delta = (-90°, 0, 90°, 0)$, where no gimbal rate gives torque along $x$, a
         30° slew about $-x$ (its first demand is along the singular direction). The
         pseudo-inverse asks for unbounded rates along the symmetric path and stalls at the
-        rate limit; the SR inverse with dither accepts a torque error, leaves the singularity
-        and completes the slew. The columns are those of the paper's Fig 12 comparison.
+        rate limit; the SR inverse with dither and the EKF (with its singularity
+        pseudo-measurement $\\kappa$, paper §3) accept a torque error, leave the singularity and
+        complete the slew. The columns are those of the paper's Fig 12 comparison.
         """),
     code("""
-        cmp = compare_slews(sc, ["pinv", "sr_dither"], singular_slew(), duration=25.0,
+        cmp = compare_slews(sc, ["pinv", "sr_dither", "ekf"], singular_slew(), duration=25.0,
                             controller=design.controller)
         print(cmp.table())
         rows = {r["steering"]: r for r in cmp.rows()}
         assert not rows["pinv"]["completed"] and rows["pinv"]["saturation_fraction"] > 0.95
-        assert rows["sr_dither"]["completed"]
+        assert rows["sr_dither"]["completed"] and rows["ekf"]["completed"]
         """),
     code("""
         cmp.plot()
