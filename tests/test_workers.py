@@ -17,6 +17,7 @@ from overact_pin.exceptions import InvalidInput, OveractError
 
 GUARD = 'if __name__ == "__main__":'
 
+#: A user's script; backend="numpy" evaluates on worker processes (numba uses threads).
 TUNE = """\
 import sys
 from overact_pin import Robot
@@ -26,7 +27,7 @@ print("script body runs", flush=True)
 
 def run(generations):
     res = tune_allocator(Robot.planar_3r(), ManeuverSuite(n_directions=4),
-                         generations=generations, population=4, workers=2,
+                         generations=generations, population=4, workers=2, backend="numpy",
                          progress=lambda g, *_: print("generation", g, flush=True))
     print("done", len(res.individuals), flush=True)
 
