@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")  # headless: before anything imports pyplot
@@ -55,30 +57,11 @@ def _close_figures():
     plt.close("all")
 
 
-#: A 4-joint planar arm (links 0.3 m, uniform 1 kg rods, horizontal plane), for "other robots"
-#: tests: written here, not shipped, like a user's own URDF.
-FOUR_JOINT_URDF = """<?xml version="1.0"?>
-<robot name="planar_4r">
-  <link name="base"/>
-""" + "".join(
-    f"""
-  <joint name="j{i}" type="revolute">
-    <parent link="{'base' if i == 1 else f'l{i - 1}'}"/><child link="l{i}"/>
-    <origin xyz="{0.0 if i == 1 else 0.3} 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-6.3" upper="6.3" velocity="10" effort="100"/>
-  </joint>
-  <link name="l{i}">
-    <inertial><origin xyz="0.15 0 0"/><mass value="1.0"/>
-      <inertia ixx="2e-4" ixy="0" ixz="0" iyy="0.0075" iyz="0" izz="0.0075"/></inertial>
-    <visual><origin xyz="0.15 0 0"/><geometry><box size="0.3 0.03 0.03"/></geometry></visual>
-  </link>"""
-    for i in range(1, 5)
-) + """
-  <joint name="tip_joint" type="fixed"><parent link="l4"/><child link="tip"/>
-    <origin xyz="0.3 0 0"/></joint>
-  <link name="tip"/>
-</robot>
-"""
+#: A 4-joint planar arm (links 0.3 m, uniform 1 kg rods, horizontal plane, end-effector frame
+#: ``tip``, reach 1.2 m), for "other robots" tests: a test file, not shipped, like a user's own
+#: URDF. test_report.py reads the same file (a test module cannot import conftest: sub-folders
+#: have their own conftest.py, and whichever is imported first is "conftest").
+FOUR_JOINT_URDF = (Path(__file__).resolve().parent / "data" / "planar_4r.urdf").read_text()
 
 
 @pytest.fixture(scope="session")

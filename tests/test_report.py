@@ -10,14 +10,15 @@ config. The comparison with the paper's controller no longer hides errors.
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import FOUR_JOINT_URDF
 from overact_pin import ReproduceConfig, RobotSpec, reproduce
 from overact_pin.pipeline import GAConfig, SuiteConfig, render_report, summarize
 
+FOUR_JOINT_URDF = (Path(__file__).resolve().parent / "data" / "planar_4r.urdf").read_text()
 MASSES = (2.5, 1.5, 0.75, 0.25)  # the user's arm: not uniform, not 1 kg
 
 
