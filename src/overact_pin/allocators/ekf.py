@@ -287,7 +287,11 @@ class EKF(Allocator):
         p = self.params
         self._compiled: tuple[Any, ...] | None = None
         if self.backend == "numba":  # kernels imported (and compiled or loaded) on first use
-            self._compiled = _compiled_single(self.robot, p)
+            compiled = _compiled_single(self.robot, p)
+            # only the planar arm's fused step for now: on the Panda the compiled single step
+            # drifted 5.8e-5 rad from the batch over one manoeuvre in a fresh process (under
+            # investigation), so other robots keep the numpy single step
+            self._compiled = compiled if compiled[2] is not None else None
         self._st = st = Structure(self.n, self.m)
         self._work = st.work((), np.array(p.qd, dtype=float), np.array(p.rd, dtype=float))
         # the scale-free κ: the effective gain g / d_ref (overact_pin.robot.characteristic)
