@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from scipy.integrate import solve_ivp
+from spacecraft_inertia import composite_inertia
 
 from overact_pin.exceptions import InvalidInput
 from overact_pin.spacecraft import (
@@ -151,7 +152,7 @@ def test_momentum_conserved_free_60s(sc):
 
 
 # ---------------------------------------------------------------- reduction to Euler's equations
-def test_one_rotor_gimbals_locked_is_euler_with_constant_momentum(sc, composite_inertia):
+def test_one_rotor_gimbals_locked_is_euler_with_constant_momentum(sc):
     """Gimbals locked, rotors 2-4 locked, rotor 1 held at Ω: J ω̇ + ω × (J ω + h) = 0 with
     h = I_s Ω a1 and J the composite inertia, integrated independently (DOP853)."""
     delta = np.array([0.4, -0.7, 1.3, 0.2])

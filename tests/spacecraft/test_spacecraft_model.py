@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from spacecraft_inertia import composite_inertia
 
 from overact_pin.exceptions import InvalidInput, OveractError
 from overact_pin.spacecraft.model import (
@@ -45,7 +46,7 @@ def test_bus_inertia_and_mass_replace_the_urdf_values(sc):
 
 
 @pytest.mark.parametrize("delta", [np.zeros(4), np.array([0.3, -1.2, 2.0, 0.7])])
-def test_total_inertia_matches_a_hand_sum(sc, delta, composite_inertia):
+def test_total_inertia_matches_a_hand_sum(sc, delta):
     J = sc.total_inertia(sc.configuration(delta=delta))
     np.testing.assert_allclose(J, composite_inertia(delta), rtol=0, atol=1e-12)
 

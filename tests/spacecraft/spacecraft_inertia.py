@@ -1,9 +1,9 @@
-"""Shared helpers of the spacecraft tests."""
+"""Shared helper of the spacecraft tests (not a conftest.py: a second module named conftest
+shadows tests/conftest.py for ``from conftest import ...`` in tests/test_report.py)."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from overact_pin.spacecraft.model import DEFAULT_BUS_INERTIA
 from overact_pin.systems import cmg
@@ -23,9 +23,3 @@ def composite_inertia(delta, bus=DEFAULT_BUS_INERTIA):
         m = cmg.ROTOR_MASS + cmg.GIMBAL_MASS
         J += I_rot + cmg.GIMBAL_INERTIA * np.eye(3) + m * (r @ r * np.eye(3) - np.outer(r, r))
     return J
-
-
-@pytest.fixture(name="composite_inertia")
-def composite_inertia_fixture():
-    """The hand-summed composite inertia, as a function of δ (and the bus's moments)."""
-    return composite_inertia
