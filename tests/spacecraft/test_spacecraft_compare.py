@@ -19,7 +19,8 @@ def sc():
 
 
 #: Completion statement of the singular slew (default PD, 22 s, pointing tolerance 0.1°):
-#: measured SR dither 15.91 s, EKF 14.38 s (default parameters); pinv never completes.
+#: measured SR dither 15.91 s, EKF 18.46 s (default parameters, numpy EKF step; the compiled
+#: single step gave 14.38 s before main restricted it to planar arms); pinv never completes.
 SINGULAR_SLEW_TIME = 20.0
 SINGULAR_FINAL_ERROR_DEG = 0.1
 
@@ -42,7 +43,7 @@ def test_singular_slew_pinv_stalls_ekf_and_sr_dither_complete(singular):
         assert res.final_error_deg < SINGULAR_FINAL_ERROR_DEG, name
         assert res.max_gimbal_rate <= 1.01 * res.rate_limit, name
         assert res.det_aat[-1] > 0.05, name           # it left the singularity
-    assert singular.result("ekf").slew_time == pytest.approx(14.38, abs=0.05)
+    assert singular.result("ekf").slew_time == pytest.approx(18.46, abs=0.05)
 
 
 def test_registry_sr_dither_is_the_scalar_law(sc):
