@@ -29,12 +29,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validation import FloatArray, as_array, positive, positive_int
+from .directions import unit_directions
 from .exceptions import InvalidInput
 from .robot import Robot
 from .robot_spec import PAPER_Q0, robot_default_q0, workspace_radius
-
-#: The golden angle [rad] of the Fibonacci sphere.
-_GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
 
 def sample_directions(m: int, n_directions: int) -> FloatArray:
@@ -43,8 +41,10 @@ def sample_directions(m: int, n_directions: int) -> FloatArray:
     Parameters
     ----------
     m
-        Output dimension: 1 (alternately +1, −1), 2 (``θ_i = 2πi/N``) or 3 (Fibonacci sphere:
-        ``z_i = 1 − (2i + 1)/N``, azimuth ``i × golden angle``).
+        Output dimension: 1 (alternately +1, −1), 2 (``θ_i = 2πi/N``), 3 (Fibonacci sphere:
+        ``z_i = 1 − (2i + 1)/N``, azimuth ``i × golden angle``) or more (e.g. a 6-D pose):
+        :func:`overact_pin.directions.unit_directions`, which this delegates to (the same
+        numbers, bit for bit, for m ≤ 3).
     n_directions
         Number of directions N ≥ 1.
 
@@ -59,20 +59,7 @@ def sample_directions(m: int, n_directions: int) -> FloatArray:
     >>> d.shape, bool(np.allclose(np.linalg.norm(d, axis=1), 1.0))
     ((50, 3), True)
     """
-    m = positive_int(m, "m")
-    n = positive_int(n_directions, "n_directions")
-    i = np.arange(n, dtype=np.float64)
-    if m == 1:
-        return np.where(np.arange(n) % 2 == 0, 1.0, -1.0)[:, None]
-    if m == 2:
-        theta = 2.0 * np.pi * i / n
-        return np.stack([np.cos(theta), np.sin(theta)], axis=1)
-    if m == 3:
-        z = 1.0 - (2.0 * i + 1.0) / n
-        r = np.sqrt(np.maximum(1.0 - z * z, 0.0))
-        phi = _GOLDEN_ANGLE * i
-        return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
-    raise InvalidInput(f"m = {m}, expected an output dimension 1, 2 or 3", name="m", value=m)
+    return unit_directions(m, n_directions)
 
 
 @dataclasses.dataclass(frozen=True)

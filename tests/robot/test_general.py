@@ -202,3 +202,14 @@ def test_bad_outputs(planar):
         Robot(model, "ee", FramePosition(other, other.frames[-1].name))
     with pytest.raises(UnknownName, match="pose"):
         Robot.planar_3r().from_urdf(shipped_urdf("planar_3r"), "ee", output="posture")
+
+
+def test_manoeuvres_run_on_a_six_dimensional_pose(panda_pose):
+    """The suite's directions come from unit_directions for any m (here m = 6)."""
+    from overact_pin import ManeuverSuite, evaluate_open_loop
+    from overact_pin.directions import unit_directions
+
+    suite = ManeuverSuite(n_directions=6, t_max=0.2)
+    np.testing.assert_array_equal(suite.directions(6), unit_directions(6, 6))
+    res = evaluate_open_loop(panda_pose, "pinv", suite)
+    assert res.y.shape == (6, 21, 6) and np.all(np.isfinite(res.deviation_deg))
