@@ -374,9 +374,10 @@ class EKF(Allocator):
         return BatchEKF(self.robot, self.ts, params, **options)
 
 
-def _kappa_row(p: EKFParams) -> FloatArray:
-    """``(g, e, on)`` (3,) of the compiled kernels."""
-    return np.array([p.kappa_gain, p.kappa_exponent, 1.0 if p.kappa else 0.0])
+def _kappa_row(p: EKFParams, robot: Robot) -> FloatArray:
+    """``(g / d_ref, e, on)`` (3,) of the compiled kernels (the scale-free κ's gain)."""
+    return np.array([p.kappa_gain / robot.kappa_reference, p.kappa_exponent,
+                     1.0 if p.kappa else 0.0])
 
 
 def _compiled_single(robot: Robot, p: EKFParams) -> tuple[Any, ...]:
@@ -385,7 +386,7 @@ def _compiled_single(robot: Robot, p: EKFParams) -> tuple[Any, ...]:
     from ..kernels.planar import planar_geometry_or_none
 
     return (ekf_step, ekf_step_planar, planar_geometry_or_none(robot),
-            np.array(p.qd, dtype=float), np.array(p.rd, dtype=float), _kappa_row(p))
+            np.array(p.qd, dtype=float), np.array(p.rd, dtype=float), _kappa_row(p, robot))
 
 
 class BatchEKF(BatchAllocator):
