@@ -116,5 +116,7 @@ def test_q0_length_is_checked_against_the_robot(planar, panda):
 
 
 def test_invalid_direction_dimension():
-    with pytest.raises(InvalidInput, match=r"m = 4, expected an output dimension 1, 2 or 3"):
-        sample_directions(4, 10)
+    with pytest.raises(InvalidInput, match=r"m"):
+        sample_directions(0, 10)
+    d = sample_directions(4, 10)  # any m >= 1 (unit_directions): e.g. a 6-D pose output
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, rtol=1e-14)
