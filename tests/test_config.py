@@ -5,7 +5,7 @@ import pytest
 
 from overact_pin.config import dump_toml, from_mapping, load_toml
 from overact_pin.exceptions import ConfigError, InvalidInput
-from overact_pin.maneuvers import ManeuverSuite
+from overact_pin.maneuvers import PAPER_Q0, ManeuverSuite
 from overact_pin.pipeline.schema import (
     GAConfig,
     SearchConfig,
@@ -152,7 +152,7 @@ def test_relative_urdf_is_relative_to_the_config_file(tmp_path):
 
 def test_suite_config_builds_the_suite(planar):
     suite = SuiteConfig(n_directions=6, speed=0.5).build(planar, None)
-    assert suite == ManeuverSuite(n_directions=6, speed=0.5)
+    assert suite == ManeuverSuite(q0=PAPER_Q0, n_directions=6, speed=0.5)  # q0 recorded
 
 
 def test_dump_roundtrip(tmp_path):
