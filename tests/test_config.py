@@ -139,8 +139,11 @@ def test_tuning_config_typo_and_robot_errors(tmp_path):
         load_tuning_config(_write(tmp_path, "[suite]\nn_direction = 12\n"))
     with pytest.raises(ConfigError, match=r"key 'search.form' = 'diag', expected one of 'full'"):
         load_tuning_config(_write(tmp_path, '[search]\nform = "diag"\n'))
-    with pytest.raises(ConfigError, match=r"'ee_frame' is required"):
-        load_tuning_config(_write(tmp_path, '[robot]\nexample_robot_data = "panda"\n'))
+    # no ee_frame: the loader's default (issue 17 item 1)
+    spec = load_tuning_config(_write(tmp_path, '[robot]\nexample_robot_data = "panda"\n')).robot
+    assert spec.ee_frame is None
+    with pytest.raises(ConfigError, match=r"'fixed_base' applies to 'urdf' or"):
+        load_tuning_config(_write(tmp_path, '[robot]\nfixed_base = true\n'))
 
 
 def test_relative_urdf_is_relative_to_the_config_file(tmp_path):

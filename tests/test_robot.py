@@ -606,11 +606,23 @@ BAD_ROBOTS = [
     ("output-number", lambda tmp: Robot.from_urdf(shipped_urdf("planar_3r"), "ee", output=2),
      InvalidInput, r"output = 2, expected 'xy', 'position' or a list of rows"),
     ("planar-joint", lambda tmp: Robot.from_urdf(_one_joint_urdf("planar"), "b"),
-     RobotModelError, r"joint 'j' is joint type JointModelPlanar"),
+     RobotModelError, r"joint 'j' is a floating base \(JointModelPlanar\): load the robot with "
+     r"fixed_base=True"),
     ("floating-joint", lambda tmp: Robot.from_urdf(_one_joint_urdf("floating"), "b"),
-     RobotModelError, r"joint 'j' is a floating base"),
+     RobotModelError, r"joint 'j' is a floating base \(JointModelFreeFlyer\)"),
     ("no-joint", lambda tmp: Robot.from_urdf("<robot name='x'><link name='a'/></robot>", "a"),
-     RobotModelError, r"frame 'a' is moved by no joint"),
+     RobotModelError, r"end-effector frame 'a' is on no chain: .* the model has no joint"),
+    ("no-joint-default", lambda tmp: Robot.from_urdf("<robot name='x'><link name='a'/></robot>"),
+     RobotModelError, r"model 'x' has no joint: no chain to control"),
+    ("frame-on-no-chain", lambda tmp: Robot.from_urdf(shipped_urdf("planar_3r"), "base_link"),
+     RobotModelError, r"end-effector frame 'base_link' is on no chain: it is attached to the "
+     r"fixed base \(no joint moves it\); the default end effector is 'ee'"),
+    ("locked-unknown", lambda tmp: Robot.from_urdf(shipped_urdf("planar_3r"), locked={"j9": 0}),
+     UnknownName, r"locked joint 'j9' does not exist; joints: joint1, joint2, joint3"),
+    ("chain-all-locked", lambda tmp: Robot.from_urdf(
+        shipped_urdf("planar_3r"), locked={"joint1": 0, "joint2": 0, "joint3": 0}),
+     RobotModelError, r"the chain of end-effector frame 'ee' has no actuated joint: its joints "
+     r"\['joint1', 'joint2', 'joint3'\] are all locked"),
     ("erd-unknown-robot", lambda tmp: Robot.from_example_robot_data("nope", "x"), UnknownName,
      r"example-robot-data has no robot 'nope'; available: .*panda"),
     ("erd-unknown-frame", lambda tmp: Robot.from_example_robot_data("panda", "hand_tcp"),

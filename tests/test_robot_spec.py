@@ -57,7 +57,8 @@ def test_from_mapping_and_from_cli():
 @pytest.mark.parametrize(("make", "error", "match"), [
     (lambda: RobotSpec(urdf="a.urdf", example_robot_data="panda", ee_frame="x"), ConfigError,
      "either 'urdf' or 'example_robot_data', not both"),
-    (lambda: RobotSpec(urdf="a.urdf"), ConfigError, "'ee_frame' is required"),
+    (lambda: RobotSpec(fixed_base=True), ConfigError,
+     "'fixed_base' applies to 'urdf' or 'example_robot_data' robots"),
     (lambda: RobotSpec(builtin="scara"), ConfigError, "unknown built-in robot 'scara'"),
     (lambda: RobotSpec.from_mapping({"urdff": "a"}), ConfigError,
      r"unknown key\(s\) \['urdff'\]; valid keys: builtin, urdf"),

@@ -44,13 +44,17 @@ class RobotSpec:
     example_robot_data
         A robot name of ``example-robot-data-loaders`` (e.g. ``"panda"``).
     ee_frame
-        End-effector frame; required for ``urdf`` and ``example_robot_data``.
+        End-effector frame; ``None`` = the loader's default (the tip of the longest chain,
+        :func:`~overact_pin.robot.chains.default_end_effector`).
     output
         ``"xy"``, ``"position"`` or a list of rows; default ``"xy"`` for the planar arm,
         ``"position"`` otherwise.
     q0
         Initial configuration [rad]; default the paper's q0 for the planar arm, else a
         configuration chosen by :meth:`initial_configuration`.
+    fixed_base
+        Lock a floating root joint (so100, so101); a no-op, recorded in ``robot.chain``, on a
+        fixed-base model.
     """
 
     builtin: str = "planar_3r"
@@ -59,14 +63,15 @@ class RobotSpec:
     ee_frame: str | None = None
     output: str | tuple[int, ...] | None = None
     q0: tuple[float, ...] | None = None
+    fixed_base: bool = False
 
     def __post_init__(self) -> None:
         if self.urdf is not None and self.example_robot_data is not None:
             raise ConfigError("robot: give either 'urdf' or 'example_robot_data', not both",
                               key="robot")
-        if (self.urdf or self.example_robot_data) and not self.ee_frame:
-            raise ConfigError("robot: 'ee_frame' is required with 'urdf' or "
-                              "'example_robot_data'", key="ee_frame")
+        if self.fixed_base and not (self.urdf or self.example_robot_data):
+            raise ConfigError("robot: 'fixed_base' applies to 'urdf' or 'example_robot_data' "
+                              "robots, not to the built-in planar arm", key="fixed_base")
         if self.builtin != "planar_3r" and not (self.urdf or self.example_robot_data):
             raise ConfigError(f"robot: unknown built-in robot {self.builtin!r}; expected "
                               "'planar_3r'", key="builtin", value=self.builtin)
@@ -84,6 +89,22 @@ class RobotSpec:
             raise ConfigError(f"robot: unknown key(s) {unknown}; valid keys: {', '.join(valid)}",
                               key=unknown[0], valid=valid)
         return cls(**dict(data))
+
+    @classmethod
+    def named(cls, name: str, *, fixed_base: bool = False) -> RobotSpec:
+        """Describe the robot called ``name``: ``"planar_3r"`` or an example-robot-data name.
+
+        Loaded with the defaults (end effector: the tip of the longest chain); ``fixed_base``
+        locks a floating root. The name is checked when the robot is built.
+
+        Example
+        -------
+        >>> RobotSpec.named("ur5").example_robot_data
+        'ur5'
+        """
+        if name == "planar_3r":
+            return cls(fixed_base=fixed_base)
+        return cls(example_robot_data=name, fixed_base=fixed_base)
 
     @classmethod
     def from_cli(cls, urdf: str | None, example: str | None, ee_frame: str | None,
@@ -112,10 +133,11 @@ class RobotSpec:
         """Construct the :class:`Robot`."""
         output = cast(OutputSpec, self.output or "position")
         if self.urdf is not None:
-            return Robot.from_urdf(self.urdf, str(self.ee_frame), output=output)
+            return Robot.from_urdf(self.urdf, self.ee_frame, output=output,
+                                   fixed_base=self.fixed_base)
         if self.example_robot_data is not None:
-            return Robot.from_example_robot_data(self.example_robot_data, str(self.ee_frame),
-                                                 output=output)
+            return Robot.from_example_robot_data(self.example_robot_data, self.ee_frame,
+                                                 output=output, fixed_base=self.fixed_base)
         if self.output is None or self.output == "xy":
             return Robot.planar_3r()
         return Robot.from_urdf(shipped_urdf(self.builtin), "ee", output=output, name=self.builtin)

@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from overact_pin.exceptions import InvalidInput, RobotModelError, UnknownName
-from overact_pin.robot_chains import (
+from overact_pin.robot.chains import (
     ChainChoice,
     chain_of,
     default_end_effector,

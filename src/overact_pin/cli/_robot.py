@@ -14,7 +14,7 @@ def add_robot_options(parser: argparse.ArgumentParser, title: str | None = None)
     g = parser.add_argument_group(title or "robot (default: the built-in planar arm)")
     g.add_argument("--urdf", help="URDF file")
     g.add_argument("--example-robot", help="example-robot-data name, e.g. panda")
-    g.add_argument("--ee-frame", help="end-effector frame (required with --urdf/--example-robot)")
+    g.add_argument("--ee-frame", help="end-effector frame (default: the tip of the longest chain)")
     g.add_argument("--output", default=None, help="'xy', 'position' or rows like 0,1")
 
 
@@ -50,7 +50,7 @@ def run_robot(folder: Path, saved: str | None, *, options: RobotOptions, what: s
     else:
         raise InvalidInput(
             f"{what} was computed on robot {saved!r}: give it with --urdf FILE or "
-            "--example-robot NAME, and --ee-frame (no tuning.toml in the folder)",
+            "--example-robot NAME (no tuning.toml in the folder)",
             name="robot", value=saved)
     robot = spec.build()
     if saved is not None and robot.name != saved:

@@ -32,6 +32,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--config", default=None, metavar="FILE.toml",
                    help="settings (tables [robot] [suite] [search] [ga] [identification] "
                         "[design] [closed_loop]); default: the paper's")
+    p.add_argument("--robot", default=None, metavar="NAME",
+                   help="run on this robot instead of the config's: 'planar_3r' or an "
+                        "example-robot-data name (e.g. ur5), loaded with its defaults (the tip "
+                        "of the longest chain as end effector)")
+    p.add_argument("--fixed-base", action="store_true",
+                   help="with --robot: lock a floating root joint (so100, so101)")
     p.add_argument("--out", default="overact_pin_out", metavar="DIR",
                    help="output folder (default: overact_pin_out)")
     p.add_argument("--workers", type=int, default=None,
@@ -55,11 +61,17 @@ def run(args: argparse.Namespace) -> int:
     """Run the pipeline and print the headline numbers."""
     from ..exceptions import InvalidInput, RunWarning
     from ..pipeline import ReproduceConfig, reproduce
+    from ..robot_spec import RobotSpec
 
     if args.workers is not None and args.workers < 1:
         raise InvalidInput(f"--workers {args.workers}: expected an integer >= 1",
                            name="workers", value=args.workers)
     cfg = ReproduceConfig.from_toml(args.config) if args.config else ReproduceConfig()
+    if args.robot is not None:
+        cfg = dataclasses.replace(cfg, robot=RobotSpec.named(args.robot,
+                                                             fixed_base=args.fixed_base))
+    elif args.fixed_base:
+        raise InvalidInput("--fixed-base needs --robot NAME", name="fixed_base", value=True)
     if args.fast:
         fast = ReproduceConfig.fast()
         cfg = dataclasses.replace(cfg, suite=dataclasses.replace(

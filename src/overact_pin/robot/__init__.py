@@ -34,6 +34,7 @@ Files
 - :mod:`.model`: the :class:`Robot` class; :mod:`.coordinates`: plain q ↔ Pinocchio q;
   :mod:`.dynamics`: M, C, g, ABA, RNEA; :mod:`.batch`: the batched forward kinematics;
   :mod:`.loading`: URDF / example-robot-data loading, joint kinds, reduction to the chain;
+  :mod:`.chains`: which chain (the default end effector), locked root and branches;
   :mod:`.output`: row selections; :mod:`.resources`: shipped URDFs; :mod:`.workspace`: start
   configuration and reach estimates.
 

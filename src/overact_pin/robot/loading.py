@@ -2,15 +2,16 @@
 
 A URDF (a file or its XML text) or an example-robot-data robot becomes a Pinocchio model whose
 joints are all supported (revolute, continuous, prismatic; axis-aligned or not), reduced to
-the joints that move the end-effector frame (the others locked at neutral with Pinocchio's
-``buildReducedModel``), with its optional visual and collision geometry.
+the joints that move the end-effector frame (the others locked at neutral or a given value with
+Pinocchio's ``buildReducedModel``; which chain, and a floating root, see :mod:`.chains`), with
+its optional visual and collision geometry.
 """
 
 from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,7 @@ import pinocchio as pin
 
 from .._validation import FloatArray
 from ..exceptions import RobotFileNotFound, RobotModelError, UnknownName
+from .chains import ChainChoice, choose_chain
 from .inertia import check_urdf_links
 from .output import _check_output_name
 
@@ -107,27 +109,6 @@ def _actuated_joints(model: pin.Model) -> list[_Joint]:
     return joints
 
 
-def _reduce_to_chain(
-    model: pin.Model, ee_frame: str, visual: Any, collision: Any
-) -> tuple[pin.Model, Any, Any]:
-    """Lock every joint that does not move ``ee_frame`` (at the neutral configuration)."""
-    if not model.existFrame(ee_frame):
-        frames = [f.name for f in model.frames if f.name != "universe"]
-        raise UnknownName(
-            f"end-effector frame {ee_frame!r} does not exist; frames: {', '.join(frames)}",
-            name=ee_frame, valid=frames,
-        )
-    support = set(model.supports[model.frames[model.getFrameId(ee_frame)].parentJoint])
-    lock = [jid for jid in range(1, model.njoints) if jid not in support]
-    if not lock:
-        return model, visual, collision
-    q_ref = pin.neutral(model)
-    if visual is not None and collision is not None:
-        reduced, (vis, col) = pin.buildReducedModel(model, [visual, collision], lock, q_ref)
-        return reduced, vis, col
-    return pin.buildReducedModel(model, lock, q_ref), None, None
-
-
 def missing_meshes(text: str, dirs: Sequence[str]) -> list[str]:
     """Return the mesh file names of a URDF text that are found in none of ``dirs``.
 
@@ -187,10 +168,14 @@ def _load_geometry(model: pin.Model, text: str, dirs: list[str]) -> tuple[Any, A
 
 
 def _load_urdf_model(
-    urdf: str | os.PathLike[str], ee_frame: str, output: Any, *,
+    urdf: str | os.PathLike[str], ee_frame: str | None, output: Any, *,
     package_dirs: Sequence[str | os.PathLike[str]] | None, load_geometry: bool,
-) -> tuple[pin.Model, Any, Any, tuple[str, dict[str, Any]], str]:
-    """Parse, check and reduce a URDF: ``(model, visual, collision, source, default name)``."""
+    fixed_base: bool = False, locked: Mapping[str, float] | None = None,
+) -> tuple[pin.Model, Any, Any, tuple[str, dict[str, Any]], str, ChainChoice]:
+    """Parse, check and reduce a URDF.
+
+    Returns ``(model, visual, collision, source, default name, chain choice)``.
+    """
     text, path = _read_urdf(urdf)
     check_urdf_links(text)  # per <link>, before fixed joints merge them into one body
     try:
@@ -198,7 +183,6 @@ def _load_urdf_model(
     except (RuntimeError, ValueError) as e:
         where = f"{str(path)!r}" if path else "the URDF string"
         raise RobotModelError(f"cannot parse {where} as URDF: {e}", path=path) from e
-    _check_joint_types(model)
     _check_output_name(output)  # fail on a bad output before the (slower) geometry loading
     visual = collision = None
     dirs = [str(d) for d in (package_dirs or [])]
@@ -206,7 +190,8 @@ def _load_urdf_model(
         dirs.append(str(Path(path).parent))
     if load_geometry:
         visual, collision = _load_geometry(model, text, dirs)
-    model, visual, collision = _reduce_to_chain(model, ee_frame, visual, collision)
+    model, visual, collision, chain = _choose(model, visual, collision, ee_frame,
+                                              fixed_base=fixed_base, locked=locked)
     source = (
         "urdf",
         {
@@ -215,13 +200,22 @@ def _load_urdf_model(
             "output": output,
             "package_dirs": dirs,
             "load_geometry": load_geometry,
+            "fixed_base": fixed_base,
+            "locked": None if locked is None else dict(locked),
         },
     )
-    return model, visual, collision, source, (Path(path).stem if path else model.name)
+    return model, visual, collision, source, (Path(path).stem if path else model.name), chain
 
 
-def _load_erd_model(name: str, ee_frame: str, output: Any) -> tuple[pin.Model, Any, Any]:
-    """Load, check and reduce an example-robot-data robot: ``(model, visual, collision)``."""
+def _load_erd_model(
+    name: str, ee_frame: str | None, output: Any, *, fixed_base: bool = False,
+    locked: Mapping[str, float] | None = None,
+) -> tuple[pin.Model, Any, Any, ChainChoice]:
+    """Load, check and reduce an example-robot-data robot: ``(model, visual, collision, chain)``.
+
+    With ``fixed_base=True``, a robot its loader puts on a free flyer (so100, so101) is parsed
+    again from its URDF without it (:func:`_erd_without_root`).
+    """
     try:
         import example_robot_data as erd
     except ImportError as e:  # pragma: no cover - a declared dependency
@@ -241,10 +235,49 @@ def _load_erd_model(name: str, ee_frame: str, output: Any) -> tuple[pin.Model, A
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            wrapper = erd.load(name)
+            loader = erd.robots_loader.loader(name)
     except Exception as e:  # noqa: BLE001 - loader raises various types
         raise RobotModelError(f"example-robot-data could not load {name!r}: {e}",
                               name=name) from e
-    model = wrapper.model
+    wrapper = loader.robot
+    model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
+    root = None
+    if fixed_base and getattr(loader, "free_flyer", False):
+        model, visual, collision, root = _erd_without_root(loader)
+    return _choose(model, visual, collision, ee_frame, fixed_base=fixed_base, locked=locked,
+                   root=root)
+
+
+def _choose(model: pin.Model, visual: Any, collision: Any, ee_frame: str | None, *,
+            fixed_base: bool, locked: Mapping[str, float] | None,
+            root: str | None = None) -> tuple[pin.Model, Any, Any, ChainChoice]:
+    """Lock the root if asked, pick the end effector, lock every joint off its chain."""
+    geometry = [visual, collision] if visual is not None and collision is not None else []
+    model, geoms, chain = choose_chain(model, geometry, ee_frame, fixed_base=fixed_base,
+                                       locked=locked, root_locked=root)
     _check_joint_types(model)
-    return _reduce_to_chain(model, ee_frame, wrapper.visual_model, wrapper.collision_model)
+    visual, collision = (geoms[0], geoms[1]) if geoms else (None, None)
+    return model, visual, collision, chain
+
+
+def _erd_without_root(loader: Any) -> tuple[pin.Model, Any, Any, str]:
+    """Re-parse an example-robot-data robot loaded on a free flyer without it (fixed base).
+
+    The loader's URDF (``df_path``) is parsed again with no root joint, so the arm's base is
+    the world; Pinocchio's reduction of the free flyer is not used because it fails on models
+    where a link and a joint share a name (so100's ``gripper``).
+    """
+    path = str(loader.df_path)
+    dirs = [os.path.join(str(loader.model_path), "..", "..")]
+    try:
+        model = pin.buildModelFromUrdf(path)
+    except (RuntimeError, ValueError) as e:
+        raise RobotModelError(f"cannot parse {path!r} as URDF: {e}", path=path) from e
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            visual = pin.buildGeomFromUrdf(model, path, pin.GeometryType.VISUAL, dirs)
+            collision = pin.buildGeomFromUrdf(model, path, pin.GeometryType.COLLISION, dirs)
+        except (RuntimeError, ValueError, OSError):
+            visual = collision = None
+    return model, visual, collision, str(loader.robot.model.names[1])

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import functools
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, cast
 
 import numpy as np
@@ -30,6 +30,7 @@ from .._validation import FloatArray, as_array, as_vector, is_finite_float64_row
 from ..exceptions import InvalidInput, RobotModelError, UnknownName
 from ..outputs import FramePosition
 from .batch import _batch_pass, _prepare_batch
+from .chains import ChainChoice
 from .coordinates import _plain
 from .dynamics import _Dynamics
 from .general import (
@@ -81,6 +82,10 @@ class Robot(_Dynamics):
     inertia_scale
         The per-link scale already applied to ``model``'s inertias (:meth:`with_inertia_scale`
         records it so that a pickled copy rebuilds the same model); ``None`` = unscaled.
+    chain
+        What the loader chose (:class:`~overact_pin.robot.chains.ChainChoice`: end effector,
+        whether it is the default, locked joints and root), kept as :attr:`chain`; ``None`` =
+        ``ChainChoice(ee_frame)`` (nothing chosen, nothing locked).
 
     A robot is immutable: every attribute is set by the constructor, and assigning one raises
     ``AttributeError`` (variants are new robots: :meth:`with_inertia_scale`).
@@ -103,6 +108,7 @@ class Robot(_Dynamics):
         name: str | None = None,
         source: tuple[str, dict[str, Any]] | None = None,
         inertia_scale: Sequence[float] | None = None,
+        chain: ChainChoice | None = None,
     ) -> None:
         self._inertia_scale = (None if inertia_scale is None
                                else tuple(float(x) for x in inertia_scale))
@@ -125,6 +131,7 @@ class Robot(_Dynamics):
         if obj is None or ee_frame is not None:
             _check_frame(model, ee_frame)
         self.ee_frame = ee_frame
+        self.chain = chain if chain is not None else ChainChoice(ee_frame)
         self.frame_id = 0 if ee_frame is None else int(model.getFrameId(ee_frame))
         _check_joint_types(model)
         check_model(model)  # impossible masses, inertias, NaN origins or limits
@@ -235,12 +242,14 @@ class Robot(_Dynamics):
     def from_urdf(
         cls,
         urdf: str | os.PathLike[str],
-        ee_frame: str,
+        ee_frame: str | None = None,
         output: OutputSpec = "position",
         *,
         package_dirs: Sequence[str | os.PathLike[str]] | None = None,
         load_geometry: bool = True,
         name: str | None = None,
+        fixed_base: bool = False,
+        locked: Mapping[str, float] | None = None,
     ) -> Robot:
         """Build a robot from a URDF file path or a URDF XML string.
 
@@ -249,7 +258,10 @@ class Robot(_Dynamics):
         urdf
             Path of a ``.urdf`` file, or the XML text itself (anything starting with ``<``).
         ee_frame
-            Name of the end-effector frame (a link or a joint of the URDF).
+            Name of the end-effector frame (a link or a joint of the URDF); ``None`` = the tip
+            of the longest kinematic chain
+            (:func:`~overact_pin.robot.chains.default_end_effector`), recorded in
+            :attr:`chain` and logged at INFO on the ``overact_pin`` logger.
         output
             ``"xy"`` (m = 2), ``"position"`` (m = 3) or explicit rows of the frame position.
         package_dirs
@@ -259,16 +271,27 @@ class Robot(_Dynamics):
             robot is still built without it.
         name
             The robot's label; ``None`` = the file's stem (or the model's name for XML text).
+        fixed_base
+            Lock a floating root joint at the identity; on a fixed-base model a no-op, stated
+            in ``chain.notes``.
+        locked
+            ``{joint name: value}`` [rad or m]: lock these joints at these values instead of at
+            neutral (joints off the end effector's chain are locked in any case; a chain joint
+            named here leaves the chain).
 
         Raises
         ------
         RobotFileNotFound
             The file does not exist.
         RobotModelError
-            Malformed XML, floating base, or an unsupported joint type.
+            Malformed XML, a floating base without ``fixed_base=True``, an unsupported joint
+            type, an end-effector frame on no chain (attached to the base), or a chain whose
+            joints are all locked.
         UnknownName
-            ``ee_frame`` is not a frame of the model (the message lists the frames), or
-            ``output`` is not a known output name.
+            ``ee_frame`` or a ``locked`` joint does not exist (the message lists the names),
+            or ``output`` is not a known output name.
+        InvalidInput
+            A ``locked`` value outside its joint's limits.
 
         Example
         -------
@@ -276,20 +299,25 @@ class Robot(_Dynamics):
         >>> robot.n, robot.m
         (3, 2)
         """
-        model, visual, collision, source, default = _load_urdf_model(
-            urdf, ee_frame, output, package_dirs=package_dirs, load_geometry=load_geometry)
-        return cls(model, ee_frame, output, visual_model=visual, collision_model=collision,
-                   name=default if name is None else name, source=source)
+        model, visual, collision, source, default, chain = _load_urdf_model(
+            urdf, ee_frame, output, package_dirs=package_dirs, load_geometry=load_geometry,
+            fixed_base=fixed_base, locked=locked)
+        return cls(model, chain.ee_frame, output, visual_model=visual, collision_model=collision,
+                   name=default if name is None else name, source=source, chain=chain)
 
     @classmethod
     def from_example_robot_data(
-        cls, name: str, ee_frame: str, output: OutputSpec = "position", *,
-        label: str | None = None,
+        cls, name: str, ee_frame: str | None = None, output: OutputSpec = "position", *,
+        label: str | None = None, fixed_base: bool = False,
+        locked: Mapping[str, float] | None = None,
     ) -> Robot:
         """Load a robot shipped by ``example-robot-data-loaders`` (offline), e.g. ``"panda"``.
 
-        Joints outside the end-effector's chain (e.g. Panda's fingers) are locked at neutral.
-        The robot's :attr:`name` is ``label``, by default ``name``.
+        Joints outside the end-effector's chain (e.g. Panda's fingers) are locked at neutral
+        (or at their ``locked`` value). The robot's :attr:`name` is ``label``, by default
+        ``name``. ``ee_frame``, ``fixed_base`` and ``locked`` are as in :meth:`from_urdf`:
+        without a frame, the tip of the longest chain; ``fixed_base=True`` for the arms the
+        package puts on a floating root (so100, so101).
 
         Raises
         ------
@@ -305,10 +333,13 @@ class Robot(_Dynamics):
         >>> panda.joint_names[0]
         'panda_joint1'
         """
-        model, visual, collision = _load_erd_model(name, ee_frame, output)
-        source = ("erd", {"name": name, "ee_frame": ee_frame, "output": output})
-        return cls(model, ee_frame, output, visual_model=visual, collision_model=collision,
-                   name=name if label is None else label, source=source)
+        model, visual, collision, chain = _load_erd_model(name, ee_frame, output,
+                                                          fixed_base=fixed_base, locked=locked)
+        source = ("erd", {"name": name, "ee_frame": ee_frame, "output": output,
+                          "fixed_base": fixed_base,
+                          "locked": None if locked is None else dict(locked)})
+        return cls(model, chain.ee_frame, output, visual_model=visual, collision_model=collision,
+                   name=name if label is None else label, source=source, chain=chain)
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickle by rebuilding from the source description (for worker processes)."""
@@ -347,7 +378,7 @@ class Robot(_Dynamics):
         total = s if self._inertia_scale is None else s * np.asarray(self._inertia_scale)
         return Robot(model, self.ee_frame, self._output, visual_model=self.visual_model,
                      collision_model=self.collision_model, name=self.name, source=self._source,
-                     inertia_scale=tuple(float(x) for x in total))
+                     inertia_scale=tuple(float(x) for x in total), chain=self.chain)
 
     @property
     def inertia_scale(self) -> FloatArray:

@@ -38,6 +38,7 @@ Example
 
 from __future__ import annotations
 
+import logging
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -46,7 +47,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidInput, RobotModelError, UnknownName
+from ..exceptions import InvalidInput, RobotModelError, UnknownName
+
+_LOG = logging.getLogger("overact_pin")
 
 #: Root joint types that make a model's base floating (locked by ``fixed_base=True``).
 FLOATING_ROOTS: frozenset[str] = frozenset({"JointModelFreeFlyer", "JointModelPlanar"})
@@ -62,7 +65,7 @@ class ChainChoice:
     Attributes
     ----------
     ee_frame
-        The end-effector frame.
+        The end-effector frame (``None`` for a robot built on a general output without one).
     ee_frame_is_default
         True when the caller gave no frame and :func:`default_end_effector` picked it.
     locked
@@ -74,7 +77,7 @@ class ChainChoice:
         Sentences about the choices, e.g. that ``fixed_base=True`` was a no-op.
     """
 
-    ee_frame: str
+    ee_frame: str | None
     ee_frame_is_default: bool = False
     locked: tuple[tuple[str, float], ...] = ()
     root: str | None = None
@@ -222,11 +225,11 @@ def chain_of(model: pin.Model, ee_frame: str) -> list[int]:
     fid = _frame_id(model, ee_frame)
     chain = [int(j) for j in model.supports[model.frames[fid].parentJoint] if j != 0]
     if not chain:
+        hint = (f"the default end effector is {default_end_effector(model)!r}"
+                if model.njoints > 1 else "the model has no joint")
         raise RobotModelError(
             f"end-effector frame {ee_frame!r} is on no chain: it is attached to the fixed base "
-            f"(no joint moves it); the default end effector is {default_end_effector(model)!r}",
-            frame=ee_frame,
-        )
+            f"(no joint moves it); {hint}", frame=ee_frame)
     return chain
 
 
@@ -300,6 +303,59 @@ def reduce_to_chain(
     return reduced, geoms, tuple(values)
 
 
+def choose_chain(
+    model: pin.Model, geometry: list[Any], ee_frame: str | None, *, fixed_base: bool = False,
+    locked: Mapping[str, float] | None = None, root_locked: str | None = None,
+) -> tuple[pin.Model, list[Any], ChainChoice]:
+    """Choose the chain of a loaded model: lock the root if asked, pick the frame, reduce.
+
+    Parameters
+    ----------
+    model, geometry
+        The parsed model and its geometry models (may be empty).
+    ee_frame
+        The end-effector frame; ``None`` = :func:`default_end_effector`.
+    fixed_base
+        Lock a floating root joint (:func:`lock_floating_root`); on a model whose root is
+        fixed, a no-op stated in :attr:`ChainChoice.notes`.
+    locked
+        ``{joint: value}`` locked at a given value (see :func:`reduce_to_chain`).
+    root_locked
+        Name of a floating root the caller already removed (example-robot-data robots are
+        re-parsed without it), recorded as :attr:`ChainChoice.root`.
+
+    Returns
+    -------
+    tuple
+        ``(reduced model, reduced geometry, choice)``; the choice is also logged at INFO on
+        the ``overact_pin`` logger.
+
+    Raises
+    ------
+    RobotModelError
+        A floating root without ``fixed_base=True`` (the message says so), a frame on no
+        chain, or a chain whose joints are all locked.
+    UnknownName, InvalidInput
+        As :func:`reduce_to_chain`.
+    """
+    notes: list[str] = []
+    root = root_locked
+    if fixed_base and root is None:
+        model, geometry, root = lock_floating_root(model, geometry)
+        if root is None:
+            notes.append("fixed_base=True is a no-op: the model's root is already fixed")
+    if model.njoints > 1 and model.joints[1].shortname() in FLOATING_ROOTS:
+        raise RobotModelError(
+            f"joint {model.names[1]!r} is a floating base ({model.joints[1].shortname()}): "
+            "load the robot with fixed_base=True to lock it at the identity",
+            joint=str(model.names[1]), joint_type=model.joints[1].shortname())
+    chosen = ee_frame if ee_frame is not None else default_end_effector(model)
+    model, geometry, values = reduce_to_chain(model, chosen, geometry, locked=locked)
+    choice = ChainChoice(chosen, ee_frame is None, values, root, tuple(notes))
+    _LOG.info("%s: %s", model.name, choice.describe())
+    return model, geometry, choice
+
+
 def _check_locked_value(model: pin.Model, j: int, value: float) -> None:
     name, jm = str(model.names[j]), model.joints[j]
     if not np.isfinite(value):
@@ -313,5 +369,5 @@ def _check_locked_value(model: pin.Model, j: int, value: float) -> None:
                                f"limits [{lo:.6g}, {hi:.6g}]", name=name, value=value)
 
 
-__all__ = ["FLOATING_ROOTS", "ChainChoice", "chain_of", "default_end_effector",
+__all__ = ["FLOATING_ROOTS", "ChainChoice", "chain_of", "choose_chain", "default_end_effector",
            "lock_floating_root", "reduce_to_chain", "tip_joint"]
