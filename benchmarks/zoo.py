@@ -1,6 +1,7 @@
 """Every fixed-base arm of example-robot-data, out of the box (issue 17): a survey table.
 
 Run: ``python benchmarks/zoo.py [--robots ur5 panda ...] [--json out.json] [--readme]``
+(``--rows out.json --readme``: the table of a previous run, without running again).
 
 For each robot of :data:`ZOO`, loaded with the package's defaults (no end-effector frame: the
 documented default tip; so100 / so101 with ``fixed_base=True``), the script
@@ -171,9 +172,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--robots", nargs="*", default=list(ZOO))
     parser.add_argument("--json", type=Path, default=None, help="write the rows here")
     parser.add_argument("--readme", action="store_true", help="rewrite README.md's zoo table")
+    parser.add_argument("--rows", type=Path, default=None,
+                        help="format the rows a previous --json run wrote instead of running")
     args = parser.parse_args(argv)
-    rows = []
-    for name in args.robots:
+    rows = [] if args.rows is None else json.loads(args.rows.read_text(encoding="utf-8"))
+    for name in (args.robots if args.rows is None else []):
         row = survey_robot(name)
         rows.append(row)
         bad = {k: v for k, v in row.get("allocators", {}).items() if v != "ok"}

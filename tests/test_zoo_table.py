@@ -45,6 +45,31 @@ def test_the_stored_run_covers_the_whole_zoo_and_every_robot_loaded():
         assert set(r["allocators"].values()) == {"ok"}, r["allocators"]
 
 
+#: The stated factor of issue 17 item 5: the untuned EKF's largest deviation within this factor
+#: of the pseudo-inverse's.
+EKF_DEVIATION_FACTOR = 3.0
+
+#: The arms that miss issue 17 item 5 in the stored run (a manoeuvre short of the saturation, or
+#: the untuned EKF's deviation beyond the factor): the saturation sphere is not these arms'
+#: workspace boundary and κ is not scale-free yet (issue 13 items 2 and 5). When those land and
+#: the table is regenerated, this set shrinks and this test says so.
+SHORT_OF_ITEM_5 = frozenset({
+    "ur3", "ur3_limited", "ur5", "ur5_limited", "ur10", "ur10_limited", "kinova", "xarm7", "z1", "so100", "so101",
+    "talos_arm", "bravo7_no_ee", "finger_edu", "baxter", "tiago_no_hand",
+})
+
+
+def _meets_item_5(row: dict) -> bool:
+    full = all(row[a]["saturated"] == row[a]["directions"] for a in zoo.SUITE_ALLOCATORS)
+    close = (row["ekf"]["max_deviation_deg"]
+             <= EKF_DEVIATION_FACTOR * row["pinv"]["max_deviation_deg"])
+    return full and close
+
+
+def test_item_5_criterion_on_the_stored_run():
+    assert {r["robot"] for r in ROWS if not _meets_item_5(r)} == SHORT_OF_ITEM_5
+
+
 def test_replace_table_round_trips():
     text = f"intro\n{zoo.BEGIN}\nold\n{zoo.END}\ntail\n"
     new = zoo.replace_table(text, "| a |")
