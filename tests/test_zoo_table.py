@@ -54,8 +54,8 @@ EKF_DEVIATION_FACTOR = 3.0
 #: workspace boundary and κ is not scale-free yet (issue 13 items 2 and 5). When those land and
 #: the table is regenerated, this set shrinks and this test says so.
 SHORT_OF_ITEM_5 = frozenset({
-    "ur3", "ur3_limited", "ur5", "ur5_limited", "ur10", "ur10_limited", "kinova", "xarm7", "z1", "so100", "so101",
-    "talos_arm", "bravo7_no_ee", "finger_edu", "baxter", "tiago_no_hand",
+    "ur3", "ur3_limited", "ur5", "ur5_limited", "ur10", "ur10_limited", "kinova", "xarm7", "z1",
+    "so100", "so101", "talos_arm", "bravo7_no_ee", "finger_edu", "baxter", "tiago_no_hand",
 })
 
 
