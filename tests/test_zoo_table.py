@@ -51,8 +51,8 @@ EKF_DEVIATION_FACTOR = 3.0
 
 #: The arms that miss issue 17 item 5 in the stored run (a manoeuvre short of the saturation, or
 #: the untuned EKF's deviation beyond the factor): the saturation sphere is not these arms'
-#: workspace boundary and the untuned EKF, with the scale-free κ, still deviates more than 3× the pseudo-inverse on
-#: the UR arms (issue 13 item 5: the general saturation). When those land and
+#: workspace boundary, and the untuned EKF (scale-free κ) still deviates more than 3× the
+#: pseudo-inverse on the UR arms (issue 13 item 5: the general saturation). When those land and
 #: the table is regenerated, this set shrinks and this test says so.
 SHORT_OF_ITEM_5 = frozenset({
     "ur3", "ur5", "ur5_limited", "ur10", "ur10_limited", "kinova", "z1", "so100", "so101",
