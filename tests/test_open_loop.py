@@ -58,10 +58,16 @@ def test_batched_equals_reference_panda(panda, name):
     suite = ManeuverSuite.for_robot(panda, n_directions=6, t_max=1.5, reach=0.9)
     fast = evaluate_open_loop(panda, name, suite)
     ref = evaluate_open_loop(panda, name, suite, method="reference")
-    assert fast.reached.all()
+    if name == "qp":  # the QP honours the joint limits (issue 10 item 4): in direction 4 joint 2
+        # stops at its 1.7628 rad limit short of the 0.9 m sphere
+        assert fast.reached.tolist() == [True] * 4 + [False, True]
+        assert abs(fast.q[4, fast.n_steps[4] - 1, 1] - panda.q_limits[1, 1]) < 1e-9
+    else:
+        assert fast.reached.all()
     # The QP allocator's active-set solver (DAQP) turns the 1e-16 differences between the
-    # numpy and Pinocchio kinematics into ~5e-9 rad over a manoeuvre: bounded at 1e-7.
-    _compare(fast, ref, atol_q=1e-7 if name == "qp" else 1e-9)
+    # numpy and Pinocchio kinematics into ~5e-9 rad over a manoeuvre, and into 1.4e-7 rad once a
+    # joint-limit bound becomes active (direction 4, joint 2): bounded at 1e-6.
+    _compare(fast, ref, atol_q=1e-6 if name == "qp" else 1e-9)
 
 
 def test_round_off_at_an_exact_singularity_is_amplified(planar):
@@ -274,20 +280,23 @@ def test_failing_rows_end_with_the_penalty(planar, method, params, finite, stabl
 
 # ---------------------------------------------------------------------- batches of settings
 def test_evaluate_batch_rows_do_not_depend_on_neighbours(planar):
-    """Each individual's criteria are bit-identical alone, in a batch, in any chunk."""
+    """Each individual's criteria are bit-identical alone, in a batch, in any chunk (numpy
+    backend: the compiled manoeuvre kernel and the compiled single step agree to ~1e-14, which
+    tests/kernels/test_backend_wiring.py bounds)."""
     suite = ManeuverSuite(n_directions=12, t_max=2.0)
     rng = np.random.default_rng(3)
     base = EKFParams.default(3, 2)
     params = [EKFParams(qd=tuple(np.array(base.qd) * 10 ** rng.uniform(-2, 2, 8)),
                         rd=tuple(np.array(base.rd) * 10 ** rng.uniform(-2, 2, 8)))
               for _ in range(7)]
-    whole = evaluate_batch(planar, params, suite)
+    whole = evaluate_batch(planar, params, suite, backend="numpy")
     assert whole.criteria.shape == (7, 2) and whole.deviation_deg.shape == (7, 12)
-    parts = [evaluate_batch(planar, params[a:b], suite) for a, b in ((0, 1), (1, 4), (4, 7))]
+    parts = [evaluate_batch(planar, params[a:b], suite, backend="numpy")
+             for a, b in ((0, 1), (1, 4), (4, 7))]
     np.testing.assert_array_equal(np.concatenate([p.criteria for p in parts]), whole.criteria)
     np.testing.assert_array_equal(np.concatenate([p.feasible for p in parts]), whole.feasible)
     for i in (0, 5):
-        single = evaluate_open_loop(planar, params[i], suite)
+        single = evaluate_open_loop(planar, params[i], suite, backend="numpy")
         np.testing.assert_array_equal(single.criteria, whole.criteria[i])
         np.testing.assert_array_equal(single.deviation_deg, whole.deviation_deg[i])
         np.testing.assert_array_equal(single.time_to_saturation, whole.time_to_saturation[i])
@@ -380,11 +389,11 @@ def test_evaluate_batch_screened_monitor_gives_the_eigenvalue_verdict(planar, mo
         return out
 
     monkeypatch.setattr(ekf.BatchEKF, "screened_monitor", counted)
-    fast = evaluate_batch(planar, params, suite)
+    fast = evaluate_batch(planar, params, suite, backend="numpy")
     # the exact monitor: health ignores the bound, so every row gets its eigenvalues
     monkeypatch.setattr(ekf.BatchEKF, "health",
                         lambda self, **_: ekf.Health.from_record(self.monitor()))
-    exact = evaluate_batch(planar, params, suite)
+    exact = evaluate_batch(planar, params, suite, backend="numpy")
     assert sum(calls) > 0  # the screen was used and cleared rows
     assert 0 < fast.feasible.sum() < len(params)  # both verdicts occur
     for f in dataclasses.fields(fast):
