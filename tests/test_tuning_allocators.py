@@ -69,7 +69,9 @@ def test_chosen_parameters_replay_through_make_allocator(planar, suite, runs, la
     assert res.allocator == allocator
     alloc = make_allocator(allocator, planar, **res.chosen_overrides)
     replay = evaluate_open_loop(planar, alloc, suite)
-    np.testing.assert_allclose(replay.criteria, res.chosen_criteria, rtol=0, atol=1e-12)
+    # 1e-12 relative: with the numba backend the tuning's manoeuvre kernel and the replay's
+    # compiled single step round differently (1.2e-13 measured)
+    np.testing.assert_allclose(replay.criteria, res.chosen_criteria, rtol=1e-12, atol=1e-12)
     assert replay.feasible
 
 

@@ -21,9 +21,7 @@ from overact_pin.cli import main
 
 @pytest.mark.slow
 @pytest.mark.parametrize("args", [
-    ["ur5"], ["ur10"], ["kinova"],
-    pytest.param(["so100", "--fixed-base"], marks=pytest.mark.xfail(
-        strict=True, reason="identification: a manoeuvre's speed collapses within 4 samples")),
+    ["ur5"], ["ur10"], ["kinova"], ["so100", "--fixed-base"],
 ], ids=["ur5", "ur10", "kinova", "so100"])
 def test_reproduce_fast_on_an_arm(tmp_path, capsys, args):
     out = tmp_path / "run"

@@ -244,7 +244,7 @@ def dump_toml(obj: Any) -> str:
     -------
     >>> from overact_pin.pipeline import TuningConfig
     >>> print(dump_toml(TuningConfig()).splitlines()[:3])
-    ['[robot]', 'builtin = "planar_3r"', '']
+    ['[robot]', 'builtin = "planar_3r"', 'fixed_base = false']
     """
     if not (dataclasses.is_dataclass(obj) and not isinstance(obj, type)):
         raise TypeError(f"dump_toml needs a dataclass instance, got {type(obj).__name__}")
