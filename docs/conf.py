@@ -97,3 +97,9 @@ html_theme_options = {
 html_static_path: list[str] = []
 html_show_sourcelink = False
 smartquotes_action = "qe"  # quotes and ellipses only: "--out" in the CLI help stays "--out"
+
+# A short name that several public modules define (``dynamics``, ``identify``, ``allocator``,
+# ``lower`` ...) resolves to its first target instead of warning: the API grew sub-packages
+# (robot/, spacecraft/, structured/, tuning/) whose members share such names, and -W would turn
+# each ambiguous short cross-reference into an error.
+suppress_warnings = ["ref.python"]
