@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,6 +23,7 @@ from .._validation import FloatArray
 from ..exceptions import RobotFileNotFound, RobotModelError, UnknownName
 from .chains import ChainChoice, choose_chain
 from .inertia import check_urdf_links
+from .native_stderr import captured_stderr, parser_message, replay
 from .output import _check_output_name
 
 _REVOLUTE = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
@@ -167,6 +168,24 @@ def _load_geometry(model: pin.Model, text: str, dirs: list[str]) -> tuple[Any, A
 
 
 
+def _parse_urdf(build: Callable[[], pin.Model], where: str, path: Any) -> pin.Model:
+    """Run Pinocchio's URDF parser ``build``; a failure is one :class:`RobotModelError`.
+
+    urdfdom's own diagnosis, printed by C++ to stderr, is captured and put into the message
+    (:mod:`.native_stderr`); after a successful parse it is printed as before.
+    """
+    try:
+        with captured_stderr() as printed:
+            model = build()
+    except (RuntimeError, ValueError) as e:
+        said = parser_message(printed.text)
+        detail = f" (urdfdom: {said})" if said else ""
+        raise RobotModelError(f"cannot parse {where} as URDF: {str(e).rstrip('.')}{detail}",
+                              path=path) from e
+    replay(printed.text)
+    return model
+
+
 def _load_urdf_model(
     urdf: str | os.PathLike[str], ee_frame: str | None, output: Any, *,
     package_dirs: Sequence[str | os.PathLike[str]] | None, load_geometry: bool,
@@ -178,11 +197,8 @@ def _load_urdf_model(
     """
     text, path = _read_urdf(urdf)
     check_urdf_links(text)  # per <link>, before fixed joints merge them into one body
-    try:
-        model = pin.buildModelFromXML(text)
-    except (RuntimeError, ValueError) as e:
-        where = f"{str(path)!r}" if path else "the URDF string"
-        raise RobotModelError(f"cannot parse {where} as URDF: {e}", path=path) from e
+    where = f"{str(path)!r}" if path else "the URDF string"
+    model = _parse_urdf(lambda: pin.buildModelFromXML(text), where, path)
     _check_output_name(output)  # fail on a bad output before the (slower) geometry loading
     visual = collision = None
     dirs = [str(d) for d in (package_dirs or [])]
@@ -269,10 +285,7 @@ def _erd_without_root(loader: Any) -> tuple[pin.Model, Any, Any, str]:
     """
     path = str(loader.df_path)
     dirs = [os.path.join(str(loader.model_path), "..", "..")]
-    try:
-        model = pin.buildModelFromUrdf(path)
-    except (RuntimeError, ValueError) as e:
-        raise RobotModelError(f"cannot parse {path!r} as URDF: {e}", path=path) from e
+    model = _parse_urdf(lambda: pin.buildModelFromUrdf(path), repr(path), path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
