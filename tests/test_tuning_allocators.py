@@ -29,9 +29,10 @@ CASES = [
 ]
 
 
-def _registered(allocator):
-    if allocator not in available_allocators():
-        pytest.skip(f"{allocator!r} is not registered in this build")
+def test_every_registered_allocator_with_a_space_is_a_case():
+    """No case is skipped or forgotten: the cases are the registry's tunable allocators."""
+    tunable = set(available_allocators()) - {"pinv"}  # pinv declares no parameter
+    assert {(c.values if hasattr(c, "values") else c)[1] for c in CASES} == tunable
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +54,6 @@ def _run(runs, planar, suite, label, allocator, base):
 
 @pytest.mark.parametrize("label, allocator, base", CASES)
 def test_tuning_improves_on_the_untuned_default(planar, suite, runs, label, allocator, base):
-    _registered(allocator)
     res = _run(runs, planar, suite, label, allocator, base)
     untuned = evaluate_open_loop(planar, res.space.base, suite).criteria
     front = res.individuals.criteria[res.front_index]
@@ -64,7 +64,6 @@ def test_tuning_improves_on_the_untuned_default(planar, suite, runs, label, allo
 @pytest.mark.parametrize("label, allocator, base", CASES)
 def test_chosen_parameters_replay_through_make_allocator(planar, suite, runs, label, allocator,
                                                           base):
-    _registered(allocator)
     res = _run(runs, planar, suite, label, allocator, base)
     assert res.allocator == allocator
     alloc = make_allocator(allocator, planar, **res.chosen_overrides)
@@ -82,11 +81,12 @@ def test_first_generation_holds_the_untuned_default(planar, suite, runs):
     assert np.all((first >= -4.0) & (first <= 0.0)) and len(np.unique(first)) == len(first)
 
 
-def test_resume_after_interruption_gives_the_same_front(planar, tmp_path):
+@pytest.mark.parametrize("allocator", ["gradient_projection", "sr_dither"])
+def test_resume_after_interruption_gives_the_same_front(planar, tmp_path, allocator):
     suite = ManeuverSuite(n_directions=8, t_max=2.0)
-    budget = {"generations": 3, "population": 6, "rng": 3, "allocator": "gradient_projection"}
+    budget = {"generations": 3, "population": 6, "rng": 3, "allocator": allocator}
     whole = tune_allocator(planar, suite, **budget)
-    ckpt = tmp_path / "gp.ckpt"
+    ckpt = tmp_path / f"{allocator}.ckpt"
 
     def killer(gen, total, info):
         if gen == 2:
