@@ -142,11 +142,25 @@ def test_unknown_requirement_signal_names_the_item():
     (dict(n_starts=0), r"n_starts = 0"), (dict(workers=0), r"workers = 0"),
     (dict(rng="x"), r"rng = 'x'"), (dict(margin=0.7), r"margin = 0.7"),
     (dict(omega=[1.0, -2.0]), r"omega must be"),
+    (dict(starts=[[1.0, 2.0]]), r"starts\[0\] = \[1.0, 2.0\], expected 1 finite values"),
+    (dict(starts=[[np.nan]]), r"starts\[0\] = \[nan\], expected 1 finite"),
 ])
 def test_invalid_settings(kwargs, match):
     with pytest.raises(InvalidInput, match=match):
         tune_structured(loop_systems(Gain("K", "e", "u", initial=[[3.0]])), [Sensitivity("y")],
                         inputs=["r"], points=["y"], **kwargs)
+
+
+def test_given_starts_run_after_the_initial_values():
+    systems, reqs = small_problem()
+    x1 = np.array([0.3, 0.05])
+    res = tune_structured(systems, reqs, inputs=["r"], points=["y"], n_starts=1, starts=[x1])
+    assert res.start_values.shape[0] == 2  # the start count grows to hold every given start
+    with pytest.raises(InvalidInput, match=r"starts\[0\] = \[-1.0, 0.05\] is outside"):
+        tune_structured(systems, reqs, inputs=["r"], points=["y"], starts=[[-1.0, 0.05]])
+    assert res.history[1][0] == pytest.approx(tune_structured(
+        [*systems[:2], PI("K", "e", "u", kp=0.3, ki=0.05)], reqs, inputs=["r"],
+        points=["y"], n_starts=1).history[0][0], rel=1e-12)
 
 
 # ----------------------------------------------------------------------------- determinism

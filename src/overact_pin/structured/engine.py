@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple, cast
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -138,6 +138,51 @@ def _smax(T: ComplexArray) -> FloatArray:
     return np.asarray(np.linalg.svd(T, compute_uv=False)[..., 0], dtype=float)
 
 
+#: Fixed data of one gain requirement at (model, frequency) pairs: Zw, Zu, Yw of the LFT
+#: T = Zw + Zu K (I - Eu K)^-1 Yw and, when the outputs are combinations of the blocks'
+#: inputs, Zl, Z0 of the same T = Zl (I - Eu K)^-1 Yw + Z0 (else None).
+SpecData = tuple[ComplexArray, ComplexArray, ComplexArray, ComplexArray | None,
+                 ComplexArray | None]
+
+
+def _reshape(d: SpecData, M: int, F: int) -> SpecData:
+    return cast(SpecData, tuple(None if a is None else a.reshape(M, F, *a.shape[1:])
+                                for a in d))
+
+
+def _take(d: SpecData, *index: Any) -> SpecData:
+    return cast(SpecData, tuple(None if a is None else a[index] for a in d))
+
+
+def _fro2(a: ComplexArray) -> FloatArray:
+    return np.asarray(np.sum(a.real**2 + a.imag**2, axis=(-2, -1)), dtype=float)
+
+
+def lft(data: SpecData | tuple[ComplexArray | None, ...], K: NDArray[Any], M: NDArray[Any]
+        ) -> ComplexArray:
+    """T(jw) of a gain requirement from its fixed data, K(jw) and M = (I - Eu K)^-1.
+
+    Two exact forms of the same T: the LFT Zw + Zu K M Yw, and, when available,
+    Zl M Yw + Z0 (:meth:`~.interconnect.Interconnection.as_block_inputs`). Each pair takes
+    the form with the smaller rounding-error bound (sum of the magnitudes of its two
+    terms): where the loop gain is large, e.g. the sensitivity S ~ 1/(K G) at low frequency
+    with integrators, the LFT is a difference of two nearly equal terms of size 1 (for
+    ||S / S_des|| with |K G| ~ 1e10 at 1e-5 rad/s it loses 6 digits) and the second form is
+    accurate; where the loop gain is small, the other way round.
+    """
+    Zw, Zu, Yw = (cast(ComplexArray, a) for a in data[:3])
+    MY = M @ Yw
+    cd = Zu @ (K @ MY)
+    Td = Zw + cd
+    if len(data) < 5 or data[3] is None or data[4] is None:
+        return cast(ComplexArray, Td)
+    Zl, Z0 = data[3], data[4]
+    cl = Zl @ MY
+    Tl = Z0 + cl
+    use = (_fro2(Z0) + _fro2(cl)) < (_fro2(Zw) + _fro2(cd))
+    return cast(ComplexArray, np.where(use[..., None, None], Tl, Td))
+
+
 class Engine:
     """Precomputed evaluation of the requirements over the models and a frequency grid.
 
@@ -168,6 +213,9 @@ class Engine:
             np.asarray(omega, dtype=float))
         self.logw = np.log(self.omega)
         self.gain_idx = [i for i, s in enumerate(self.specs) if isinstance(s, GainSpec)]
+        # outputs that are exact combinations of the blocks' inputs (see _lft)
+        self._lam = [net.as_block_inputs(cast(GainSpec, self.specs[i]).rows)
+                     for i in self.gain_idx]
         self.pole_idx = [i for i, s in enumerate(self.specs) if isinstance(s, PoleSpec)]
         # where evaluate() found each (spec, model) value: (kind, ...) for gradient()
         self._src_key: bytes = b""
@@ -176,7 +224,7 @@ class Engine:
         models = np.repeat(np.arange(M), F)
         om = np.tile(self.omega, M)
         data = self._data(models, om)
-        self._grid = [tuple(a.reshape(M, F, *a.shape[1:]) for a in d) for d in data[0]]
+        self._grid = [_reshape(d, M, F) for d in data[0]]
         self._Eu = data[1].reshape(M, F, *data[1].shape[1:])
         # a grid _FINE times denser (log-uniform inside each interval) for the peak search:
         # coarse index k is fine index _FINE k
@@ -185,25 +233,38 @@ class Engine:
         self.fine = np.exp(np.r_[(lw[:-1, None] + np.diff(lw)[:, None] * sub).ravel(), lw[-1]])
         Ff = self.fine.size
         fdata = self._data(np.repeat(np.arange(M), Ff), np.tile(self.fine, M))
-        self._fgrid = [tuple(a.reshape(M, Ff, *a.shape[1:]) for a in d) for d in fdata[0]]
+        self._fgrid = [_reshape(d, M, Ff) for d in fdata[0]]
         self._fEu = fdata[1].reshape(M, Ff, *fdata[1].shape[1:])
 
     # ------------------------------------------------------------------ fixed data
-    def _data(self, models: NDArray[np.intp], omega: FloatArray
-              ) -> tuple[list[tuple[ComplexArray, ComplexArray, ComplexArray]], ComplexArray]:
-        """Per gain spec (Zw, Zu, Yw) and the shared Eu at (model, frequency) pairs."""
+    def _data(self, models: NDArray[np.intp], omega: FloatArray, ks: Sequence[int] | None = None
+              ) -> tuple[list[SpecData], ComplexArray]:
+        """Per gain spec (all, or number ``ks``) its :data:`SpecData`, and the shared Eu.
+
+        At (local model, frequency) pairs ``models``, ``omega``.
+        """
         Qw, Qu, Ew, Eu = self.net.frequency(self.models[models], omega)
         out = []
-        for i in self.gain_idx:
-            s = cast(GainSpec, self.specs[i])
-            cols = list(s.w_cols)
-            Wo = weight_frequency(s.w_out, omega, s.rows.shape[0])
-            Wi = weight_frequency(s.w_in, omega, len(cols))
-            Zw = Wo @ (s.rows @ Qw[:, :, cols]) @ Wi * s.scale
-            Zu = Wo @ (s.rows @ Qu) * s.scale
-            Yw = Ew[:, :, cols] @ Wi
-            out.append((Zw, Zu, Yw))
+        for k in range(len(self.gain_idx)) if ks is None else ks:
+            out.append(self._spec_data(k, models, omega, Qw, Qu, Ew))
         return out, Eu
+
+    def _spec_data(self, k: int, models: NDArray[np.intp], omega: FloatArray,
+                   Qw: ComplexArray, Qu: ComplexArray, Ew: ComplexArray) -> SpecData:
+        s = cast(GainSpec, self.specs[self.gain_idx[k]])
+        cols = list(s.w_cols)
+        Wo = weight_frequency(s.w_out, omega, s.rows.shape[0])
+        Wi = weight_frequency(s.w_in, omega, len(cols))
+        Zw = Wo @ (s.rows @ Qw[:, :, cols]) @ Wi * s.scale
+        Zu = Wo @ (s.rows @ Qu) * s.scale
+        Yw = Ew[:, :, cols] @ Wi
+        lam = self._lam[k]
+        if lam is None:
+            return Zw, Zu, Yw, None, None
+        Zl = Wo @ lam[0] * s.scale
+        D0 = lam[1][self.models[models]][:, :, cols]
+        Z0 = Wo @ D0 @ Wi * s.scale
+        return Zw, Zu, Yw, Zl, Z0
 
     # ------------------------------------------------------------------ evaluation
     def poles(self, x: FloatArray) -> NDArray[np.complex128]:
@@ -238,11 +299,8 @@ class Engine:
         cands = []
         with np.errstate(all="ignore"):
             Minv = np.linalg.inv(np.eye(ne) - Eu @ K)  # (M, F, ne, ne)
-            KM = K @ Minv
             for k, i in enumerate(self.gain_idx):
-                Zw, Zu, Yw = self._grid[k]
-                T = Zw + Zu @ (KM @ Yw)
-                sv = _smax(T)  # (M, F)
+                sv = _smax(lft(self._grid[k], K, Minv))  # (M, F)
                 sv = np.where(np.isfinite(sv), sv, np.inf)
                 j = np.argmax(sv, axis=1)
                 values[i] = sv[np.arange(M), j]
@@ -255,53 +313,44 @@ class Engine:
                 self._refine(x, cands, values, peaks)
         return Evaluation(values, alpha, stable, peaks)
 
+    def transfer(self, x: FloatArray, k: int) -> ComplexArray:
+        """Weighted closed loop T(jw) (M, F, nz, nw) of gain spec number ``k`` on the grid."""
+        K = self.net.k_frequency(x, self.omega)
+        Eu = self._Eu
+        with np.errstate(all="ignore"):
+            return lft(self._grid[k], K, np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ K))
+
     def _pairs_sigma(self, x: FloatArray, ks: NDArray[np.intp], mods: NDArray[np.intp],
-                     omega: FloatArray) -> tuple[FloatArray, list[tuple[ComplexArray, ...]]]:
+                     omega: FloatArray
+                     ) -> tuple[FloatArray, list[tuple[ComplexArray | None, ...]]]:
         """sigma_max of gain spec ``ks[c]`` on local model ``mods[c]`` at ``omega[c]``.
 
-        Also returns every pair's fixed data (Zw, Zu, Yw, Eu), reused by :meth:`gradient`.
+        Also returns every pair's fixed data (SpecData then Eu), reused by :meth:`gradient`.
         """
         Qw, Qu, Ew, Eu = self.net.frequency(self.models[mods], omega)
         K = self.net.k_frequency(x, omega)
-        KN = K @ np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ K)
+        Minv = np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ K)
         out = np.empty(omega.size)
-        data: list[tuple[ComplexArray, ...]] = [()] * omega.size
+        data: list[tuple[ComplexArray | None, ...]] = [()] * omega.size
         for k in np.unique(ks):
             sel = ks == k
-            s = cast(GainSpec, self.specs[self.gain_idx[int(k)]])
-            cols = list(s.w_cols)
-            w = omega[sel]
-            Wo = weight_frequency(s.w_out, w, s.rows.shape[0])
-            Wi = weight_frequency(s.w_in, w, len(cols))
-            Zw = Wo @ (s.rows @ Qw[sel][:, :, cols]) @ Wi * s.scale
-            Zu = Wo @ (s.rows @ Qu[sel]) * s.scale
-            Yw = Ew[sel][:, :, cols] @ Wi
-            out[sel] = _smax(Zw + Zu @ (KN[sel] @ Yw))
+            d = self._spec_data(int(k), mods[sel], omega[sel], Qw[sel], Qu[sel], Ew[sel])
+            out[sel] = _smax(lft(d, K[sel], Minv[sel]))
             Eus = Eu[sel]
             for n, c in enumerate(np.flatnonzero(sel)):
-                data[c] = (Zw[n], Zu[n], Yw[n], Eus[n])
+                data[c] = (*_take(d, n), Eus[n])
         return np.where(np.isfinite(out), out, -np.inf), data
 
     def spec_at(self, x: FloatArray, k: int, models: NDArray[np.intp],
                 omega: FloatArray) -> tuple[ComplexArray, ...]:
         """T, Zu, Yw, Eu, K of gain spec number ``k`` at (model, frequency) pairs."""
-        data, Eu = self._data_one(k, models, omega)
-        Zw, Zu, Yw = data
+        datas, Eu = self._data(models, omega, [k])
+        data = datas[0]
         K = self.net.k_frequency(x, omega)
         ne = Eu.shape[-2]
         with np.errstate(all="ignore"):
-            T = Zw + Zu @ (K @ np.linalg.solve(np.eye(ne) - Eu @ K, Yw))
-        return T, Zu, Yw, Eu, K
-
-    def _data_one(self, k: int, models: NDArray[np.intp], omega: FloatArray
-                  ) -> tuple[tuple[ComplexArray, ComplexArray, ComplexArray], ComplexArray]:
-        keep = self.gain_idx
-        self.gain_idx = [keep[k]]
-        try:
-            data, Eu = self._data(models, omega)
-        finally:
-            self.gain_idx = keep
-        return data[0], Eu
+            T = lft(data, K, np.linalg.inv(np.eye(ne) - Eu @ K))
+        return T, data[1], data[2], Eu, K
 
     def _candidates(self, k: int, sv: FloatArray, vals: FloatArray
                     ) -> tuple[int, NDArray[np.intp], NDArray[np.intp], FloatArray]:
@@ -351,11 +400,10 @@ class Engine:
         for k in np.unique(ks):
             sel = np.flatnonzero(ks == k)
             m, ii = mods[sel][:, None], idx[sel]
-            Zw, Zu, Yw = (a[m, ii] for a in self._fgrid[int(k)])
+            d = _take(self._fgrid[int(k)], m, ii)
             Eu = self._fEu[m, ii]
             Kc = Kf[sel]
-            T = Zw + Zu @ (Kc @ np.linalg.solve(np.eye(Eu.shape[-2]) - Eu @ Kc, Yw))
-            f[sel] = _smax(T)
+            f[sel] = _smax(lft(d, Kc, np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ Kc)))
         f = np.where(np.isfinite(f), f, -np.inf)
         rows = np.arange(ks.size)
         jb = np.argmax(f, axis=1)
@@ -365,7 +413,7 @@ class Engine:
         bestw = np.where(better, lf[idx[rows, jb]], np.log(self.omega[kk]))
         # where each best value was computed: -1 the coarse grid, else the fine index
         fsrc = np.where(better, idx[rows, jb], -1)
-        psrc: dict[int, tuple[ComplexArray, ...]] = {}
+        psrc: dict[int, tuple[ComplexArray | None, ...]] = {}
         jc = np.clip(jb, 1, S - 2)
         y0, y1, y2 = f[rows, jc - 1], f[rows, jc], f[rows, jc + 1]
         l0, l1, l2 = lf[idx[rows, jc - 1]], lf[idx[rows, jc]], lf[idx[rows, jc + 1]]
@@ -406,16 +454,18 @@ class Engine:
                                                            np.array([omega0])))
         else:  # the fixed data where evaluate() found this peak
             if src[0] == "pair":
-                Zw, Zu, Yw, Eu = cast(tuple[ComplexArray, ...], src[1:])
+                d = cast(SpecData, src[1:6])
+                Eu = cast(ComplexArray, src[6])
             else:
                 kk, mm, ii = cast(tuple[int, int, int], src[1:])
                 grid, gEu = ((self._grid, self._Eu) if src[0] == "grid" else
                              (self._fgrid, self._fEu))
-                Zw, Zu, Yw = (a[mm, ii] for a in grid[kk])
+                d = _take(grid[kk], mm, ii)
                 Eu = gEu[mm, ii]
+            Zu, Yw = d[1], d[2]
             K = self.net.k_frequency(x, np.array([omega0]))[0]
             with np.errstate(all="ignore"):
-                T = Zw + Zu @ (K @ np.linalg.solve(np.eye(Eu.shape[-2]) - Eu @ K, Yw))
+                T = lft(d, K, np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ K))
         U, _, Vh = np.linalg.svd(T)
         uu, vv = U[:, 0], Vh[0].conj()
         nu = K.shape[0]

@@ -303,6 +303,28 @@ class Interconnection:
         Eu = np.asarray(HKf @ Yu + HKK, dtype=complex)
         return np.asarray(Qw, dtype=complex), np.asarray(Qu, dtype=complex), Ew, Eu
 
+    def as_block_inputs(self, rows: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+        """Write the outputs ``rows @ q`` as ``Lam e + D0 w`` exactly, if they can be.
+
+        When every output is a constant combination of the blocks' inputs e plus a direct
+        term of w (rows @ Cq = Lam Ce and rows @ Dqu = Lam Deu on every model), the closed
+        loop is ``Lam (I - Eu K)^-1 Ew + D0``, which has no cancellation where the loop gain
+        is large (the sensitivity at a point at low frequency), unlike the LFT
+        ``Qw + Qu K (I - Eu K)^-1 Ew``. Returns ``(Lam (nz, ne), D0 (M, nz, nw))`` (entries of
+        D0 at rounding level set to 0), or ``None`` (also with delays).
+        """
+        if self.has_delay or not self._ne:
+            return None
+        R = np.concatenate([rows @ self.Cq, rows @ self.Dqu], axis=2)  # (M, nz, nx + nu)
+        E = np.concatenate([self.Ce, self.Deu], axis=2)  # (M, ne, nx + nu)
+        lam = R[0] @ np.linalg.pinv(E[0])
+        scale = max(float(np.abs(R).max()), 1.0)
+        if float(np.abs(R - lam @ E).max()) > 1e-12 * scale:
+            return None
+        D0 = rows @ self.Dqw - lam @ self.Dew
+        D0[np.abs(D0) < 1e-12 * max(float(np.abs(rows @ self.Dqw).max()), 1.0)] = 0.0
+        return lam, D0
+
     # ------------------------------------------------------------------ the blocks
     def k_matrices(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray,
                                                  FloatArray]:

@@ -56,6 +56,8 @@ _MU_MAX = 1e6
 # recomputes anyway).
 _LINE_ITER = 40
 _SCREEN_LINE_ITER = 10
+# Relative progress over 5 iterations below which a screening run stops.
+_SCREEN_FTOL = 1e-6
 
 
 class Certified(NamedTuple):
@@ -241,12 +243,12 @@ class StructuredProblem:
         if self.soft_idx:
             phi, grad = self._grad(x, vals, peaks, self.soft_idx)
         if self.hard_idx:
-            h, gh = self._grad(x, vals, peaks, self.hard_idx)
+            h = float(vals[self.hard_idx].max())
             if not self.soft_idx:
-                return h, gh
-            if h > self.target:
+                return self._grad(x, vals, peaks, self.hard_idx)
+            if h > self.target:  # the hard gradient only where the penalty is active
                 phi += self.mu * (h - self.target)
-                grad = grad + self.mu * gh
+                grad = grad + self.mu * self._grad(x, vals, peaks, self.hard_idx)[1]
         return phi, grad
 
     def _alpha(self, x: FloatArray) -> tuple[float, FloatArray | None]:
@@ -278,7 +280,7 @@ class StructuredProblem:
         x = x0
         while True:
             res = bfgs(self.objective, x, lo, hi, max_iter=max_iter,
-                       ftol=1e-8 if final else 1e-6,
+                       ftol=1e-8 if final else _SCREEN_FTOL,
                        line_iter=_LINE_ITER if final else _SCREEN_LINE_ITER)
             if final:
                 res = polish(self.objective, res, lo, hi, max_iter=max_iter)

@@ -142,10 +142,7 @@ class StructuredResult:
         prob = self.problem
         w = prob.omega if omega is None else np.asarray(omega, dtype=float)
         eng = Engine(prob.cert_net, [prob.specs[index]], w, prob.eps)
-        K = prob.cert_net.k_frequency(self.x, w)
-        Zw, Zu, Yw = eng._grid[0]
-        Eu = eng._Eu
-        T = Zw + Zu @ (K @ np.linalg.solve(np.eye(Eu.shape[-2]) - Eu @ K, Yw))
+        T = eng.transfer(self.x, 0)
         return w, np.asarray(np.linalg.svd(T, compute_uv=False)[..., 0], dtype=float)
 
     def save(self, path: str | os.PathLike[str]) -> Path:

@@ -89,6 +89,7 @@ def tune_structured(
     max_iter: int = 200,
     raise_infeasible: bool = True,
     active: bool | None = None,
+    starts: Sequence[Any] = (),
 ) -> StructuredResult:
     """Tune the blocks of a named-signal block diagram against H-infinity requirements.
 
@@ -108,7 +109,8 @@ def tune_structured(
     points
         Analysis points (signal names) for S, T and margins.
     n_starts
-        Starts: the blocks' initial values, then ``n_starts - 1`` random ones.
+        Starts: the blocks' initial values, then ``starts``, then random ones up to
+        ``n_starts`` in all.
     rng
         Seed or generator of the random starts; same seed, same result, for any ``workers``.
     workers
@@ -133,6 +135,10 @@ def tune_structured(
         worst models per requirement at the nominal start; every certification model that
         violates a hard requirement or exceeds the optimised soft value then joins it and
         the design is polished again, so the result is certified on all models.
+    starts
+        Further start points (each (p,) in the order of the parameter names), tried after the
+        blocks' initial values and before the random starts (e.g. good points of a cheaper
+        screening). They count in ``n_starts`` (all are run even if more).
 
     Returns
     -------
@@ -176,7 +182,10 @@ def tune_structured(
     check_main_guard("tune_structured", min(workers, n_starts), ctx.get_start_method())
     prob = StructuredProblem(systems, requirements, inputs=inputs, points=points, omega=omega,
                              eps=eps, margin=margin)
-    x_starts = [prob.initial] + [prob.random_start(gen) for _ in range(n_starts - 1)]
+    given = [_start(prob, x, k) for k, x in enumerate(starts)]
+    x_starts = [prob.initial, *given] + [prob.random_start(gen)
+                                         for _ in range(n_starts - 1 - len(given))]
+    n_starts = len(x_starts)
     n_models = prob.net.n_models
     if active is None:
         active = n_models > 8
@@ -246,6 +255,19 @@ def tune_structured(
             requirement=result.labels[prob.hard_idx[worst]] if prob.hard_idx else "stability",
             best=result.hard_value, result=result)
     return result
+
+
+def _start(prob: StructuredProblem, x: Any, k: int) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    p = len(prob.param_names)
+    if arr.shape != (p,) or not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"starts[{k}] = {arr.tolist()}, expected {p} finite values for "
+                           f"{list(prob.param_names)}",
+                           name=f"starts[{k}]", value=arr)
+    if np.any(arr < prob.lower) or np.any(arr > prob.upper):
+        raise InvalidInput(f"starts[{k}] = {arr.tolist()} is outside the parameter bounds",
+                           name=f"starts[{k}]", value=arr)
+    return arr
 
 
 def _active_set(prob: StructuredProblem, x0: np.ndarray) -> list[int]:
