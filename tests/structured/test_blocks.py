@@ -121,3 +121,13 @@ def test_invalid_input(make, match):
     with pytest.raises(InvalidInput, match=match) as err:
         make()
     assert isinstance(err.value, OveractError) and isinstance(err.value, ValueError)
+
+
+def test_bases_are_abstract():
+    from overact_pin.structured.blocks import TunableBlock
+    from overact_pin.structured.requirements import Requirement
+
+    with pytest.raises(TypeError, match="abstract"):
+        TunableBlock("K", ("e",), ("u",), ("K.k",), np.ones(1), np.zeros(1), np.full(1, 2.0), 0)
+    with pytest.raises(TypeError, match="abstract"):
+        Requirement()

@@ -27,6 +27,7 @@ Example
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -120,7 +121,7 @@ def _positive(x: float, what: str) -> float:
 
 
 @dataclass(frozen=True)
-class Requirement:
+class Requirement(ABC):
     """Base class of the requirements (not used directly).
 
     Attributes
@@ -142,9 +143,9 @@ class Requirement:
     def _default_label(self) -> str:
         return type(self).__name__
 
+    @abstractmethod
     def compile(self, net: Interconnection) -> GainSpec | PoleSpec:
         """Resolve the signal names on ``net`` (raise on unknown names)."""
-        raise NotImplementedError  # pragma: no cover - every member overrides it
 
     def _cols(self, net: Interconnection, inputs: tuple[str, ...]) -> list[int]:
         cols = []
