@@ -167,8 +167,8 @@ def lft(data: SpecData | tuple[ComplexArray | None, ...], K: NDArray[Any], M: ND
     the form with the smaller rounding-error bound (sum of the magnitudes of its two
     terms): where the loop gain is large, e.g. the sensitivity S ~ 1/(K G) at low frequency
     with integrators, the LFT is a difference of two nearly equal terms of size 1 (for
-    ||S / S_des|| with |K G| ~ 1e10 at 1e-5 rad/s it loses 6 digits) and the second form is
-    accurate; where the loop gain is small, the other way round.
+    ``||S / S_des||`` with ``|K G| ~ 1e10`` at 1e-5 rad/s it loses 6 digits) and the second
+    form is accurate; where the loop gain is small, the other way round.
     """
     Zw, Zu, Yw = (cast(ComplexArray, a) for a in data[:3])
     MY = M @ Yw
