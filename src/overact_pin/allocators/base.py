@@ -27,6 +27,11 @@ numbers:
 Every allocator's parameters are a frozen dataclass validated in ``__post_init__``
 (:class:`AllocatorParams`); variants are made with :func:`dataclasses.replace`.
 
+Files: this module holds :class:`Allocator`; the parameters' base and :func:`make_params` are in
+:mod:`.params`, :class:`BatchAllocator` and the reference :class:`LoopBatch` in :mod:`.batch`,
+the small determinants and SPD solve shared by single and batched steps in :mod:`.linalg` (all
+importable from here as before).
+
 Example
 -------
 >>> import numpy as np
@@ -49,17 +54,13 @@ True
 from __future__ import annotations
 
 import abc
-import dataclasses
-import math
 from collections.abc import Sequence
-from typing import Any, ClassVar, cast
+from typing import Any, ClassVar
 
 import numpy as np
-from scipy.linalg import lapack
 
 from .._validation import (
     FloatArray,
-    as_array,
     as_vector,
     checked_vector,
     positive,
@@ -68,101 +69,18 @@ from .._validation import (
 from ..exceptions import InvalidInput, UnknownName
 from ..kernels.backend import Backend, resolve_backend
 from ..robot import Robot
+from .batch import BatchAllocator, Kinematics, LoopBatch
 from .health import Health
-from .tunable import TunableParameter
+from .linalg import det_rows, det_small, solve_spd
+from .params import AllocatorParams, NoParams, make_params
+
+# The names below moved to their own modules (params, batch, linalg) and stay importable here.
+__all__ = ["DEFAULT_TS", "Allocator", "AllocatorParams", "BatchAllocator", "Kinematics",
+           "LoopBatch", "NoParams", "checked_vector", "det_rows", "det_small", "make_params",
+           "solve_spd"]
 
 #: The paper's allocator sampling period [s] (paper §3.1, spec §2: Ts = 0.01 s).
 DEFAULT_TS = 0.01
-
-Kinematics = tuple[FloatArray, FloatArray, FloatArray]
-
-@dataclasses.dataclass(frozen=True)
-class AllocatorParams:
-    """Base class of allocator parameters (frozen; subclasses validate in ``__post_init__``)."""
-
-    def replace(self, **changes: Any) -> AllocatorParams:
-        """Return a copy with ``changes`` applied (and validated)."""
-        return dataclasses.replace(self, **changes)
-
-    def resolve(self, robot: Robot) -> AllocatorParams:
-        """Return these parameters made explicit for ``robot`` (default: unchanged)."""
-        return self
-
-    def tunable(self, robot: Robot) -> tuple[TunableParameter, ...]:
-        """Return the fields the genetic tuner may change, with their bounds (default: none).
-
-        Each allocator declares its own (:mod:`overact_pin.allocators.tunable`); the defaults
-        are this instance's values, the other fields stay as they are.
-        """
-        return ()
-
-    def covariance_scale(self) -> float:
-        """Scale [state units²] of the stability monitor's growth bound on the covariance.
-
-        The monitor accepts λ_max(P) up to a multiple of this scale (spec §2); NaN (the default,
-        allocators without a covariance) means no bound.
-        """
-        return math.nan
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-data form (lists instead of arrays), for JSON."""
-        from .._io import to_jsonable
-
-        return {f.name: to_jsonable(getattr(self, f.name)) for f in dataclasses.fields(self)}
-
-
-@dataclasses.dataclass(frozen=True)
-class NoParams(AllocatorParams):
-    """Parameters of an allocator that has none."""
-
-
-def det_small(M: FloatArray) -> Any:
-    """Return the determinants of (..., k, k) matrices, closed forms for k ≤ 3.
-
-    Shared by the single and batched allocators, so both compute the same numbers.
-    """
-    k = M.shape[-1]
-    if k == 1:
-        return M[..., 0, 0]
-    if k == 2:
-        return M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0]
-    if k == 3:
-        return (M[..., 0, 0] * (M[..., 1, 1] * M[..., 2, 2] - M[..., 1, 2] * M[..., 2, 1])
-                - M[..., 0, 1] * (M[..., 1, 0] * M[..., 2, 2] - M[..., 1, 2] * M[..., 2, 0])
-                + M[..., 0, 2] * (M[..., 1, 0] * M[..., 2, 1] - M[..., 1, 1] * M[..., 2, 0]))
-    return np.linalg.det(M)
-
-
-def det_rows(M: list[list[float]]) -> float:
-    """Return the determinant of a small matrix given as nested lists (single-step paths).
-
-    Python floats: the same closed forms, in the same order (hence the same numbers), as
-    :func:`det_small` on arrays, at a fraction of the cost for one small matrix.
-    """
-    k = len(M)
-    if k == 1:
-        return M[0][0]
-    if k == 2:
-        return M[0][0] * M[1][1] - M[0][1] * M[1][0]
-    if k == 3:
-        return (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1])
-                - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0])
-                + M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]))
-    return float(np.linalg.det(np.array(M)))
-
-
-def solve_spd(M: FloatArray, b: FloatArray) -> FloatArray:
-    """Solve ``M x = b`` for symmetric positive definite ``M`` (..., k, k), ``b`` (..., k).
-
-    One system: Cholesky (LAPACK ``dposv``, ~1.5 µs); a stack: LU (``numpy.linalg.solve``,
-    backward stable on SPD matrices; the two agree to round-off).
-    """
-    if M.ndim == 2:
-        _, x, info = lapack.dposv(M, b)
-        if info == 0:
-            return cast(FloatArray, x)
-        return cast(FloatArray, np.linalg.solve(M, b))  # not positive definite to round-off: LU
-    return cast(FloatArray, np.linalg.solve(M, b[..., None])[..., 0])
 
 
 class Allocator(abc.ABC):
@@ -354,155 +272,3 @@ class Allocator(abc.ABC):
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(name={self.name!r}, robot={self.robot.name!r}, "
                 f"ts={self.ts}, params={self.params})")
-
-
-class BatchAllocator(abc.ABC):
-    """B simulations of one allocator type in lock-step (rows may have their own parameters).
-
-    Attributes
-    ----------
-    size
-        Current number of rows B (shrinks with :meth:`keep`).
-    params
-        The rows' parameters (resolved), in row order.
-    """
-
-    #: Attributes :meth:`_build` derives (buffers and their views, modules): not pickled, rebuilt.
-    _derived: ClassVar[tuple[str, ...]] = ()
-
-    #: ``"numba"`` or ``"numpy"``: set by :meth:`Allocator.batched` to the allocator's backend.
-    backend: Backend = "numpy"
-
-    def __init__(self, robot: Robot, ts: float, params: Sequence[AllocatorParams]) -> None:
-        self.robot = robot
-        self.ts = ts
-        self.params = list(params)
-        self.size = len(self.params)
-
-    def _build(self) -> None:  # noqa: B027 - batches without derived buffers keep this
-        """(Re)build the attributes listed in :attr:`_derived`."""
-
-    def __getstate__(self) -> dict[str, Any]:
-        """Pickle without the derived buffers (views would not survive); see :attr:`_derived`."""
-        state = self.__dict__.copy()
-        for key in self._derived:
-            state.pop(key, None)
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self._build()
-
-    def reset(self, Q0: Any) -> None:
-        """Restart every row at ``Q0`` (B, n) (or one configuration (n,) for every row)."""
-        Q0 = np.asarray(Q0, dtype=float)
-        if Q0.shape == (self.robot.n,):
-            Q0 = np.broadcast_to(Q0, (self.size, self.robot.n))
-        Q0 = as_array(Q0, "Q0", (self.size, self.robot.n))
-        self._reset(Q0)
-
-    def _reset(self, Q0: FloatArray) -> None:  # noqa: B027 - stateless batches keep this
-        """Clear the batch state."""
-
-    @abc.abstractmethod
-    def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
-        """Compute one sample for every row → Q̇_d (B, n) [rad/s].
-
-        ``Q`` (B, n), ``Ydot_d`` (B, m), ``kin`` = (Y, J, H) at ``Q`` from
-        :meth:`Robot.kinematics_batch`. Inputs are trusted (no validation: this is the hot
-        loop).
-        """
-
-    def keep(self, mask: Any) -> None:
-        """Keep only the rows where ``mask`` (B,) is true (finished manoeuvres are dropped)."""
-        mask = np.asarray(mask, dtype=bool)
-        if mask.shape != (self.size,):
-            raise InvalidInput(f"mask has shape {mask.shape}, expected ({self.size},)",
-                               name="mask", value=mask.shape)
-        self.params = [p for p, k in zip(self.params, mask, strict=True) if k]
-        self.size = int(mask.sum())
-        self._keep(mask)
-
-    def _keep(self, mask: FloatArray) -> None:  # noqa: B027 - stateless batches keep this
-        """Slice the internal state arrays with ``mask``."""
-
-    def monitor(self) -> dict[str, FloatArray]:
-        """Per-row health at the last step (e.g. ``{"p_eig_min": (B,), "p_eig_max": (B,)}``)."""
-        return {}
-
-    def health(self, *, bound: FloatArray | None = None,
-               cond_limit: float | None = None) -> Health:
-        """Return the :class:`Health` of every row at the last step.
-
-        Parameters
-        ----------
-        bound, cond_limit
-            When given, the caller needs only the verdict of
-            :meth:`Health.verdict(bound, cond_limit) <Health.verdict>`: a batch may then skip
-            work for rows it can certify (``certified``; their eigenvalues are NaN). The
-            default reads :meth:`monitor` and ignores them.
-
-        Returns
-        -------
-        Health
-        """
-        return Health.from_record(self.monitor())
-
-
-class LoopBatch(BatchAllocator):
-    """Reference :class:`BatchAllocator`: B independent single allocators in a Python loop.
-
-    Slow by design: it is what the vectorised batches are tested against. It ignores ``kin``
-    (each single allocator asks the robot itself) and its :meth:`monitor` stacks the last step
-    of each row's single :meth:`Allocator.monitor`.
-    """
-
-    def __init__(self, allocator_type: type[Allocator], robot: Robot, ts: float,
-                 params: Sequence[AllocatorParams]) -> None:
-        super().__init__(robot, ts, params)
-        self._allocs = [allocator_type(robot, ts, p) for p in self.params]
-
-    def _reset(self, Q0: FloatArray) -> None:
-        for a, q in zip(self._allocs, Q0, strict=True):
-            a.reset(q)
-
-    def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
-        """Step each row's single allocator (``kin`` is ignored)."""
-        return np.stack([a.step(q, u) for a, q, u in zip(self._allocs, Q, Ydot_d, strict=True)])
-
-    def _keep(self, mask: FloatArray) -> None:
-        self._allocs = [a for a, k in zip(self._allocs, mask, strict=True) if k]
-
-    def monitor(self) -> dict[str, FloatArray]:
-        """Stack the last step of each row's single monitor (B,)."""
-        records = [a.monitor() for a in self._allocs]
-        if not records or not records[0]:
-            return {}
-        return {key: np.array([r[key][-1] if len(r[key]) else np.nan for r in records])
-                for key in records[0]}
-
-
-def make_params(
-    cls: type[Allocator], params: AllocatorParams | None, overrides: dict[str, Any]
-) -> AllocatorParams:
-    """Build validated parameters of ``cls.Params`` from ``params`` and keyword overrides."""
-    ptype = cls.Params
-    if params is None:
-        params = ptype()
-    elif not isinstance(params, ptype):
-        raise InvalidInput(
-            f"params is a {type(params).__name__}, expected {ptype.__name__} for the "
-            f"{cls.name!r} allocator",
-            name="params", value=params,
-        )
-    if overrides:
-        valid = [f.name for f in dataclasses.fields(ptype)]
-        unknown = sorted(set(overrides) - set(valid))
-        if unknown:
-            raise UnknownName(
-                f"unknown parameter(s) {unknown} for the {cls.name!r} allocator; valid: "
-                f"{', '.join(valid) or '(none)'}",
-                name=unknown[0], valid=valid,
-            )
-        params = dataclasses.replace(params, **overrides)
-    return params

@@ -1,4 +1,8 @@
-"""Small dense linear algebra on stacks of matrices that numpy does not offer per row.
+"""Small dense linear algebra of the allocators: batched Cholesky, small determinants, SPD solves.
+
+The determinants and the SPD solve are shared by the single and batched allocators (so both
+compute the same numbers): :func:`det_small` (closed forms for k ≤ 3 on arrays),
+:func:`det_rows` (the same forms on nested lists, for single steps) and :func:`solve_spd`.
 
 ``numpy.linalg.cholesky`` factorises a stack (B, N, N) in one call but raises for the whole stack
 when one matrix is not positive definite. The EKF's stability certificate
@@ -16,14 +20,18 @@ Example
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 
 from .._validation import FloatArray
 
 BoolArray = NDArray[np.bool_]
 
-__all__ = ["BISECT_BUDGET", "cholesky_flags", "cholesky_lower"]
+__all__ = ["BISECT_BUDGET", "cholesky_flags", "cholesky_lower", "det_rows", "det_small",
+           "solve_spd"]
 
 
 def cholesky_lower(M: FloatArray) -> tuple[FloatArray, BoolArray]:
@@ -124,3 +132,52 @@ def cholesky_flags(M: FloatArray) -> BoolArray:
         idx = np.concatenate([np.arange(a, b) for a, b in rest])
         ok[idx] = cholesky_lower(M[idx])[1]
     return ok & finite
+
+
+def det_small(M: FloatArray) -> Any:
+    """Return the determinants of (..., k, k) matrices, closed forms for k ≤ 3.
+
+    Shared by the single and batched allocators, so both compute the same numbers.
+    """
+    k = M.shape[-1]
+    if k == 1:
+        return M[..., 0, 0]
+    if k == 2:
+        return M[..., 0, 0] * M[..., 1, 1] - M[..., 0, 1] * M[..., 1, 0]
+    if k == 3:
+        return (M[..., 0, 0] * (M[..., 1, 1] * M[..., 2, 2] - M[..., 1, 2] * M[..., 2, 1])
+                - M[..., 0, 1] * (M[..., 1, 0] * M[..., 2, 2] - M[..., 1, 2] * M[..., 2, 0])
+                + M[..., 0, 2] * (M[..., 1, 0] * M[..., 2, 1] - M[..., 1, 1] * M[..., 2, 0]))
+    return np.linalg.det(M)
+
+
+def det_rows(M: list[list[float]]) -> float:
+    """Return the determinant of a small matrix given as nested lists (single-step paths).
+
+    Python floats: the same closed forms, in the same order (hence the same numbers), as
+    :func:`det_small` on arrays, at a fraction of the cost for one small matrix.
+    """
+    k = len(M)
+    if k == 1:
+        return M[0][0]
+    if k == 2:
+        return M[0][0] * M[1][1] - M[0][1] * M[1][0]
+    if k == 3:
+        return (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1])
+                - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0])
+                + M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]))
+    return float(np.linalg.det(np.array(M)))
+
+
+def solve_spd(M: FloatArray, b: FloatArray) -> FloatArray:
+    """Solve ``M x = b`` for symmetric positive definite ``M`` (..., k, k), ``b`` (..., k).
+
+    One system: Cholesky (LAPACK ``dposv``, ~1.5 µs); a stack: LU (``numpy.linalg.solve``,
+    backward stable on SPD matrices; the two agree to round-off).
+    """
+    if M.ndim == 2:
+        _, x, info = lapack.dposv(M, b)
+        if info == 0:
+            return cast(FloatArray, x)
+        return cast(FloatArray, np.linalg.solve(M, b))  # not positive definite to round-off: LU
+    return cast(FloatArray, np.linalg.solve(M, b[..., None])[..., 0])
