@@ -653,13 +653,14 @@ def test_errors_carry_their_data(tmp_path):
 
 
 # ----------------------------------------------------------------------------- docs
-@pytest.mark.parametrize("module", ["", ".model", ".dynamics", ".coordinates", ".batch",
-                                    ".loading", ".output", ".resources", ".workspace"])
+@pytest.mark.parametrize("module", ["", ".model", ".kinematics", ".dynamics", ".coordinates",
+                                    ".batch", ".loading", ".chains", ".output", ".resources",
+                                    ".workspace"])
 def test_module_examples_run(module):
     mod = importlib.import_module("overact_pin.robot" + module)
     result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
     assert result.failed == 0
-    if module in ("", ".model"):
+    if module in ("", ".model", ".kinematics"):
         assert result.attempted > 5
 
 

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import logging
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -369,5 +369,46 @@ def _check_locked_value(model: pin.Model, j: int, value: float) -> None:
                                f"limits [{lo:.6g}, {hi:.6g}]", name=name, value=value)
 
 
-__all__ = ["FLOATING_ROOTS", "ChainChoice", "chain_of", "choose_chain", "default_end_effector",
-           "lock_floating_root", "reduce_to_chain", "tip_joint"]
+__all__ = ["FLOATING_ROOTS", "ChainChoice", "chain_of", "check_chain", "check_frame",
+           "choose_chain", "default_end_effector", "lock_floating_root", "reduce_to_chain",
+           "tip_joint"]
+
+
+def check_frame(model: pin.Model, ee_frame: Any) -> None:
+    """Check that ``ee_frame`` names a frame of ``model``.
+
+    Raises
+    ------
+    UnknownName
+        No such frame (the message lists the frames).
+    """
+    if not isinstance(ee_frame, str) or not model.existFrame(ee_frame):
+        frames = [f.name for f in model.frames if f.name != "universe"]
+        raise UnknownName(
+            f"end-effector frame {ee_frame!r} does not exist; frames: {', '.join(frames)}",
+            name=ee_frame,
+            valid=frames,
+        )
+
+
+def check_chain(model: pin.Model, frame_id: int, joints: Sequence[Any],
+                joint_ids: Sequence[int], ee_frame: str | None) -> None:
+    """Check that every actuated joint moves the frame ``frame_id`` and that one does.
+
+    ``joints`` are the actuated joints (with a ``name``), ``joint_ids`` their Pinocchio ids.
+
+    Raises
+    ------
+    RobotModelError
+        A joint off the frame's support chain, or no joint at all.
+    """
+    support = set(model.supports[model.frames[frame_id].parentJoint])
+    outside = [j.name for j, jid in zip(joints, joint_ids, strict=True) if jid not in support]
+    if outside:
+        raise RobotModelError(
+            f"joints {outside} do not move the end-effector frame {ee_frame!r}; "
+            "lock them (Robot.from_urdf does this automatically)",
+            joints=outside,
+        )
+    if not joints:
+        raise RobotModelError(f"frame {ee_frame!r} is moved by no joint")

@@ -1,9 +1,9 @@
 """The :class:`Robot` class: a Pinocchio model seen through ``y, J, T, M, C``.
 
-This file is ~650 lines because :class:`Robot` is one concept (constructors, properties,
-single-configuration kinematics) whose public methods each carry a runnable example; its
-dynamics (:mod:`.dynamics`), coordinate conversions (:mod:`.coordinates`), batched kinematics
-(:mod:`.batch`) and model loading (:mod:`.loading`) live in their own files. The conventions
+This file holds the constructors and the properties; the methods of :class:`Robot` live in
+its bases: kinematics (single and batched, :mod:`.kinematics`), dynamics (:mod:`.dynamics`) and
+coordinate conversions (:mod:`.coordinates`); the batched closed forms are in :mod:`.batch`,
+model loading in :mod:`.loading`, the chain checks in :mod:`.chains`. The conventions
 are in the package docstring (:mod:`overact_pin.robot`).
 
 Example
@@ -15,32 +15,25 @@ Example
 ((2,), (2, 3), (2, 3, 3))
 """
 
-
 from __future__ import annotations
 
 import functools
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .._validation import FloatArray, as_array, as_vector, is_finite_float64_rows
-from ..exceptions import InvalidInput, RobotModelError, UnknownName
+from .._validation import FloatArray, as_vector
+from ..exceptions import InvalidInput
 from ..outputs import FramePosition
-from .batch import _batch_pass, _prepare_batch
-from .chains import ChainChoice
-from .coordinates import _plain
+from .batch import _prepare_batch
+from .chains import ChainChoice, check_chain, check_frame
 from .dynamics import _Dynamics
-from .general import (
-    GeneralOutput,
-    check_dimensions,
-    check_support,
-    is_output_object,
-    named_output,
-)
+from .general import GeneralOutput, check_dimensions, check_support, is_output_object, named_output
 from .inertia import check_model
+from .kinematics import _Kinematics
 from .loading import _actuated_joints, _check_joint_types, _load_erd_model, _load_urdf_model
 from .output import NAMED_OUTPUTS, OutputSpec, _output_rows
 from .resources import shipped_urdf
@@ -48,17 +41,8 @@ from .resources import shipped_urdf
 #: Wie's skew angle of the CMG pyramid [rad] (54.73°; :mod:`overact_pin.systems.cmg`).
 DEFAULT_BETA = float(np.deg2rad(54.73))
 
-# Hot-path aliases (a module-global lookup is cheaper than two attribute lookups).
-_LWA = pin.LOCAL_WORLD_ALIGNED
-_compute_joint_jacobians = pin.computeJointJacobians
-_compute_joint_hessians = pin.computeJointKinematicHessians
-_frame_jacobian = pin.getFrameJacobian
-_frame_hessian = pin.getFrameKinematicHessian
-_update_frame = pin.updateFramePlacement
-_forward_kinematics = pin.forwardKinematics
 
-
-class Robot(_Dynamics):
+class Robot(_Kinematics, _Dynamics):
     """A fixed-base robot with an end-effector output, backed by a Pinocchio model.
 
     Use the constructors :meth:`planar_3r`, :meth:`from_urdf` and
@@ -121,7 +105,7 @@ class Robot(_Dynamics):
         self._source = source
         obj: Any = None
         if isinstance(output, str) and output in NAMED_OUTPUTS:
-            _check_frame(model, ee_frame)
+            check_frame(model, ee_frame)
             obj = named_output(model, str(ee_frame), output)
         elif is_output_object(output):
             obj = output
@@ -129,7 +113,7 @@ class Robot(_Dynamics):
             if ee_frame is None and frames:
                 ee_frame = str(frames[0])
         if obj is None or ee_frame is not None:
-            _check_frame(model, ee_frame)
+            check_frame(model, ee_frame)
         self.ee_frame = ee_frame
         self.chain = chain if chain is not None else ChainChoice(ee_frame)
         self.frame_id = 0 if ee_frame is None else int(model.getFrameId(ee_frame))
@@ -142,7 +126,7 @@ class Robot(_Dynamics):
             self.rows = _output_rows(output)
             self.output_name = (output if isinstance(output, str)
                                 else "rows" + str(list(self.rows)))
-            self._check_chain()
+            check_chain(model, self.frame_id, self._joints, self._joint_ids, ee_frame)
         else:
             self._general = GeneralOutput(obj, model, [j.idx_v for j in self._joints])
             check_support(model, obj, self._joint_ids, [j.name for j in self._joints])
@@ -495,175 +479,6 @@ class Robot(_Dynamics):
                  f"  kinds: {', '.join(self.joint_kinds)}",
                  f"  total mass: {sum(i.mass for i in self.model.inertias):.4g} kg"]
         return "\n".join(lines)
-
-    # ------------------------------------------------------------------ kinematics
-    def output(self, q: Any) -> FloatArray:
-        """Return the controlled output y = h(q) (m,) [m].
-
-        Example
-        -------
-        >>> import numpy as np
-        >>> (Robot.planar_3r().output(np.zeros(3)).round(12) + 0.0).tolist()
-        [1.2, 0.0]
-        """
-        qp = self._pin_q(self._vec(q, "q"))
-        if self._general is not None:
-            return self._general.value(self.data, qp)
-        _forward_kinematics(self.model, self.data, qp)
-        return _update_frame(self.model, self.data, self.frame_id).translation[self._rsel]
-
-    def jacobian(self, q: Any) -> FloatArray:
-        """Output Jacobian J = ∂h/∂q (m, n), equal bit for bit to ``kinematics(q)[1]``.
-
-        The lean path for allocators that need only J (pseudo-inverse, damped least squares).
-
-        Example
-        -------
-        >>> import numpy as np
-        >>> (Robot.planar_3r().jacobian(np.zeros(3)).round(12) + 0.0).tolist()
-        [[0.0, 0.0, 0.0], [1.2, 0.8, 0.4]]
-        """
-        if not _plain(q, self._shape):
-            q = as_vector(q, "q", self._n)
-        if not self._identity_q:
-            q = self._pin_q(q)
-        if self._general is not None:
-            return self._general.jacobian(self.data, q)
-        model, data = self.model, self.data
-        _compute_joint_jacobians(model, data, q)
-        return _frame_jacobian(model, data, self.frame_id, _LWA)[self._rsel]
-
-    def hessian(self, q: Any) -> FloatArray:
-        """Kinematic Hessian H[i, j, k] = ∂²y_i/∂q_j∂q_k (m, n, n)."""
-        return self.kinematics(q)[2]
-
-    def kinematics(self, q: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(y (m,) [m], J (m, n), H (m, n, n))`` at ``q``, from one Pinocchio pass.
-
-        This is the allocators' hot path: one forward pass computes the joint Jacobians and
-        their derivatives, then the frame Jacobian, the frame kinematic Hessian and the frame
-        position are read from it. ``H`` is a (non-contiguous) view of a fresh array.
-
-        Example
-        -------
-        >>> import numpy as np
-        >>> y, J, H = Robot.planar_3r().kinematics(np.zeros(3))
-        >>> (H[:, 2, 2].round(12) + 0.0).tolist()  # -l3 u3 (spec §0)
-        [-0.4, 0.0]
-        """
-        if not _plain(q, self._shape):
-            q = as_vector(q, "q", self._n)
-        if not self._identity_q:
-            q = self._pin_q(q)
-        if self._general is not None:
-            return self._general.kinematics(self.data, q)
-        model, data, fid, rows = self.model, self.data, self.frame_id, self._rsel
-        _compute_joint_jacobians(model, data, q)
-        _compute_joint_hessians(model, data)
-        J6 = _frame_jacobian(model, data, fid, _LWA)
-        H6 = _frame_hessian(model, data, fid, _LWA)
-        # Pinocchio's (6, nv, nv) tensor is column-major in memory: reading its buffer in C
-        # order as (nv, nv, 6) and reversing the axes gives H[i, j, k] = ∂J[i, j]/∂q_k (spec §0,
-        # checked against finite differences of J in the tests).
-        y = _update_frame(model, data, fid).translation
-        return y[rows], J6[rows], H6.reshape(self._hshape).T[rows]
-
-    # ------------------------------------------------------------------ batched kinematics
-    def _batch_input(self, Q: Any) -> FloatArray:
-        if is_finite_float64_rows(Q, self._n):
-            return Q
-        return as_array(Q, "Q", (None, self._n))
-
-    def kinematics_batch(self, Q: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Batched ``(Y (B, m) [m], J (B, m, n), H (B, m, n, n))`` for configurations ``Q`` (B, n).
-
-        Pure numpy over the batch (loops over the joints, none over configurations), for the
-        lock-step manoeuvre simulations and the genetic tuning. Uses the serial-chain closed
-        forms: for a revolute joint j, J_j = a_j × (p_e − p_j), for a prismatic one J_j = a_j;
-        ∂J_j/∂q_k = a_min(j,k) × J_max(j,k), 0 for a prismatic ``min(j, k)`` (a_j, p_j: world
-        axis and origin of joint j, p_e: end effector). Equal to :meth:`kinematics` to
-        round-off (tested to 1e-12; cos and sin come from the half-angle tangent, within a few
-        1e-16 of numpy's). Every operation is element-wise over the batch, so a row's result
-        does not depend on the batch size or on the other rows, bit for bit (tested): results
-        are independent of how a batch is chunked. The arrays are fresh and C-contiguous.
-
-        Example
-        -------
-        >>> import numpy as np
-        >>> Y, J, H = Robot.planar_3r().kinematics_batch(np.zeros((4, 3)))
-        >>> Y.shape, J.shape, H.shape
-        ((4, 2), (4, 2, 3), (4, 2, 3, 3))
-        """
-        if self._batch_plan is None:
-            return self._general_batch(Q)
-        Y, J, H = _batch_pass(self._batch_plan, self.rows, self._batch_input(Q), True, True)
-        return Y, J, H  # type: ignore[return-value]
-
-    def jacobian_batch(self, Q: Any) -> tuple[FloatArray, FloatArray]:
-        """Batched ``(Y (B, m) [m], J (B, m, n))``: :meth:`kinematics_batch` without H.
-
-        The same numbers as :meth:`kinematics_batch` (bit for bit), for Jacobian-only
-        allocators.
-
-        Example
-        -------
-        >>> import numpy as np
-        >>> Y, J = Robot.planar_3r().jacobian_batch(np.zeros((4, 3)))
-        >>> J.shape
-        (4, 2, 3)
-        """
-        if self._batch_plan is None:
-            return self._general_batch(Q)[:2]
-        Y, J, _ = _batch_pass(self._batch_plan, self.rows, self._batch_input(Q), True, False)
-        return Y, J  # type: ignore[return-value]
-
-    def output_batch(self, Q: Any) -> FloatArray:
-        """Batched outputs ``Y (B, m)`` [m] (the ``Y`` of :meth:`kinematics_batch`, bit for bit).
-
-        Example
-        -------
-        >>> import numpy as np
-        >>> (Robot.planar_3r().output_batch(np.zeros((2, 3))).round(12) + 0.0).tolist()
-        [[1.2, 0.0], [1.2, 0.0]]
-        """
-        if self._batch_plan is None:
-            return self._general_batch(Q)[0]
-        return _batch_pass(self._batch_plan, self.rows, self._batch_input(Q), False, False)[0]
-
-    def _general_batch(self, Q: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Evaluate the output object at the Pinocchio configurations of ``Q`` (B, n)."""
-        general = cast(GeneralOutput, self._general)
-        return general.kinematics_batch(self.data, self._pin_q_batch(self._batch_input(Q)))
-
-    # ------------------------------------------------------------------ helpers
-    def manipulability(self, q: Any) -> float:
-        """Yoshikawa manipulability √det(J Jᵀ) at ``q``."""
-        J = self.jacobian(q)
-        return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
-
-    def _check_chain(self) -> None:
-        support = set(self.model.supports[self.model.frames[self.frame_id].parentJoint])
-        outside = [j.name for j, jid in zip(self._joints, self._joint_ids, strict=True)
-                   if jid not in support]
-        if outside:
-            raise RobotModelError(
-                f"joints {outside} do not move the end-effector frame {self.ee_frame!r}; "
-                "lock them (Robot.from_urdf does this automatically)",
-                joints=outside,
-            )
-        if not self._joints:
-            raise RobotModelError(f"frame {self.ee_frame!r} is moved by no joint")
-
-
-# ---------------------------------------------------------------------- module helpers
-def _check_frame(model: pin.Model, ee_frame: Any) -> None:
-    if not isinstance(ee_frame, str) or not model.existFrame(ee_frame):
-        frames = [f.name for f in model.frames if f.name != "universe"]
-        raise UnknownName(
-            f"end-effector frame {ee_frame!r} does not exist; frames: {', '.join(frames)}",
-            name=ee_frame,
-            valid=frames,
-        )
 
 
 def _rebuild(source: tuple[str, dict[str, Any]], name: str,
