@@ -461,3 +461,24 @@ def test_cli_identify_tuning_folder(tmp_path, capsys):
     assert main(["identify", str(tmp_path / "tuning.json"), "--out", str(tmp_path / "o"),
                  "--example-robot", "panda", "--ee-frame", "panda_hand_tcp"]) == 2
     assert "computed on robot 'planar_3r'" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- docs
+@pytest.mark.parametrize("module", ["", ".model", ".window", ".result", ".fit"])
+def test_module_examples_run(module):
+    import doctest
+    import importlib
+
+    mod = importlib.import_module("overact_pin.identification" + module)
+    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0 and result.attempted >= 1
+
+
+def test_window_mask_ends_at_the_first_drop_below_the_running_peak():
+    from overact_pin.identification.window import window_mask
+
+    along = np.array([0.2, 0.6, 1.0, 0.95, 0.85, 1.0])
+    tk = TS * np.arange(along.size)
+    assert window_mask(0.9, along, tk, TS).tolist() == [True] * 4 + [False] * 2
+    assert window_mask((0.01, 0.04), along, tk, TS).tolist() == [False, True, True, True,
+                                                                 False, False]

@@ -43,10 +43,42 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
     return found
 
 
-@pytest.mark.parametrize("path", OUTER, ids=lambda p: str(p.relative_to(SRC)))
+#: The size rule (BRIEF: "a file over ~500 lines says at its top why"): a module docstring
+#: sentence such as "Why over 500 lines: ..." or "This file is ~650 lines because ...".
+MAX_LINES = 500
+REASON = re.compile(r"(?i)\bwhy\b[^.]*\b\d+ lines\b|\b\d+ lines\b[^.]*\bbecause\b")
+
+#: Files over the limit whose owners split them in session 3 (file ownership of the brief); an
+#: entry that is now short is simply satisfied. Nothing else may be over the limit silently.
+SPLIT_BY_OWNER = {
+    "open_loop.py": "sat", "closed_loop.py": "fast", "structured/blocks.py": "hinf",
+    "systems/cmg.py": "cmgrun",
+}
+ALL_SRC = sorted(SRC.rglob("*.py"))
+
+
+def _stated_reason(path: Path) -> bool:
+    doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+    return bool(REASON.search(" ".join(doc.split())))
+
+
+@pytest.mark.parametrize("path", ALL_SRC, ids=lambda p: str(p.relative_to(SRC)))
 def test_short_file_or_a_reason_at_its_top(path):
-    lines = path.read_text(encoding="utf-8").splitlines()
-    assert len(lines) <= 500 or "lines" in "\n".join(lines[:15]), len(lines)
+    n = len(path.read_text(encoding="utf-8").splitlines())
+    if n <= MAX_LINES or path.relative_to(SRC).as_posix() in SPLIT_BY_OWNER:
+        return
+    assert _stated_reason(path), (f"{path.relative_to(SRC)} has {n} lines and its docstring "
+                                  f"does not say why (split it, or state the reason)")
+
+
+def test_the_reason_pattern_accepts_reasons_and_rejects_mentions(tmp_path):
+    ok = ['"""X.\n\nWhy over 500 lines: one concept."""', '"""X.\n\nThis file is ~650 lines\n'
+          'because the class is one concept."""']
+    bad = ['"""X.\n\nReads the lines of a file."""', '"""X."""', "x = 1"]
+    for i, text in enumerate(ok + bad):
+        (tmp_path / f"m{i}.py").write_text(text + "\n")
+    assert [_stated_reason(tmp_path / f"m{i}.py") for i in range(len(ok + bad))] == [
+        True] * len(ok) + [False] * len(bad)
 
 
 @pytest.mark.parametrize("path", OUTER, ids=lambda p: str(p.relative_to(SRC)))
