@@ -374,7 +374,7 @@ def test_evaluate_batch_screened_monitor_gives_the_eigenvalue_verdict(planar, mo
     """evaluate_batch's screened monitor (eigenvalues only for the rows a sufficient test does
     not clear) gives the numbers of the exact eigenvalue monitor, bit for bit, also for
     settings far outside the search space whose covariance fails the monitor."""
-    from overact_pin.allocators import ekf
+    from overact_pin.allocators import Health, ekf
 
     rng = np.random.default_rng(5)
     params = [EKFParams(qd=10.0 ** rng.uniform(-13, 1, 8), rd=10.0 ** rng.uniform(-15, 1, 8))
@@ -392,7 +392,7 @@ def test_evaluate_batch_screened_monitor_gives_the_eigenvalue_verdict(planar, mo
     fast = evaluate_batch(planar, params, suite, backend="numpy")
     # the exact monitor: health ignores the bound, so every row gets its eigenvalues
     monkeypatch.setattr(ekf.BatchEKF, "health",
-                        lambda self, **_: ekf.Health.from_record(self.monitor()))
+                        lambda self, **_: Health.from_record(self.monitor()))
     exact = evaluate_batch(planar, params, suite, backend="numpy")
     assert sum(calls) > 0  # the screen was used and cleared rows
     assert 0 < fast.feasible.sum() < len(params)  # both verdicts occur
