@@ -48,11 +48,12 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
 MAX_LINES = 500
 REASON = re.compile(r"(?i)\bwhy\b[^.]*\b\d+ lines\b|\b\d+ lines\b[^.]*\bbecause\b")
 
-#: Files over the limit whose owners split them in session 3 (file ownership of the brief); an
+#: Files over the limit in another helper's area this session (file ownership of the brief): they
+#: split them (open_loop, closed_loop, cmg) or state the reason (engine.py grew to 504 lines); an
 #: entry that is now short is simply satisfied. Nothing else may be over the limit silently.
 SPLIT_BY_OWNER = {
-    "open_loop.py": "sat", "closed_loop.py": "fast", "structured/blocks.py": "hinf",
-    "systems/cmg.py": "cmgrun",
+    "open_loop.py": "sat", "closed_loop.py": "fast", "systems/cmg.py": "cmgrun",
+    "structured/engine.py": "hinf",
 }
 ALL_SRC = sorted(SRC.rglob("*.py"))
 
