@@ -12,7 +12,13 @@ achievable output rate with the saturated joints at their limits (graceful degra
 solved with qpsolvers' DAQP backend (optional extra: ``pip install overact_pin[qp]``); the
 solution is clipped to the box to remove the solver's round-off outside it.
 
-The batched version loops over its rows (one QP per row): QP solves are per problem.
+The batch (:class:`BatchQP`, what the tuning and the open-loop suite run) solves all its rows
+at once with this package's batched active-set box-QP solver (:mod:`.box_qp`, ``solver="box"``,
+the default), which states the QP's optimality conditions exactly (the bounds it holds are met
+exactly, the free gradient vanishes to round-off); ``solver="daqp"`` is the reference beside
+it, one DAQP call per row (the single step's solver). The two agree to DAQP's tolerance
+(≲ 1e-8 rad/s, tested, also with active bounds). A row the box solver cannot prove optimal
+within its iteration limit (never seen; a safeguard) is solved by DAQP.
 
 Example
 -------
@@ -31,18 +37,21 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.util
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
 from .._validation import FloatArray, positive
-from ..exceptions import InvalidInput, SolverError
+from ..exceptions import InvalidInput, SolverError, UnknownName
 from ..robot import Robot
 from ..robot.limits import rate_bounds
 from .base import DEFAULT_TS, Allocator, AllocatorParams, BatchAllocator, Kinematics
+from .box_qp import solve_box_qp
 from .tunable import TunableParameter
 
 INSTALL_HINT = "pip install overact_pin[qp]"
+#: Solvers of :class:`BatchQP`: this package's batched box-QP solver, or DAQP row by row.
+BATCH_SOLVERS = ("box", "daqp")
 # Not in the paper: ρ [m²/rad²] = λ² of the "dls" default (λ = 0.01 m).
 DEFAULT_QP_DAMPING = 1e-4
 
@@ -137,6 +146,43 @@ def qp_rates(qpsolvers: Any, J: FloatArray, ydot: FloatArray, damping: float,
     return np.minimum(np.maximum(x, lower), upper)
 
 
+def qp_rates_batch(J: FloatArray, ydot: FloatArray, damping: FloatArray, lower: FloatArray,
+                   upper: FloatArray) -> tuple[FloatArray, np.ndarray]:
+    """Solve the rate-limited least squares of B rows at once with :func:`.solve_box_qp`.
+
+    Parameters
+    ----------
+    J
+        (B, m, n) Jacobians.
+    ydot
+        (B, m) commanded output rates.
+    damping
+        (B,) ρ > 0 [m²/rad²].
+    lower, upper
+        (B, n) the rate boxes [rad/s].
+
+    Returns
+    -------
+    tuple
+        ``(qdot (B, n), converged (B,) bool)``; ``qdot`` lies in the box exactly, a row with
+        ``converged`` False was not proven optimal (the caller solves it otherwise).
+
+    Example
+    -------
+    >>> import numpy as np
+    >>> J = np.array([[[1.0, 1.0]]])                  # one output, two joints
+    >>> qdot, ok = qp_rates_batch(J, np.array([[3.0]]), np.array([1e-6]),
+    ...                           np.full((1, 2), -1.0), np.full((1, 2), 1.0))
+    >>> qdot.tolist(), ok.tolist()                    # both joints at their limit
+    ([[1.0, 1.0]], [True])
+    """
+    n = J.shape[-1]
+    P = np.einsum("bki,bkj->bij", J, J) + damping[:, None, None] * np.eye(n)  # (B, n, n)
+    c = -np.einsum("bki,bk->bi", J, ydot)  # (B, n)
+    res = solve_box_qp(P, c, lower, upper)
+    return res.x, res.converged
+
+
 class QPAllocator(Allocator):
     """Rate-limited damped least squares, one QP per step (qpsolvers + DAQP).
 
@@ -185,17 +231,51 @@ class QPAllocator(Allocator):
         lo, hi = rate_bounds(self._qlim, self._qmax, q, self.ts)
         return qp_rates(self._qpsolvers, self._jac(q), ydot_d, self.params.damping, lo, hi)
 
+    batch_options: ClassVar[tuple[str, ...]] = ("solver",)
+
     def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchAllocator:
-        return BatchQP(self.robot, self.ts, params)
+        return BatchQP(self.robot, self.ts, params, **options)
 
 
 class BatchQP(BatchAllocator):
-    """B rate-limited QP allocators: a loop of per-row QP solves (no vectorisation)."""
+    """B rate-limited QP allocators, solved together (or one DAQP call per row).
+
+    Parameters
+    ----------
+    robot, ts, params
+        As :class:`~overact_pin.allocators.base.BatchAllocator`.
+    solver
+        ``"box"`` (default): all rows in one batched active-set solve (:mod:`.box_qp`);
+        ``"daqp"``: the reference, one qpsolvers/DAQP call per row per step.
+
+    Raises
+    ------
+    UnknownName
+        ``solver`` is not one of :data:`BATCH_SOLVERS`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from overact_pin import Robot
+    >>> robot = Robot.planar_3r()
+    >>> qp = QPAllocator(robot, qdot_max=(1.0, 1.0, 1.0))
+    >>> Q = np.tile([0.3, 0.5, 0.7], (2, 1))
+    >>> U = np.array([[0.1, 0.0], [5.0, 0.0]])       # within reach, far beyond it
+    >>> fast, ref = qp.batched(2), qp.batched(2, solver="daqp")
+    >>> kin = robot.kinematics_batch(Q)
+    >>> bool(np.allclose(fast.step(Q, U, kin), ref.step(Q, U, kin), atol=1e-8))
+    True
+    """
 
     _derived: ClassVar[tuple[str, ...]] = ("_qpsolvers", "_qlim")
 
-    def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams]) -> None:
+    def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams], *,
+                 solver: Literal["box", "daqp"] = "box") -> None:
+        if solver not in BATCH_SOLVERS:
+            raise UnknownName(f"solver = {solver!r}, expected one of {list(BATCH_SOLVERS)}",
+                              name=solver, valid=list(BATCH_SOLVERS))
         super().__init__(robot, ts, params)
+        self.solver = solver
         self._build()
         self._arrays()
 
@@ -205,16 +285,22 @@ class BatchQP(BatchAllocator):
 
     def _arrays(self) -> None:
         ps: list[QPParams] = self.params  # type: ignore[assignment]
-        self._damping = [p.damping for p in ps]
-        self._qmax = [np.array(p.qdot_max) for p in ps]
+        self._damping = np.array([p.damping for p in ps])  # (B,)
+        self._qmax = np.array([p.qdot_max for p in ps], dtype=float).reshape(  # (B, n)
+            len(ps), self.robot.n)
 
     def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
         """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
         J = kin[1]
-        out = np.empty((self.size, self.robot.n))
-        for b in range(self.size):
-            lo, hi = rate_bounds(self._qlim, self._qmax[b], Q[b], self.ts)
-            out[b] = qp_rates(self._qpsolvers, J[b], Ydot_d[b], self._damping[b], lo, hi)
+        lo, hi = rate_bounds(self._qlim, self._qmax, Q, self.ts)  # (B, n) each
+        if self.solver == "box":
+            out, ok = qp_rates_batch(J, Ydot_d, self._damping, lo, hi)
+            rows = np.flatnonzero(~ok)
+        else:
+            out, rows = np.empty((self.size, self.robot.n)), np.arange(self.size)
+        for b in rows:  # the reference solver (and the box solver's safeguard)
+            out[b] = qp_rates(self._qpsolvers, J[b], Ydot_d[b], float(self._damping[b]),
+                              lo[b], hi[b])
         return out
 
     def _keep(self, mask: FloatArray) -> None:
