@@ -299,6 +299,8 @@ ALLOCATOR_TABLE = "\n".join([
     "| `gradient_projection` | $J^+\\dot y_d$ + null-space motion up the manipulability "
     "gradient (Yoshikawa) |",
     "| `qp` | joint-rate-limited least squares (qpsolvers + daqp) |",
+    "| `sr_dither` | singularity-robust inverse with dither "
+    "$J^T(JJ^T + \\lambda E(t))^{-1}\\dot y_d$ (Wie et al., the CMG steering law) |",
 ])
 
 NB02 = [
@@ -307,7 +309,7 @@ NB02 = [
 
         An allocator turns the output-rate command $\\dot y_d$ of the high-level controller
         into joint-rate commands $\\dot q_d$ every $T_s = 0.01$ s (paper §3, Fig 3). The
-        package has the paper's EKF allocator (§3.2, eqs 7–9; `spec/procedure.md` §2) and four
+        package has the paper's EKF allocator (§3.2, eqs 7–9; `spec/procedure.md` §2) and five
         classical ones behind the same interface (`reset(q0)`, `step(q, ydot_d)`):
 
         {ALLOCATOR_TABLE}
@@ -361,6 +363,17 @@ NB02 = [
         for label, res in results.items():
             print(f"{label:20s} {res.max_deviation_deg:14.2f} {res.mean_time_to_saturation:15.3f} "
                   f"{int(res.reached.sum()):>6d}/{len(res.reached):<3d} {str(res.feasible):>9s}")
+
+        # what the text below says about these numbers
+        exact = ["pinv", "dls", "gradient_projection", "qp"]   # first-order exact
+        others = [label for label in results if not label.startswith("ekf")]
+        assert max(results[a].max_deviation_deg for a in exact) < 10      # a few degrees
+        assert all(results["ekf"].mean_time_to_saturation
+                   > results[a].mean_time_to_saturation for a in others)  # the EKF is slower
+        assert results["ekf"].max_deviation_deg > 10 * max(
+            results[a].max_deviation_deg for a in others)                 # far more, once
+        assert np.sum(results["ekf"].deviation_deg > 10) == 1
+        assert results["ekf, no κ"].max_deviation_deg < results["ekf"].max_deviation_deg / 5
         """),
     code("""
         theta = np.degrees(np.arctan2(suite.directions(2)[:, 1], suite.directions(2)[:, 0])) % 360
@@ -377,11 +390,13 @@ NB02 = [
         fig
         """, figure=True),
     md("""
-        **Reading it.** The classical allocators are *first-order exact*: every sample they
-        solve $J\\Delta q = T_s\\dot y_d$, and their few degrees of deviation are the
-        second-order term of the kinematics over a 1 cm step plus the slowdown at the boundary.
-        The untuned EKF is slower (its state transition $A$ = 2/3, 4/9, 1/2 per sample makes it
-        a low-pass filter, paper eq 7) and, in one direction, deviates by far more: its path
+        **Reading it.** The classical allocators `pinv`, `dls`, `gradient_projection` and `qp`
+        are *first-order exact*: every sample they solve $J\\Delta q = T_s\\dot y_d$ (to
+        their damping), and their few degrees of deviation are the second-order term of the
+        kinematics over a 1 cm step plus the slowdown at the boundary; `sr_dither` adds its
+        dither, a deliberate error off the command. The untuned EKF is slower (its state
+        transition $A$ = 2/3, 4/9, 1/2 per sample makes it a low-pass filter, paper eq 7)
+        and, in one direction, deviates by far more: its path
         passes close to the folded singular configuration at $|y| = 0.4$ m (notebook 1),
         $\\kappa$ rises towards 1 and the arm reconfigures its elbow, jerking the end effector
         sideways for a few samples. Without $\\kappa$ the same filter does not jerk, but it
@@ -397,11 +412,12 @@ NB02 = [
         Start **exactly stretched**, $q = 0$ ($|y| = 1.2$ m, $J$ of rank 1) and command the end
         effector inwards, $\\dot y_d = (-1, 0)$ m/s, for 1 s. The inward direction is outside
         the range of $J(0)$: an allocator built on $J$ alone (`pinv`, `dls`, `qp`) computes
-        $\\dot q = 0$ and stays there forever. The EKF's pseudo-measurement $\\kappa\\mathbf{1}$
-        (eq 9) equals 1 at the singularity and asks for a non-zero $\\Delta q$, which bends the
-        arm; once bent, the first-order terms take over and $\\kappa$ fades. The gradient
-        projection also leaves, pushed by its null-space term, but through enormous joint rates
-        (its $J^+$ blows up next to the singularity).
+        $\\dot q = 0$ and stays there forever. The dither of `sr_dither` turns its answer out
+        of the singular direction, and the arm leaves. The EKF's pseudo-measurement
+        $\\kappa\\mathbf{1}$ (eq 9) equals 1 at the singularity and asks for a non-zero
+        $\\Delta q$, which bends the arm; once bent, the first-order terms take over and
+        $\\kappa$ fades. The gradient projection also leaves, pushed by its null-space term,
+        but through enormous joint rates (its $J^+$ blows up next to the singularity).
 
         Second start, **almost stretched**, $q = (0, 10^{-3}, 10^{-3})$: the inward direction
         is now in the range of $J$ but with a tiny singular value, and $J^+$ answers with huge
@@ -420,6 +436,17 @@ NB02 = [
             cells = "".join(f"  y(1 s) = ({r.y[-1, 0]:6.3f}, {r.y[-1, 1]:6.3f}), "
                             f"|qd|max {np.abs(r.qdot_d).max():6.1f}" for r in runs)
             print(f"{label:20s}{cells}")
+
+        # what the text above says: stuck at q = 0 (exactly no motion) or leaving; bounded rates
+        stretched = {label: runs[0] for label, runs in escape.items()}
+        for label in ("pinv", "dls", "qp", "ekf, no κ"):
+            assert not np.any(stretched[label].qdot_d)
+            assert np.array_equal(stretched[label].y[-1], stretched[label].y[0])
+        for label in ("ekf", "gradient_projection", "sr_dither"):
+            assert stretched[label].y[-1, 0] < 1.0
+        assert np.abs(stretched["gradient_projection"].qdot_d).max() > 100   # enormous rates
+        almost = {label: np.abs(runs[1].qdot_d).max() for label, runs in escape.items()}
+        assert almost["pinv"] > 1e3 * max(almost["dls"], almost["qp"])    # damping, limits
         """),
     code("""
         fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True, layout="constrained")
@@ -944,6 +971,7 @@ NB05 = [
               f"open {opened.max_path_deviation * 1e3:.2f} mm")
         print(f"final tracking error:     closed {np.linalg.norm(closed.error[-1]) * 1e3:.1f} mm, "
               f"open {np.linalg.norm(opened.error[-1]) * 1e3:.1f} mm")
+        assert closed.max_path_deviation < opened.max_path_deviation  # closer to the line
         closed.plot(open_loop=opened)
         """, figure=True),
     md("""
@@ -983,13 +1011,18 @@ NB05 = [
         $k_w$ shows how fast the low-level loop must be for the kinematic assumption to hold.
         """),
     code("""
+        models = {}
         for dynamics in ("kinematic", "lag", "rigid"):
-            r = run(dynamics=dynamics)
-            print(f"{dynamics:10s} max path deviation {r.max_path_deviation * 1e3:6.2f} mm")
+            models[dynamics] = run(dynamics=dynamics).max_path_deviation
+            print(f"{dynamics:10s} max path deviation {models[dynamics] * 1e3:6.2f} mm")
+        # the text's claims: "lag" and "rigid" agree, the lag alone adds deviation
+        assert abs(models["lag"] - models["rigid"]) < 0.01 * models["rigid"]
+        assert models["lag"] > models["kinematic"]
 
         kws = [10.0, 20.0, 50.0, 100.0, 300.0]
         kw_closed = [run(kw=kw) for kw in kws]
         kw_open = [run(None, kw=kw) for kw in kws]
+        assert np.all(np.diff([r.max_path_deviation for r in kw_closed]) < 0)  # faster: closer
         """),
     code("""
         fig, ax = plt.subplots(figsize=(6.5, 4), layout="constrained")
@@ -1019,10 +1052,16 @@ NB05 = [
         errors = {"exact": None, "-50 %": -0.5, "-25 %": -0.25, "+25 %": 0.25, "+50 %": 0.5,
                   "+100 %": 1.0, "per link (+50, -30, +20) %": [0.5, -0.3, 0.2]}
         print(f"{'model error':28s} {'closed [mm]':>12s} {'open [mm]':>10s}")
+        by_error = {}
         for label, e in errors.items():
             c, o = run(model_error=e), run(None, model_error=e)
+            by_error[label] = (c.max_path_deviation, o.max_path_deviation)
             print(f"{label:28s} {c.max_path_deviation * 1e3:12.2f} "
                   f"{o.max_path_deviation * 1e3:10.2f}")
+        # the text's claims: under-estimated inertias harm, the outer loop still helps
+        closed_dev = [by_error[k][0] for k in ("-50 %", "-25 %", "exact", "+25 %", "+50 %")]
+        assert np.all(np.diff(closed_dev) < 0)
+        assert all(c < o for c, o in by_error.values())
         """),
     md("""
         ## A pure delay between the allocator and the joints
@@ -1039,8 +1078,9 @@ NB05 = [
     code("""
         plant = control.tf([ident.t1_nominal], [1.0, ident.t2_nominal, 0.0])  # t1 / (s (s + t2))
         _, pm, _, wc = control.margin(design.controller * plant)
+        delay_margin = np.radians(pm) / wc  # [s]
         print(f"outer loop: phase margin {pm:.1f} deg at {wc:.2f} rad/s -> delay margin "
-              f"{np.radians(pm) / wc * 1e3:.0f} ms")
+              f"{delay_margin * 1e3:.0f} ms")
 
         delays = [0, 1, 2, 3, 5]                        # samples of Ts = 10 ms
         delay_closed = [run(delay=k * 0.01) for k in delays]
@@ -1049,6 +1089,9 @@ NB05 = [
             print(f"delay {k * 10:3d} ms: max path deviation closed "
                   f"{c.max_path_deviation * 1e3:6.2f} mm, "
                   f"open {o.max_path_deviation * 1e3:6.2f} mm")
+        # the text's claim: the deviation grows with every sample, all within the delay margin
+        assert np.all(np.diff([c.max_path_deviation for c in delay_closed]) > 0)
+        assert max(delays) * 0.01 < delay_margin
         """),
     code("""
         fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
@@ -1089,6 +1132,15 @@ NB05 = [
             final = np.linalg.norm(r.error[-1]) * 1e3
             print(f"{label:28s} {r.max_path_deviation * 1e3:14.2f} "
                   f"{r.max_direction_deviation_deg:20.2f} {final:17.1f}")
+
+        # the claims of the list above, on these numbers
+        pi, noisy = variants["designed PI"], variants["noise 1e-4 rad, 1e-3 rad/s"]
+        ff, theirs = variants["designed PI + feed-forward"], variants["paper's PI 6.56 + 13.74/s"]
+        assert abs(noisy.max_path_deviation - pi.max_path_deviation) < 0.05 * pi.max_path_deviation
+        assert noisy.max_direction_deviation_deg > 10 * pi.max_direction_deviation_deg
+        assert np.linalg.norm(ff.error[-1]) < np.linalg.norm(pi.error[-1]) / 2   # no lag
+        assert theirs.max_path_deviation < pi.max_path_deviation                 # tighter
+        assert 6.56 > design.kp and 13.74 > design.ki                            # higher gains
         """),
     md(VIEWER_NOTE),
     viewer_cell("robot", "closed"),
