@@ -162,3 +162,14 @@ def test_kkt_residual_sees_a_wrong_point():
     assert kkt_residual(P, c, lo, hi, np.array([[0.5, -0.5]]))[0] == pytest.approx(1.5)
     assert kkt_residual(P, c, lo, hi, np.array([[-1.0, -0.5]]))[0] == pytest.approx(3.0)
     assert kkt_residual(P, c, lo, hi, np.array([[1.5, -0.5]]))[0] == pytest.approx(0.5)
+
+
+def test_a_non_finite_row_is_reported_and_leaves_the_others_alone():
+    rng = np.random.default_rng(7)
+    P, c, lo, hi = _problems(rng, 20, 3, 2)
+    clean = solve_box_qp(P, c, lo, hi)
+    P[3, 0, 0], c[11, 1] = np.nan, np.inf
+    res = solve_box_qp(P, c, lo, hi)
+    bad = np.isin(np.arange(20), [3, 11])
+    assert not res.converged[bad].any() and res.converged[~bad].all()
+    np.testing.assert_array_equal(res.x[~bad], clean.x[~bad])

@@ -136,3 +136,12 @@ def test_unproven_rows_fall_back_to_daqp(planar, q0, monkeypatch):
 def test_unknown_batch_solver(planar):
     with pytest.raises(UnknownName, match=r"solver = 'osqp', expected one of \['box', 'daqp'\]"):
         make_allocator("qp", planar).batched(2, solver="osqp")
+
+
+@pytest.mark.parametrize("solver", ["box", "daqp"])
+def test_non_finite_command_raises_solver_error_in_both_batches(planar, q0, solver):
+    Q = np.tile(q0, (3, 1))
+    U = np.array([[0.1, 0.0], [np.nan, 0.0], [0.0, 0.1]])
+    batch = make_allocator("qp", planar).batched(3, solver=solver)
+    with pytest.raises(SolverError, match="no solution of the rate-limited QP"):
+        batch.step(Q, U, planar.kinematics_batch(Q))

@@ -61,7 +61,8 @@ class BoxQPResult(NamedTuple):
     x
         (B, n) the minimisers, within ``[lo, hi]`` exactly.
     converged
-        (B,) bool: the row was proven optimal (its multipliers ≥ −tol) within ``max_iter``.
+        (B,) bool: the row was proven optimal (its multipliers ≥ −tol) within ``max_iter``;
+        False also for a row whose ``P`` or ``c`` is not finite (its ``x`` is then NaN).
     iterations
         (B,) int: active-set iterations after the unconstrained solve (0: no bound active).
     at_lower, at_upper
@@ -146,13 +147,14 @@ def solve_box_qp(P: FloatArray, c: FloatArray, lo: FloatArray, hi: FloatArray, *
         return BoxQPResult(x, converged, iterations, at_lo, at_hi)
     limit = 4 * n + 10 if max_iter is None else max_iter
     z = np.linalg.solve(P, -c[..., None])[..., 0]
+    finite = np.isfinite(z).all(axis=1)  # a non-finite P or c: not solved, reported
     x[:] = np.minimum(np.maximum(z, lo), hi)
     at_lo[:] = z <= lo
     at_hi[:] = (z >= hi) & ~at_lo
     fixed = lo == hi
     at_lo |= fixed
-    converged[:] = ~(at_lo | at_hi).any(axis=1)
-    rows = np.flatnonzero(~converged)
+    converged[:] = ~(at_lo | at_hi).any(axis=1) & finite
+    rows = np.flatnonzero(~converged & finite)
     for _ in range(limit):
         if rows.size == 0:
             break
@@ -201,7 +203,7 @@ def solve_box_qp(P: FloatArray, c: FloatArray, lo: FloatArray, hi: FloatArray, *
             x[idx] = xn
             at_lo[idx[lower_hit], first[lower_hit]] = True
             at_hi[idx[~lower_hit], first[~lower_hit]] = True
-        rows = np.flatnonzero(~converged)
+        rows = np.flatnonzero(~converged & finite)
     return BoxQPResult(x, converged, iterations, at_lo, at_hi)
 
 
