@@ -72,8 +72,8 @@ pd.closed_loop_rhs(np.zeros(6), np.zeros(3), 50.0, geom, inert, inert, g)
 from overact_pin.dopri import TABLEAU_A, TABLEAU_B, TABLEAU_C, TABLEAU_E, dopri5
 from overact_pin.kernels.dopri5 import dopri5_planar_interval
 dopri5_planar_interval(np.zeros(6), 0.0, 0.01, 1e-4, 1e-7, TABLEAU_A, TABLEAU_B, TABLEAU_C,
-                       TABLEAU_E,
-                       np.ones(3), 100.0, geom, inert, inert, g)
+                       TABLEAU_E, np.ones(3), np.zeros(3), np.zeros(3), False, 100.0, geom,
+                       inert, inert, g)
 one = np.ones(1)
 kc.pinv_step(J, w, 1e-12); kc.dls_step(J, w, 0.01, False, 0.05); kc.gp_step(J, H, w, 1.0, 1e-12)
 kc.pinv_batch(J[None], w[None], one); kc.dls_batch(J[None], w[None], one, one > 0, one)
@@ -302,13 +302,15 @@ def closed_loop_rhs_cost(repeat: int) -> None:
             x, _ = dopri5(rhs, x, k * 0.01, (k + 1) * 0.01, rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL)
         return x
 
+    zero = np.zeros(3)
+
     def run_numba() -> np.ndarray:
         x = x0
         for k in range(300):
             x, _, _ = dopri5_planar_interval(x, k * 0.01, (k + 1) * 0.01, DEFAULT_RTOL,
                                              DEFAULT_ATOL, TABLEAU_A, TABLEAU_B,
-                                             TABLEAU_C, TABLEAU_E,
-                                             cmds[k], DEFAULT_KW, geom, inert, inert_m, g)
+                                             TABLEAU_C, TABLEAU_E, cmds[k], zero, zero,
+                                             False, DEFAULT_KW, geom, inert, inert_m, g)
         return x
 
     res = alternate({"numpy dopri5 + Pinocchio, 3 s simulated": run_numpy,

@@ -125,9 +125,9 @@ def test_reproduce_compare_adds_the_comparison_to_the_run(tmp_path, capsys):
     # the EKF row is the reproduce run's own tuning (same budget, seed, suite, space)
     ekf = rows[0]
     chosen = data["open_loop"]["chosen"]
-    # the comparison reads the tuning's record (the compiled manoeuvre kernel), reproduce
-    # re-evaluates the chosen point (the compiled single step): 1.7e-12 apart measured
-    assert ekf["chosen_max_deviation_deg"] == pytest.approx(chosen["max_deviation_deg"], rel=1e-10)
+    # the comparison reads the tuning's record, reproduce re-evaluates the chosen point: the
+    # same manoeuvre kernel on either backend, bit for bit
+    assert ekf["chosen_max_deviation_deg"] == chosen["max_deviation_deg"]
     report = (out / "report.md").read_text()
     assert report.count("## Every allocator tuned on the same suite") == 1
     assert (out / "compare" / "pareto_fronts.png").is_file()

@@ -68,9 +68,8 @@ def test_chosen_parameters_replay_through_make_allocator(planar, suite, runs, la
     assert res.allocator == allocator
     alloc = make_allocator(allocator, planar, **res.chosen_overrides)
     replay = evaluate_open_loop(planar, alloc, suite)
-    # 1e-12 relative: with the numba backend the tuning's manoeuvre kernel and the replay's
-    # compiled single step round differently (1.2e-13 measured)
-    np.testing.assert_allclose(replay.criteria, res.chosen_criteria, rtol=1e-12, atol=1e-12)
+    # bit for bit on either backend: with numba the replay runs the tuning's manoeuvre kernel
+    np.testing.assert_array_equal(replay.criteria, res.chosen_criteria)
     assert replay.feasible
 
 

@@ -283,8 +283,10 @@ def evaluate_open_loop(
                     backend=backend)
     directions = suite.directions(robot.m)
     if method == "batched":
-        batch = alloc.batched(len(directions), params=[alloc.params] * len(directions))
-        runs = _simulate_batch(robot, batch, q0, directions, suite, record=True)
+        runs = _planar_runs(robot, alloc, directions, suite)
+        if runs is None:
+            batch = alloc.batched(len(directions), params=[alloc.params] * len(directions))
+            runs = _simulate_batch(robot, batch, q0, directions, suite, record=True)
     elif method == "reference":
         runs = _simulate_reference(robot, alloc, q0, directions, suite)
     else:
@@ -456,6 +458,32 @@ class _Runs:
             q=np.full((rows, K + 1 if record else 0, n), np.nan),
             y=np.full((rows, K + 1 if record else 0, m), np.nan),
         )
+
+
+def _planar_runs(robot: Robot, alloc: Allocator, directions: FloatArray,
+                 suite: ManeuverSuite) -> _Runs | None:
+    """Run the compiled EKF of a planar arm: the tuning's manoeuvre kernel, with trajectories.
+
+    ``None`` unless ``alloc`` is the EKF with the numba backend on a planar arm. The kernel
+    steps as the compiled single filter does (:mod:`overact_pin.kernels.maneuver`): a replay
+    of a tuned point gives the tuning's numbers bit for bit.
+    """
+    if alloc.name != "ekf" or getattr(alloc, "backend", "numpy") != "numba":
+        return None
+    from .kernels.planar import planar_geometry_or_none
+
+    geom = planar_geometry_or_none(robot)
+    if geom is None:
+        return None
+    from .kernels.maneuver import planar_maneuvers
+
+    R = len(directions)
+    k = planar_maneuvers(robot, [alloc.params] * R, directions,  # type: ignore[list-item]
+                         suite, geometry=geom, workers=1, record=True)
+    return _Runs(n_steps=k.n_steps, reached=k.reached,
+                 deviation_deg=np.degrees(np.arccos(np.clip(k.min_cos, -1.0, 1.0))),
+                 time=k.time, p_eig_min=k.p_eig_min, p_eig_max=k.p_eig_max, finite=k.finite,
+                 stable=k.stable, q=k.q, y=k.y)
 
 
 def _covariance_scale(params: Sequence[AllocatorParams]) -> FloatArray:

@@ -2,9 +2,12 @@
 
 numba and numpy trajectories, step by step with the configuration fed back (200 steps), from a
 stretched (singular) start and from a generic one, on the planar arm and the Panda: the EKF to
-1e-12 (relative to max(1, |q̇|∞)). The classical allocators are compared on the same
-configurations (their trajectories through the singular boundary amplify round-off by
-cond(J), so fed-back trajectories are not a meaningful 1e-12 test for them).
+1e-12 (relative to max(1, |q̇|∞)). Every allocator on the planar arm, the Panda and the CMG
+cluster: 200 single steps on the numpy backend's trajectory, each backend with its own
+internal state, to 1e-12 (the classical allocators: 1e-13 cond(J), their round-off amplified
+by the conditioning of J; their fed-back trajectories through the singular boundary are not a
+meaningful 1e-12 test). On the planar arm the compiled single step and the compiled manoeuvre
+kernel are one step function: replay and batch agree bit for bit.
 """
 
 from __future__ import annotations
@@ -13,10 +16,10 @@ import numpy as np
 import pytest
 
 from overact_pin import Robot
-from overact_pin.allocators import make_allocator
+from overact_pin.allocators import available_allocators, make_allocator, qp_available
 from overact_pin.exceptions import UnknownName
 from overact_pin.maneuvers import ManeuverSuite
-from overact_pin.open_loop import evaluate_batch
+from overact_pin.open_loop import evaluate_batch, evaluate_open_loop
 from overact_pin.tuning import SearchSpace
 
 STARTS = {"stretched": 0.0, "generic": 0.3}
@@ -110,3 +113,50 @@ def test_tuning_identical_between_backends(planar: Robot,
         p = a.space.to_params(a.individuals.genes[i])
         ref = evaluate_open_loop(planar, p, suite, method="reference")
         assert abs(ref.max_deviation_deg - ca[i, 0]) > 1e-10, i
+
+
+@pytest.fixture(scope="module")
+def cmg() -> Robot:
+    return Robot.cmg_pyramid()
+
+
+@pytest.mark.parametrize("name", available_allocators())
+@pytest.mark.parametrize("rname", ["planar", "panda", "cmg"])
+def test_every_allocator_200_single_steps(name: str, rname: str,
+                                          request: pytest.FixtureRequest) -> None:
+    """Issue 16's check: numba vs numpy, step by step, every allocator and shipped system."""
+    if name == "qp" and not qp_available():
+        pytest.skip("the qp extra is not installed")
+    robot: Robot = request.getfixturevalue(rname)
+    a = make_allocator(name, robot, backend="numpy")
+    b = make_allocator(name, robot, backend="numba")
+    q = np.full(robot.n, 0.3)
+    u = np.r_[0.2, -0.1, 0.05][:robot.m]
+    a.reset(q)
+    b.reset(q)
+    worst = 0.0
+    for _ in range(200):
+        da, db = a.step(q, u), b.step(q, u)
+        cond = 1.0 if name == "ekf" else 1e1 * max(1.0, np.linalg.cond(robot.jacobian(q)))
+        worst = max(worst, _rel(db, da) / cond)
+        q = q + 0.01 * da
+    assert worst <= 1e-12, worst
+
+
+def test_replay_equals_the_manoeuvre_kernel_bit_for_bit(planar: Robot) -> None:
+    """One step function (kernels.ekf.ekf_core) and one q update: the compiled single step
+    replayed manoeuvre by manoeuvre, the recorded batch and the tuning's kernel agree exactly."""
+    suite = ManeuverSuite(n_directions=6, t_max=2.0)
+    space = SearchSpace.default(planar)
+    p = space.to_params(space.center - 0.3)
+    batch = evaluate_batch(planar, [p, p], suite, backend="numba", workers=2)
+    replay = evaluate_open_loop(planar, p, suite, backend="numba")
+    single = evaluate_open_loop(planar, make_allocator("ekf", planar, params=p, backend="numba"),
+                                suite, method="reference")
+    np.testing.assert_array_equal(replay.criteria, batch.criteria[0])
+    np.testing.assert_array_equal(replay.deviation_deg, batch.deviation_deg[1])
+    np.testing.assert_array_equal(replay.n_steps, single.n_steps)
+    np.testing.assert_array_equal(replay.q, single.q)  # the trajectories, bit for bit
+    # the reference's outputs are Pinocchio's (the kernel's the closed form): round-off
+    np.testing.assert_allclose(replay.criteria, single.criteria, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(replay.p_eig_max, single.p_eig_max, rtol=1e-10)

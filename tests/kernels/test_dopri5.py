@@ -11,6 +11,8 @@ from overact_pin.kernels.dopri5 import dopri5_planar_interval
 from overact_pin.kernels.planar import planar_geometry
 from overact_pin.kernels.planar_dynamics import planar_gravity, planar_inertia
 
+ZERO = np.zeros(3)
+
 
 def test_300_intervals_match_the_numpy_integrator(planar: Robot) -> None:
     model = planar.with_inertia_scale([1.3, 0.7, 1.15])
@@ -35,8 +37,8 @@ def test_300_intervals_match_the_numpy_integrator(planar: Robot) -> None:
                               atol=DEFAULT_ATOL)
         x_k, c_k, ok = dopri5_planar_interval(x_k, k * ts, (k + 1) * ts, DEFAULT_RTOL,
                                               DEFAULT_ATOL, TABLEAU_A, TABLEAU_B, TABLEAU_C,
-                                              TABLEAU_E,
-                                              state["qdot_d"], kw, geom, inert, inert_m, g)
+                                              TABLEAU_E, state["qdot_d"], ZERO, ZERO, False,
+                                              kw, geom, inert, inert_m, g)
         assert ok
         nfev_ref += c_ref
         nfev_k += c_k
@@ -50,6 +52,6 @@ def test_divergence_is_reported(planar: Robot) -> None:
     geom, inert, g = planar_geometry(planar), planar_inertia(planar), planar_gravity(planar)
     x = np.array([0.0, 0.0, 0.0, np.inf, 0.0, 0.0])
     _, _, ok = dopri5_planar_interval(x, 0.0, 0.01, 1e-4, 1e-7, TABLEAU_A, TABLEAU_B,
-                                      TABLEAU_C, TABLEAU_E,
-                                      np.zeros(3), 100.0, geom, inert, inert, g)
+                                      TABLEAU_C, TABLEAU_E, ZERO, ZERO, ZERO, False, 100.0,
+                                      geom, inert, inert, g)
     assert not ok

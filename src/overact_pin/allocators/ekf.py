@@ -110,11 +110,9 @@ class EKF(Allocator):
         p = self.params
         self._compiled: tuple[Any, ...] | None = None
         if self.backend == "numba":  # kernels imported (and compiled or loaded) on first use
-            compiled = _compiled_single(self.robot, p)
-            # only the planar arm's fused step for now: on the Panda the compiled single step
-            # drifted 5.8e-5 rad from the batch over one manoeuvre in a fresh process (under
-            # investigation), so other robots keep the numpy single step
-            self._compiled = compiled if compiled[2] is not None else None
+            # every robot (the Panda's 5.8e-5 rad drift of 808f418 was the κ gain g instead
+            # of g / d_ref in the compiled single step, fixed in 4365d61)
+            self._compiled = _compiled_single(self.robot, p)
         self._st = st = Structure(self.n, self.m)
         self._work = st.work((), np.array(p.qd, dtype=float), np.array(p.rd, dtype=float))
         # the scale-free κ: the effective gain g / d_ref (overact_pin.robot.characteristic)

@@ -12,8 +12,8 @@ Modules
 backend
     ``"numba" | "numpy"`` selection, decided once per process; thread bound ``workers``.
 ekf
-    The EKF allocator step (any n, m): one filter, a batch (``prange``), and the planar arm's
-    kinematics plus the step in one call.
+    The EKF allocator step (any n, m): one filter, a batch (rows on threads), and the planar
+    arm's kinematics plus the step in one call.
 classical
     Pseudo-inverse, damped least squares (constant / Nakamura), gradient projection: single
     and batch forms.
@@ -23,6 +23,8 @@ maneuver
     The open-loop manoeuvre batch of one tuning generation (EKF, planar arm) as one kernel.
 planar_dynamics
     Planar RNEA, forward dynamics and the closed loop's right-hand side.
+threads
+    Rows of the batch kernels split over Python threads (the kernels release the GIL).
 dopri5
     The closed loop's Dormand–Prince 5(4) interval with the planar right-hand side inside (one
     call per control interval).

@@ -1,7 +1,7 @@
 """Small dense linear algebra for the compiled kernels (no allocation, no LAPACK call).
 
 Plain loops: for the 2–17-dimensional matrices of the allocators they are faster than a LAPACK
-call from inside a kernel and keep every kernel free of Python objects (``prange``-safe).
+call from inside a kernel and keep every kernel free of Python objects (``nogil``-safe).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from typing import Any
 import numba as nb
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def cholesky_lower(A: Any, F: Any) -> bool:  # pragma: no cover - jit
     """Lower Cholesky factor F of symmetric A (k, k) (reads the lower triangle); False if not PD.
 
@@ -37,7 +37,7 @@ def cholesky_lower(A: Any, F: Any) -> bool:  # pragma: no cover - jit
     return True
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def cholesky_solve(F: Any, B: Any) -> None:  # pragma: no cover - jit
     """Overwrite B (k, r) with A⁻¹ B for A = F Fᵀ (F lower, from :func:`cholesky_lower`)."""
     k, r = B.shape
@@ -60,7 +60,7 @@ def cholesky_solve(F: Any, B: Any) -> None:  # pragma: no cover - jit
             B[i, c] *= d
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def lu_solve_inplace(A: Any, b: Any) -> bool:  # pragma: no cover - jit
     """Solve A x = b (k, k), (k,) by LU with partial pivoting; A and b are overwritten (b = x).
 
@@ -98,7 +98,7 @@ def lu_solve_inplace(A: Any, b: Any) -> bool:  # pragma: no cover - jit
     return True
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def det_small(M: Any, work: Any) -> float:  # pragma: no cover - jit
     """Return det M for M (k, k): the closed forms of ``allocators.base.det_small`` for k ≤ 3.
 

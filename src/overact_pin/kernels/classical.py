@@ -3,7 +3,8 @@
 Row functions of the formulas of :mod:`overact_pin.allocators.pinv`, :mod:`~.dls` and
 :mod:`~.gradient_projection` (same operations; the thin SVD is ``numpy.linalg.svd`` inside the
 kernel, i.e. LAPACK ``gesdd`` as in numpy), each with a single form (one ``J``) and a batch
-form (a leading row axis B, rows in parallel with ``prange``).
+form (a leading row axis B; a serial loop: a row costs a few µs, and numba's ``parallel=True``
+lowering would multiply the compile time).
 
 Layouts (float64, C-contiguous): ``J`` (m, n), ``H`` (m, n, n), ``ydot`` (m,) [m/s]; the
 parameters are floats (single) or (B,) arrays (batch); the result is q̇ (n,) or (B, n)
@@ -30,7 +31,7 @@ import numpy as np
 from ._linalg import cholesky_lower, det_small, lu_solve_inplace
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _svd_parts(J: Any, rcond: float) -> Any:  # pragma: no cover - jit
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
     m = s.shape[0]
@@ -43,7 +44,7 @@ def _svd_parts(J: Any, rcond: float) -> Any:  # pragma: no cover - jit
     return U, s, Vt, s_inv, kept
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _pinv_apply(U: Any, Vt: Any, s_inv: Any, ydot: Any, out: Any) -> None:  # pragma: no cover
     m, n = Vt.shape
     t = np.empty(m)
@@ -174,32 +175,32 @@ def gp_step(J: Any, H: Any, ydot: Any, gain: float, rcond: float) -> Any:  # pra
     return out
 
 
-@nb.njit(cache=True, error_model="numpy", parallel=True)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def pinv_batch(J: Any, Ydot: Any, rcond: Any) -> Any:  # pragma: no cover - jit
     """Pseudo-inverse rates (B, n) for ``J`` (B, m, n), ``Ydot`` (B, m), ``rcond`` (B,)."""
     B, _, n = J.shape
     out = np.empty((B, n))
-    for b in nb.prange(B):
+    for b in range(B):
         pinv_row(J[b], Ydot[b], rcond[b], out[b])
     return out
 
 
-@nb.njit(cache=True, error_model="numpy", parallel=True)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def dls_batch(J: Any, Ydot: Any, damping: Any, nakamura: Any,
               w0: Any) -> Any:  # pragma: no cover - jit
     """DLS rates (B, n); ``damping``, ``w0`` (B,) floats, ``nakamura`` (B,) bool."""
     B, _, n = J.shape
     out = np.empty((B, n))
-    for b in nb.prange(B):
+    for b in range(B):
         dls_row(J[b], Ydot[b], damping[b], nakamura[b], w0[b], out[b])
     return out
 
 
-@nb.njit(cache=True, error_model="numpy", parallel=True)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def gp_batch(J: Any, H: Any, Ydot: Any, gain: Any, rcond: Any) -> Any:  # pragma: no cover
     """Gradient-projection rates (B, n); ``gain``, ``rcond`` (B,)."""
     B, _, n = J.shape
     out = np.empty((B, n))
-    for b in nb.prange(B):
+    for b in range(B):
         gp_row(J[b], H[b], Ydot[b], gain[b], rcond[b], out[b])
     return out

@@ -18,7 +18,8 @@ Example
 >>> geom, inert, g = planar_geometry(robot), planar_inertia(robot), planar_gravity(robot)
 >>> x, nfev, ok = dopri5_planar_interval(np.zeros(6), 0.0, 0.01, 1e-4, 1e-7,
 ...                                      TABLEAU_A, TABLEAU_B, TABLEAU_C, TABLEAU_E, np.ones(3),
-...                                      100.0, geom, inert, inert, g)
+...                                      np.zeros(3), np.zeros(3), False, 100.0, geom, inert,
+...                                      inert, g)
 >>> bool(ok), bool(np.all(x[3:] > 0.6))   # the joint rates follow q̇_d = 1 with k_w = 100
 (True, True)
 """
@@ -31,7 +32,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from .planar_dynamics import rhs_into
+from .planar_dynamics import WORK_ROWS, rhs_into
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # overact_pin.dopri's step-size constants (HNW)
 ERROR_EXPONENT = -1.0 / 5.0  # −1 / (error estimator order 4 + 1)
@@ -39,11 +40,13 @@ ERROR_EXPONENT = -1.0 / 5.0  # −1 / (error estimator order 4 + 1)
 
 @nb.njit(cache=True, error_model="numpy")
 def dopri5_planar_interval(x: Any, t0: float, t1: float, rtol: float, atol: float, A: Any,
-                           B: Any, C: Any, E: Any, qdot_d: Any, kw: float, geom: Any,
-                           inertia_true: Any, inertia_model: Any,
-                           gravity: Any) -> Any:  # pragma: no cover - jit
-    """Integrate ẋ = closed_loop_rhs(x) from (t0, x) to t1: ``(x1 (2n,), nfev, ok)``.
+                           B: Any, C: Any, E: Any, qdot_d: Any, noise_q: Any, noise_v: Any,
+                           noisy: bool, kw: float, geom: Any, inertia_true: Any,
+                           inertia_model: Any, gravity: Any) -> Any:  # pragma: no cover - jit
+    """Integrate ẋ = rhs(x) from (t0, x) to t1: ``(x1 (2n,), nfev, ok)``.
 
+    The right-hand side is :func:`.planar_dynamics.rhs_into` with the held command ``qdot_d``
+    (n,) and, with ``noisy``, the held measurement noise ``noise_q``, ``noise_v`` (n,).
     ``ok`` is False where the numpy integrator raises (step size below the spacing of the
     floats, or a non-finite error estimate: the integration diverged); ``x1`` is then the
     state reached so far.
@@ -52,10 +55,11 @@ def dopri5_planar_interval(x: Any, t0: float, t1: float, rtol: float, atol: floa
     K = np.empty((7, d))
     root = math.sqrt(d)
     n = d // 2
-    work, mats, vecs = np.empty((11, n)), np.empty((2, n, n)), np.empty((2, n))
+    work, mats = np.empty((WORK_ROWS, n)), np.empty((2, n, n))
     y = x.copy()
     f = np.empty(d)
-    rhs_into(y, qdot_d, kw, geom, inertia_true, inertia_model, gravity, work, mats, vecs, f)
+    rhs_into(y, qdot_d, noise_q, noise_v, noisy, kw, geom, inertia_true, inertia_model, gravity,
+             work, mats, f)
     nfev = 1
     t = t0
     h_abs = t1 - t0
@@ -77,8 +81,8 @@ def dopri5_planar_interval(x: Any, t0: float, t1: float, rtol: float, atol: floa
                     for j in range(s):
                         acc += K[j, i] * A[s, j]
                     ys[i] = y[i] + acc * h
-                rhs_into(ys, qdot_d, kw, geom, inertia_true, inertia_model, gravity, work,
-                         mats, vecs, K[s])
+                rhs_into(ys, qdot_d, noise_q, noise_v, noisy, kw, geom, inertia_true,
+                         inertia_model, gravity, work, mats, K[s])
             y_new = np.empty(d)
             for i in range(d):
                 acc = 0.0
@@ -86,8 +90,8 @@ def dopri5_planar_interval(x: Any, t0: float, t1: float, rtol: float, atol: floa
                     acc += K[j, i] * B[j]
                 y_new[i] = y[i] + h * acc
             f_new = np.empty(d)
-            rhs_into(y_new, qdot_d, kw, geom, inertia_true, inertia_model, gravity, work, mats,
-                     vecs, f_new)
+            rhs_into(y_new, qdot_d, noise_q, noise_v, noisy, kw, geom, inertia_true,
+                     inertia_model, gravity, work, mats, f_new)
             K[6] = f_new
             nfev += 6
             sq = 0.0

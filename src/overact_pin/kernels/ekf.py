@@ -43,11 +43,12 @@ import numpy as np
 
 from ._linalg import cholesky_lower, cholesky_solve, det_small
 from .planar import planar_row
+from .threads import run_in_threads, thread_count
 
 A1, A2, A3 = 2.0 / 3.0, 4.0 / 9.0, 0.5  # diagonal blocks of A (spec §2, eq 7)
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _c_left(J: Any, Hd: Any, v1: Any, A: Any, out: Any) -> None:  # pragma: no cover - jit
     """Out = C A for A (N, K), C of the current step (structure only, see the module)."""
     m, n = J.shape
@@ -73,7 +74,7 @@ def _c_left(J: Any, Hd: Any, v1: Any, A: Any, out: Any) -> None:  # pragma: no c
             out[m + n + k, c] = A[k, c]
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _ct_left(J: Any, Hd: Any, v1: Any, A: Any, out: Any) -> None:  # pragma: no cover - jit
     """Out = Cᵀ A for A (N, K)."""
     m, n = J.shape
@@ -216,7 +217,7 @@ def ekf_core(v: Any, P: Any, J: Any, H: Any, w: Any, qd: Any, rd: Any, kappa: An
     return kap, True
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def work_arrays(N: int) -> Any:  # pragma: no cover - jit
     """Work arrays ``(W (8, N, N), X (2N, N), wv (4, N))`` of :func:`ekf_core`."""
     return np.empty((8, N, N)), np.empty((2 * N, N)), np.empty((4, N))
@@ -234,22 +235,41 @@ def ekf_step(v: Any, P: Any, J: Any, H: Any, w: Any, qd: Any, rd: Any,
     return v_out, P_out, kap, ok
 
 
-@nb.njit(cache=True, error_model="numpy", parallel=True)
-def ekf_batch(V: Any, P: Any, J: Any, H: Any, W: Any, QD: Any, RD: Any,
-              KAPPA: Any) -> Any:  # pragma: no cover - jit
-    """B EKF steps, rows in parallel: ``(V (B, N), P (B, N, N), κ (B,), ok (B,))``."""
-    B, N = V.shape
-    V_out = np.empty((B, N))
-    P_out = np.empty((B, N, N))
-    kap = np.empty(B)
-    ok = np.empty(B, dtype=np.bool_)
-    for b in nb.prange(B):
-        Wb, Xb, wvb = work_arrays(N)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def ekf_rows(r0: int, r1: int, V: Any, P: Any, J: Any, H: Any, W: Any, QD: Any, RD: Any,
+             KAPPA: Any, V_out: Any, P_out: Any, kap: Any,
+             ok: Any) -> None:  # pragma: no cover - jit
+    """EKF steps of rows ``r0 … r1 − 1`` into the outputs (GIL released: threads may share)."""
+    N = V.shape[1]
+    Wb, Xb, wvb = work_arrays(N)
+    for b in range(r0, r1):
         kb, okb = ekf_core(V[b], P[b], J[b], H[b], W[b], QD[b], RD[b], KAPPA[b], V_out[b],
                            P_out[b], Wb, Xb, wvb)
         kap[b] = kb
         ok[b] = okb
-    return V_out, P_out, kap, ok
+
+
+#: Rows per thread below which :func:`ekf_batch` stays in the calling thread (a thread hand-off
+#: costs ≈ 50–100 µs, ≈ 10–30 rows of a 17-state filter).
+THREAD_MIN_ROWS = 128
+
+
+def ekf_batch(V: Any, P: Any, J: Any, H: Any, W: Any, QD: Any, RD: Any, KAPPA: Any, *,
+              workers: int | None = None) -> Any:
+    """B EKF steps: ``(V (B, N), P (B, N, N), κ (B,), ok (B,))`` (layouts in the module).
+
+    Rows are split over ``workers`` threads (default: numba's thread count) when there are at
+    least :data:`THREAD_MIN_ROWS` per thread; the numbers do not depend on the split.
+    """
+    B, N = V.shape
+    out = (np.empty((B, N)), np.empty((B, N, N)), np.empty(B), np.empty(B, dtype=np.bool_))
+    use = max(1, min(thread_count(workers), B // THREAD_MIN_ROWS))
+
+    def run(bounds: tuple[int, int]) -> None:
+        ekf_rows(bounds[0], bounds[1], V, P, J, H, W, QD, RD, KAPPA, *out)
+
+    run_in_threads(run, B, use)
+    return out
 
 
 @nb.njit(cache=True, error_model="numpy")

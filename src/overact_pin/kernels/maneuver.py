@@ -4,12 +4,13 @@ The kernel runs what :func:`overact_pin.open_loop.evaluate_batch` runs for the E
 arm (spec §1 and §3): P parameter settings × N directions, each row a manoeuvre from ``q0``
 under ``ẏ_d = V d_i`` with the kinematic model ``q_{k+1} = q_k + Ts q̇_d``, until the
 saturation radius, ``t_max``, or a failure (non-finite rates or the stability monitor of
-spec §2 on the posterior covariance P). Rows are independent and run in parallel
-(``prange``), each row's whole manoeuvre in one thread; the thread count is bounded by
-``workers`` (:func:`overact_pin.kernels.backend.set_workers`).
+spec §2 on the posterior covariance P). Rows are independent and run in parallel, each
+row's whole manoeuvre in one thread; the kernel releases the GIL and the rows are split over
+``workers`` Python threads (:mod:`.threads`).
 
-Per step and row, in the numpy path's order: the EKF step (:func:`.ekf.ekf_core`) at the
-current kinematics, ``q̇ = v1 / Ts``, ``q⁺ = q + Ts q̇``; the monitor's verdict (the sufficient
+Per step and row, in the numpy path's order: the EKF step (:func:`.ekf.ekf_core`, the step of
+the compiled single filter too) at the current kinematics, ``q̇ = v1 · (1/Ts)`` (as the single
+filter), ``q⁺ = q + Ts q̇``; the monitor's verdict (the sufficient
 Cholesky certificate of :func:`~overact_pin.allocators.ekf.certify_covariances`, else the
 eigenvalue rule λ_min > λ_max / ``P_COND_LIMIT``, 0 < λ_max ≤ ``P_GROWTH_LIMIT`` × scale, with
 ``numpy.linalg.eigvalsh``); the planar kinematics at q⁺ (:func:`.planar.planar_row`); the
@@ -31,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
@@ -43,14 +44,14 @@ from ..maneuvers import ManeuverSuite
 from ..open_loop import MOTION_THRESHOLD, P_COND_LIMIT, P_GROWTH_LIMIT, BatchEvaluation
 from ..robot import Robot
 from ._linalg import cholesky_lower
-from .backend import set_workers
 from .ekf import ekf_core, work_arrays
 from .planar import planar_geometry, planar_row
+from .threads import run_in_threads, thread_count
 
 _CERTIFY_MIN_TRACE = 1e-200  # as allocators.ekf (trace(P) far from underflow)
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def _monitor_ok(v: Any, P: Any, scale: float, work: Any) -> bool:  # pragma: no cover - jit
     """Return the verdict of ``open_loop``'s monitor on one posterior (state v, covariance P)."""
     N = v.shape[0]
@@ -83,112 +84,201 @@ def _monitor_ok(v: Any, P: Any, scale: float, work: Any) -> bool:  # pragma: no 
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _maneuver_row(r: int, q0: Any, dirs: Any, speed: float, geom: Any, QD: Any, RD: Any,
-                  P0: Any, KAPPA: Any, scale: Any, base: Any, ts: float, K: int, radius: float,
-                  n_steps: Any, reached: Any, min_cos: Any, time: Any, finite: Any,
-                  stable: Any) -> None:  # pragma: no cover - jit
-    """Run manoeuvre ``r`` of :func:`maneuver_kernel`, writing row ``r`` of its outputs."""
+def _extremes(P: Any) -> Any:  # pragma: no cover - jit
+    """``(λ_min, λ_max)`` of a symmetric P, NaN if P is not finite."""
+    N = P.shape[0]
+    for i in range(N):
+        for j in range(N):
+            if not math.isfinite(P[i, j]):
+                return math.nan, math.nan
+    lam = np.linalg.eigvalsh(P)
+    return lam[0], lam[N - 1]
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def maneuver_rows(r0: int, r1: int, q0: Any, dirs: Any, speed: float, geom: Any, QD: Any,
+                  RD: Any, P0: Any, KAPPA: Any, scale: Any, base: Any, ts: float, K: int,
+                  radius: float, n_steps: Any, reached: Any, min_cos: Any, time: Any,
+                  finite: Any, stable: Any, record: bool, Qrec: Any, Yrec: Any, p_lo: Any,
+                  p_hi: Any) -> None:  # pragma: no cover - jit
+    """Run manoeuvres ``r0 … r1 − 1``, writing their rows of the outputs (GIL released).
+
+    With ``record``, also the trajectories ``Qrec`` (R, K + 1, n), ``Yrec`` (R, K + 1, m)
+    (NaN-filled by the caller) and the extreme eigenvalues ``p_lo``, ``p_hi`` (R,) of the
+    posterior covariances over the steps (±inf-filled).
+    """
     m = dirs.shape[1]
     n = q0.shape[0]
     N = 2 * n + m
-    q = q0.copy()
+    inv_ts = 1.0 / ts  # as the single filter: q̇ = v1 · (1 / Ts) (allocators.ekf.EKF)
+    q = np.empty(n)
     qn = np.empty(n)
     y = np.empty(m)
     yn = np.empty(m)
     J = np.empty((m, n))
     H = np.empty((m, n, n))
-    v = np.zeros(N)
-    P = np.zeros((N, N))
-    for i in range(N):
-        P[i, i] = P0[r, i]
+    v = np.empty(N)
+    P = np.empty((N, N))
     v2 = np.empty(N)
     P2 = np.empty((N, N))
     W, X, wv = work_arrays(N)
     work = np.empty((2, N, N))
     w = np.empty(m)
-    for i in range(m):
-        w[i] = (speed * dirs[r, i]) * ts
-    planar_row(q, geom, y, J, H)
-    d0 = 0.0
-    for i in range(m):
-        d0 += (y[i] - base[i]) * (y[i] - base[i])
-    if math.sqrt(d0) >= radius:
-        reached[r] = True
-        time[r] = 0.0
-        return
-    for k in range(K):
-        ekf_core(v, P, J, H, w, QD[r], RD[r], KAPPA[r], v2, P2, W, X, wv)
-        fin = True
+    for r in range(r0, r1):
         for i in range(n):
-            qn[i] = q[i] + ts * (v2[i] / ts)
-            if not math.isfinite(qn[i]):
-                fin = False
-        mon = _monitor_ok(v2, P2, scale[r], work)
-        if not (fin and mon):
-            finite[r] = fin
-            stable[r] = mon
-            break
-        v, v2 = v2, v
-        P, P2 = P2, P
-        planar_row(qn, geom, yn, J, H)
-        nrm = 0.0
-        dot = 0.0
+            q[i] = q0[i]
+        for i in range(N):
+            v[i] = 0.0
+            for j in range(N):
+                P[i, j] = 0.0
+            P[i, i] = P0[r, i]
         for i in range(m):
-            d = yn[i] - y[i]
-            nrm += d * d
-        nrm = math.sqrt(nrm)
-        if nrm > MOTION_THRESHOLD:
+            w[i] = (speed * dirs[r, i]) * ts
+        planar_row(q, geom, y, J, H)
+        if record:
+            for i in range(n):
+                Qrec[r, 0, i] = q[i]
             for i in range(m):
-                dot += (yn[i] - y[i]) * dirs[r, i]
-            c = dot / nrm
-            if c < min_cos[r]:
-                min_cos[r] = c
-        n_steps[r] = k + 1
-        q, qn = qn, q
-        y, yn = yn, y
+                Yrec[r, 0, i] = y[i]
         d0 = 0.0
         for i in range(m):
             d0 += (y[i] - base[i]) * (y[i] - base[i])
         if math.sqrt(d0) >= radius:
             reached[r] = True
-            time[r] = (k + 1) * ts
-            break
+            time[r] = 0.0
+            continue
+        for k in range(K):
+            ekf_core(v, P, J, H, w, QD[r], RD[r], KAPPA[r], v2, P2, W, X, wv)
+            fin = True
+            for i in range(n):
+                qn[i] = q[i] + ts * (v2[i] * inv_ts)
+                if not math.isfinite(qn[i]):
+                    fin = False
+            if record:
+                lo, hi = _extremes(P2)
+                if lo < p_lo[r]:  # NaN (a broken P) leaves the record: numpy's fmin/fmax
+                    p_lo[r] = lo
+                if hi > p_hi[r]:
+                    p_hi[r] = hi
+            mon = _monitor_ok(v2, P2, scale[r], work)
+            if not (fin and mon):
+                finite[r] = fin
+                stable[r] = mon
+                break
+            for i in range(N):
+                v[i] = v2[i]
+                for j in range(N):
+                    P[i, j] = P2[i, j]
+            planar_row(qn, geom, yn, J, H)
+            nrm = 0.0
+            dot = 0.0
+            for i in range(m):
+                d = yn[i] - y[i]
+                nrm += d * d
+            nrm = math.sqrt(nrm)
+            if nrm > MOTION_THRESHOLD:
+                for i in range(m):
+                    dot += (yn[i] - y[i]) * dirs[r, i]
+                c = dot / nrm
+                if c < min_cos[r]:
+                    min_cos[r] = c
+            n_steps[r] = k + 1
+            for i in range(n):
+                q[i] = qn[i]
+            for i in range(m):
+                y[i] = yn[i]
+            if record:
+                for i in range(n):
+                    Qrec[r, k + 1, i] = q[i]
+                for i in range(m):
+                    Yrec[r, k + 1, i] = y[i]
+            d0 = 0.0
+            for i in range(m):
+                d0 += (y[i] - base[i]) * (y[i] - base[i])
+            if math.sqrt(d0) >= radius:
+                reached[r] = True
+                time[r] = (k + 1) * ts
+                break
 
 
-@nb.njit(cache=True, error_model="numpy", parallel=True)
-def maneuver_kernel(q0: Any, dirs: Any, speed: float, geom: Any, QD: Any, RD: Any, P0: Any,
-                    KAPPA: Any, scale: Any, base: Any, ts: float, K: int, radius: float,
-                    penalty: float) -> Any:  # pragma: no cover - jit
-    """R manoeuvres of the EKF on a planar arm, rows in parallel.
+class ManeuverRuns(NamedTuple):
+    """Per-row outcome of :func:`maneuver_kernel` (R rows).
+
+    ``q`` (R, K + 1, n) [rad], ``y`` (R, K + 1, m) [m] (NaN after a row's end) and ``p_eig_min``,
+    ``p_eig_max`` (R,) (NaN for a row that never stepped) only with ``record``; otherwise
+    (R, 0, n), (R, 0, m) and NaN.
+    """
+
+    n_steps: Any
+    reached: Any
+    min_cos: FloatArray
+    time: FloatArray
+    finite: Any
+    stable: Any
+    q: FloatArray
+    y: FloatArray
+    p_eig_min: FloatArray
+    p_eig_max: FloatArray
+
+
+def maneuver_kernel(q0: FloatArray, dirs: FloatArray, speed: float, geom: FloatArray,
+                    QD: FloatArray, RD: FloatArray, P0: FloatArray, KAPPA: FloatArray,
+                    scale: FloatArray, base: FloatArray, ts: float, K: int, radius: float,
+                    penalty: float, *, workers: int = 1, record: bool = False) -> ManeuverRuns:
+    """R manoeuvres of the EKF on a planar arm, rows split over ``workers`` threads.
 
     Parameters (float64, C-contiguous): ``q0`` (n,) [rad], ``dirs`` (R, m) unit directions,
     ``speed`` V [m/s], ``geom`` (n + 1, 3), ``QD``, ``RD``, ``P0`` (R, N) covariance diagonals,
     ``KAPPA`` (R, 3) ``(g, e, on)``, ``scale`` (R,) (covariance scale of the growth bound),
-    ``base`` (m,) [m], ``ts`` [s], ``K`` steps at most, ``radius`` [m], ``penalty`` [s].
-
-    Returns
-    -------
-    n_steps (R,) int64, reached (R,) bool, min_cos (R,), time (R,) [s], finite (R,) bool,
-    stable (R,) bool
+    ``base`` (m,) [m], ``ts`` [s], ``K`` steps at most, ``radius`` [m], ``penalty`` [s];
+    ``record``: keep the trajectories and the covariance eigenvalues. The kernel releases the
+    GIL (the threads run in parallel); a row's numbers do not depend on the split.
     """
-    R = dirs.shape[0]
-    n_steps = np.zeros(R, dtype=np.int64)
-    reached = np.zeros(R, dtype=np.bool_)
-    min_cos = np.ones(R)
-    time = np.full(R, penalty)
-    finite = np.ones(R, dtype=np.bool_)
-    stable = np.ones(R, dtype=np.bool_)
-    # the loop body is one call: the parallel lowering stays small (compile time)
-    for r in nb.prange(R):
-        _maneuver_row(r, q0, dirs, speed, geom, QD, RD, P0, KAPPA, scale, base, ts, K, radius,
-                      n_steps, reached, min_cos, time, finite, stable)
-    return n_steps, reached, min_cos, time, finite, stable
+    R, m = dirs.shape
+    n = q0.shape[0]
+    n_steps, reached = np.zeros(R, dtype=np.int64), np.zeros(R, dtype=np.bool_)
+    min_cos, time = np.ones(R), np.full(R, penalty)
+    finite, stable = np.ones(R, dtype=np.bool_), np.ones(R, dtype=np.bool_)
+    Qrec = np.full((R, K + 1 if record else 0, n), np.nan)
+    Yrec = np.full((R, K + 1 if record else 0, m), np.nan)
+    p_lo, p_hi = np.full(R, np.inf), np.full(R, -np.inf)
+
+    def run(bounds: tuple[int, int]) -> None:
+        maneuver_rows(bounds[0], bounds[1], q0, dirs, speed, geom, QD, RD, P0, KAPPA, scale,
+                      base, ts, K, radius, n_steps, reached, min_cos, time, finite, stable,
+                      record, Qrec, Yrec, p_lo, p_hi)
+
+    run_in_threads(run, R, workers)
+    p_lo = np.where(np.isinf(p_lo), np.nan, p_lo)
+    p_hi = np.where(np.isinf(p_hi), np.nan, p_hi)
+    return ManeuverRuns(n_steps, reached, min_cos, time, finite, stable, Qrec, Yrec, p_lo, p_hi)
 
 
-def covariance_scale(params: Sequence[EKFParams]) -> FloatArray:
-    """Per-row ``max(Qd ∪ P0)`` (P0 when given explicitly), as ``open_loop`` bounds λ_max(P)."""
-    return np.array([max(max(p.qd or ()), max(p.p0 or (), default=-np.inf))
-                     for p in params], dtype=float)
+def planar_maneuvers(robot: Robot, rows: Sequence[EKFParams], directions: FloatArray,
+                     suite: ManeuverSuite, *, geometry: FloatArray | None = None,
+                     radius: float | None = None, workers: int | None = None,
+                     record: bool = False) -> ManeuverRuns:
+    """Run R manoeuvres of the EKF on a planar arm (:func:`maneuver_kernel`).
+
+    Row r has the parameters ``rows[r]`` (resolved here) and the direction ``directions[r]``
+    (R, m). ``workers`` threads (default :func:`.threads.thread_count`); ``geometry`` and ``radius``
+    as :func:`evaluate_planar_batch`.
+    """
+    q0 = suite.check_robot(robot)
+    geom = planar_geometry(robot) if geometry is None else np.ascontiguousarray(geometry)
+    res = [p.resolve(robot) for p in rows]
+    d_ref = robot.kappa_reference  # the scale-free κ (1 on the planar arm)
+    return maneuver_kernel(
+        q0, np.ascontiguousarray(directions, dtype=np.float64), float(suite.speed), geom,
+        np.array([p.qd for p in res], dtype=float), np.array([p.rd for p in res], dtype=float),
+        np.array([p.p0_diagonal for p in res], dtype=float),
+        np.array([[p.kappa_gain / d_ref, p.kappa_exponent, 1.0 if p.kappa else 0.0]
+                  for p in res]),
+        np.array([p.covariance_scale() for p in res], dtype=float),
+        np.asarray(robot.base_output, dtype=np.float64), float(suite.ts),
+        int(suite.n_steps_max),
+        float(suite.saturation_radius(robot) if radius is None else radius),
+        float(suite.penalty_time), workers=thread_count(workers), record=record)
 
 
 def evaluate_planar_batch(robot: Robot, params_list: Sequence[EKFParams], suite: ManeuverSuite,
@@ -197,7 +287,9 @@ def evaluate_planar_batch(robot: Robot, params_list: Sequence[EKFParams], suite:
     """:func:`overact_pin.open_loop.evaluate_batch` for the EKF on a planar arm, compiled.
 
     Same rows (individual ``p``'s N manoeuvres are rows ``p·N … p·N + N − 1``), same criteria
-    (tested to 1e-10 against the numpy path).
+    (tested to 1e-10 against the numpy path), the same numbers as the compiled single step
+    (:class:`~overact_pin.allocators.EKF` with ``backend="numba"``) replayed manoeuvre by
+    manoeuvre, bit for bit (one step function, :func:`.ekf.ekf_core`).
 
     Parameters
     ----------
@@ -213,7 +305,7 @@ def evaluate_planar_batch(robot: Robot, params_list: Sequence[EKFParams], suite:
         ``suite.saturation_radius(robot)`` [m] if already computed (it costs ≈ 0.2–0.5 s per
         call for the default ``reach=None``: worth computing once per tuning run).
     workers
-        Threads of the kernel (default: numba's current setting).
+        Threads of the kernel (default :func:`.threads.thread_count`: numba's thread count).
 
     Returns
     -------
@@ -234,29 +326,14 @@ def evaluate_planar_batch(robot: Robot, params_list: Sequence[EKFParams], suite:
         if not isinstance(p, EKFParams):
             raise InvalidInput(f"params_list[{i}] is a {type(p).__name__}, expected EKFParams",
                                name="params_list", value=p)
-    q0 = suite.check_robot(robot)
-    geom = planar_geometry(robot) if geometry is None else np.ascontiguousarray(geometry)
-    if workers is not None:
-        set_workers(workers)
-    res = [p.resolve(robot) for p in params_list]
     dirs = suite.directions(robot.m)
-    N, P = len(dirs), len(res)
-    QD = np.repeat(np.array([p.qd for p in res], dtype=float), N, axis=0)
-    RD = np.repeat(np.array([p.rd for p in res], dtype=float), N, axis=0)
-    P0 = np.repeat(np.array([p.p0_diagonal for p in res], dtype=float), N, axis=0)
-    d_ref = robot.kappa_reference  # the scale-free κ (1 on the planar arm)
-    KAPPA = np.repeat(np.array([[p.kappa_gain / d_ref, p.kappa_exponent, 1.0 if p.kappa else 0.0]
-                                for p in res]), N, axis=0)
-    scale = np.repeat(covariance_scale(res), N)
-    n_steps, reached, min_cos, time, finite, stable = maneuver_kernel(
-        q0, np.ascontiguousarray(np.tile(dirs, (P, 1))), float(suite.speed), geom, QD, RD, P0,
-        KAPPA, scale, np.asarray(robot.base_output, dtype=np.float64), float(suite.ts),
-        int(suite.n_steps_max),
-        float(suite.saturation_radius(robot) if radius is None else radius),
-        float(suite.penalty_time))
-    dev = np.degrees(np.arccos(np.clip(min_cos, -1.0, 1.0))).reshape(P, N)
-    time = time.reshape(P, N)
-    ok = (finite & stable).reshape(P, N).all(axis=1)
+    N, P = len(dirs), len(params_list)
+    runs = planar_maneuvers(robot, [p for p in params_list for _ in range(N)],
+                            np.tile(dirs, (P, 1)), suite, geometry=geometry, radius=radius,
+                            workers=workers)
+    dev = np.degrees(np.arccos(np.clip(runs.min_cos, -1.0, 1.0))).reshape(P, N)
+    time = runs.time.reshape(P, N)
+    ok = (runs.finite & runs.stable).reshape(P, N).all(axis=1)
     criteria = np.stack([dev.max(axis=1), time.mean(axis=1)], axis=1)
     return BatchEvaluation(criteria=criteria, feasible=ok, deviation_deg=dev,
-                           time_to_saturation=time, reached=reached.reshape(P, N))
+                           time_to_saturation=time, reached=runs.reached.reshape(P, N))

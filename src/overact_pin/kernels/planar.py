@@ -41,7 +41,7 @@ from ..robot import Robot
 GEOMETRY_CHECK_ATOL = 1e-12
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
+@nb.njit(cache=True, error_model="numpy")
 def planar_row(q: Any, geom: Any, y: Any, J: Any, H: Any) -> None:  # pragma: no cover - jit
     """Write y (2,), J (2, n), H (2, n, n) of one configuration q (n,) (compiled)."""
     n = q.shape[0]
@@ -78,28 +78,12 @@ def planar_row(q: Any, geom: Any, y: Any, J: Any, H: Any) -> None:  # pragma: no
             H[1, j, k] = J[0, mx]
 
 
-@nb.njit(cache=True, error_model="numpy", parallel=True)
+@nb.njit(cache=True, error_model="numpy")
 def planar_kinematics(Q: Any, geom: Any) -> Any:  # pragma: no cover - jit
     """``(Y (B, 2) [m], J (B, 2, n), H (B, 2, n, n))`` for ``Q`` (B, n) [rad] (compiled).
 
-    ``geom`` (n + 1, 3) from :func:`planar_geometry`; rows in parallel (``prange``).
+    ``geom`` (n + 1, 3) from :func:`planar_geometry`.
     """
-    B, n = Q.shape
-    Y = np.empty((B, 2))
-    J = np.empty((B, 2, n))
-    H = np.empty((B, 2, n, n))
-    for b in nb.prange(B):
-        _planar_row_call(Q[b], geom, Y[b], J[b], H[b])
-    return Y, J, H
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _planar_row_call(q: Any, geom: Any, y: Any, J: Any, H: Any) -> None:  # pragma: no cover
-    planar_row(q, geom, y, J, H)  # one call in the parallel loop: small parallel lowering
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _planar_rows(Q: Any, geom: Any) -> Any:  # pragma: no cover - jit
     B, n = Q.shape
     Y = np.empty((B, 2))
     J = np.empty((B, 2, n))
@@ -145,7 +129,7 @@ def planar_geometry(robot: Robot, *, check_points: int = 8) -> FloatArray:
         rows.append([float(math.atan2(R[1, 0], R[0, 0])), float(t[0]), float(t[1])])
     geom = np.array(rows)
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (check_points, robot.n))
-    Y, J, H = _planar_rows(Q, geom)  # serial: no parallel kernel compiled for the check
+    Y, J, H = planar_kinematics(Q, geom)
     for b, q in enumerate(Q):
         y, Jr, Hr = robot.kinematics(q)
         err = max(float(np.abs(Y[b] - y).max()), float(np.abs(J[b] - Jr).max()),

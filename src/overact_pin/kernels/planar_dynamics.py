@@ -43,74 +43,80 @@ import numpy as np
 from .._validation import FloatArray
 from ..exceptions import RobotModelError
 from ..robot import Robot
-from ._linalg import cholesky_lower, cholesky_solve
+from ._linalg import cholesky_lower
 from .planar import planar_geometry
 
 #: Relative agreement with Pinocchio demanded by :func:`planar_inertia`.
 DYNAMICS_CHECK_RTOL = 1e-11
 
 
+#: Rows of the work array of :func:`rhs_into` (``(WORK_ROWS, n)``).
+WORK_ROWS = 20
+
+
 @nb.njit(cache=True, error_model="numpy")
-def planar_rnea(q: Any, v: Any, a: Any, geom: Any, inertia: Any,
-                gravity: Any) -> Any:  # pragma: no cover - jit
-    """τ (n,) [N m] = M(q) a + C(q, v) v + g(q); ``gravity`` (2,) in-plane part [m/s²]."""
-    n = q.shape[0]
-    tau = np.empty(n)
-    _rnea(q, v, a, geom, inertia, gravity, np.empty((8, n)), tau)
-    return tau
+def frames(q: Any, geom: Any, inertia: Any, F: Any) -> None:  # pragma: no cover - jit
+    """Write the world-frame link vectors of configuration q (n,) into ``F`` (4, n).
 
-
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def _rnea(q: Any, v: Any, a: Any, geom: Any, inertia: Any, gravity: Any, work: Any,
-          tau: Any) -> None:  # pragma: no cover - jit
-    """:func:`planar_rnea` into ``tau`` (n,) with the work array ``work`` (8, n)."""
+    ``F[0], F[1]``: ``p_{i+1} − p_i`` (i < n − 1), ``F[2], F[3]``: centre of mass − ``p_i``;
+    the only trigonometry of the dynamics (one cos and sin per joint).
+    """
     n = q.shape[0]
-    dx = work[0]  # p_{i+1} − p_i (world), i < n − 1
-    dy = work[1]
-    rx = work[2]  # centre of mass − p_i (world)
-    ry = work[3]
-    fx = work[4]  # m_i a_ci
-    fy = work[5]
-    om = work[6]
-    al = work[7]
     phi = 0.0
-    w = 0.0
-    dw = 0.0
     for i in range(n):
         phi += geom[i, 0] + q[i]
-        w += v[i]
-        dw += a[i]
-        om[i] = w
-        al[i] = dw
         c = math.cos(phi)
         s = math.sin(phi)
         if i + 1 < n:
             tx = geom[i + 1, 1]
             ty = geom[i + 1, 2]
-            dx[i] = c * tx - s * ty
-            dy[i] = s * tx + c * ty
+            F[0, i] = c * tx - s * ty
+            F[1, i] = s * tx + c * ty
         cx = inertia[i, 1]
         cy = inertia[i, 2]
-        rx[i] = c * cx - s * cy
-        ry[i] = s * cx + c * cy
-    # accelerations: base −g, then a_{p_{i+1}} = a_{p_i} + α × d − ω² d
-    ax = -gravity[0]
-    ay = -gravity[1]
+        F[2, i] = c * cx - s * cy
+        F[3, i] = s * cx + c * cy
+
+
+@nb.njit(cache=True, error_model="numpy")
+def rnea_pass(F: Any, v: Any, a: Any, inertia: Any, gx: float, gy: float, S: Any,
+              tau: Any) -> None:  # pragma: no cover - jit
+    """τ (n,) = M a + C v + g from the link vectors ``F`` (4, n) of :func:`frames`.
+
+    ``(gx, gy)``: the in-plane gravity [m/s²]; ``S`` (4, n) scratch.
+    """
+    n = v.shape[0]
+    fx = S[0]  # m_i a_ci
+    fy = S[1]
+    om = S[2]
+    al = S[3]
+    w = 0.0
+    dw = 0.0
     for i in range(n):
-        acx = ax - al[i] * ry[i] - om[i] * om[i] * rx[i]
-        acy = ay + al[i] * rx[i] - om[i] * om[i] * ry[i]
+        w += v[i]
+        dw += a[i]
+        om[i] = w
+        al[i] = dw
+    # accelerations: base −g, then a_{p_{i+1}} = a_{p_i} + α × d − ω² d
+    ax = -gx
+    ay = -gy
+    for i in range(n):
+        rx = F[2, i]
+        ry = F[3, i]
+        acx = ax - al[i] * ry - om[i] * om[i] * rx
+        acy = ay + al[i] * rx - om[i] * om[i] * ry
         fx[i] = inertia[i, 0] * acx
         fy[i] = inertia[i, 0] * acy
         if i + 1 < n:
-            ax = ax - al[i] * dy[i] - om[i] * om[i] * dx[i]
-            ay = ay + al[i] * dx[i] - om[i] * om[i] * dy[i]
+            ax = ax - al[i] * F[1, i] - om[i] * om[i] * F[0, i]
+            ay = ay + al[i] * F[0, i] - om[i] * om[i] * F[1, i]
     Fx = 0.0  # force of the links beyond i
     Fy = 0.0
     nz = 0.0  # moment of the links beyond i about p_{i+1}
     for i in range(n - 1, -1, -1):
-        moment = inertia[i, 3] * al[i] + (rx[i] * fy[i] - ry[i] * fx[i]) + nz
+        moment = inertia[i, 3] * al[i] + (F[2, i] * fy[i] - F[3, i] * fx[i]) + nz
         if i + 1 < n:
-            moment += dx[i] * Fy - dy[i] * Fx
+            moment += F[0, i] * Fy - F[1, i] * Fx
         Fx += fx[i]
         Fy += fy[i]
         nz = moment
@@ -118,46 +124,72 @@ def _rnea(q: Any, v: Any, a: Any, geom: Any, inertia: Any, gravity: Any, work: A
 
 
 @nb.njit(cache=True, error_model="numpy")
-def planar_forward(q: Any, v: Any, tau: Any, geom: Any, inertia: Any,
-                   gravity: Any) -> Any:  # pragma: no cover - jit
-    """q̈ (n,) [rad/s²] = M(q)⁻¹ (τ − C(q, v) v − g(q))."""
-    n = q.shape[0]
-    out = np.empty(n)
-    _forward(q, v, tau, geom, inertia, gravity, np.empty((11, n)), np.empty((2, n, n)), out)
-    return out
+def forward_pass(F: Any, v: Any, tau: Any, inertia: Any, gx: float, gy: float, W: Any,
+                 M: Any, L: Any, out: Any) -> bool:  # pragma: no cover - jit
+    """q̈ (n,) = M⁻¹ (τ − C v − g) into ``out`` from the link vectors ``F`` (4, n).
 
-
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def _forward(q: Any, v: Any, tau: Any, geom: Any, inertia: Any, gravity: Any, work: Any,
-             mats: Any, out: Any) -> None:  # pragma: no cover - jit
-    """:func:`planar_forward` into ``out`` (n,); work arrays (11, n) and (2, n, n)."""
-    n = q.shape[0]
-    M, F = mats[0], mats[1]
-    zero = work[8]
-    e = work[9]
-    h = work[10]
+    M from n :func:`rnea_pass` columns (unit accelerations, no velocity, no gravity), Cholesky
+    solve. ``W`` (8, n), ``M``, ``L`` (n, n) scratch. False (and NaN) if M is not positive
+    definite.
+    """
+    n = v.shape[0]
+    S = W[:4]
+    zero = W[4]
+    e = W[5]
+    col = W[6]
+    b = W[7]
     for i in range(n):
         zero[i] = 0.0
         e[i] = 0.0
-    _rnea(q, v, zero, geom, inertia, gravity, work, h)
-    rhs = np.empty((n, 1))
+    rnea_pass(F, v, zero, inertia, gx, gy, S, col)
     for i in range(n):
-        rhs[i, 0] = tau[i] - h[i]
-    g0 = np.zeros(2)
-    col = out  # scratch until the solution is written
+        b[i] = tau[i] - col[i]
     for k in range(n):
         e[k] = 1.0
-        _rnea(q, zero, e, geom, inertia, g0, work, col)
+        rnea_pass(F, zero, e, inertia, 0.0, 0.0, S, col)
         e[k] = 0.0
-        for i in range(n):
+        for i in range(k, n):  # the lower triangle is what the factorisation reads
             M[i, k] = col[i]
-    if not cholesky_lower(M, F):
+    if not cholesky_lower(M, L):
         for i in range(n):
             out[i] = math.nan
-        return
-    cholesky_solve(F, rhs)
-    for i in range(n):
-        out[i] = rhs[i, 0]
+        return False
+    for i in range(n):  # L z = b, then Lᵀ x = z
+        s = b[i]
+        for p in range(i):
+            s -= L[i, p] * out[p]
+        out[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for p in range(i + 1, n):
+            s -= L[p, i] * out[p]
+        out[i] = s / L[i, i]
+    return True
+
+
+@nb.njit(cache=True, error_model="numpy")
+def planar_rnea(q: Any, v: Any, a: Any, geom: Any, inertia: Any,
+                gravity: Any) -> Any:  # pragma: no cover - jit
+    """τ (n,) [N m] = M(q) a + C(q, v) v + g(q); ``gravity`` (2,) in-plane part [m/s²]."""
+    n = q.shape[0]
+    F = np.empty((4, n))
+    frames(q, geom, inertia, F)
+    tau = np.empty(n)
+    rnea_pass(F, v, a, inertia, gravity[0], gravity[1], np.empty((4, n)), tau)
+    return tau
+
+
+@nb.njit(cache=True, error_model="numpy")
+def planar_forward(q: Any, v: Any, tau: Any, geom: Any, inertia: Any,
+                   gravity: Any) -> Any:  # pragma: no cover - jit
+    """q̈ (n,) [rad/s²] = M(q)⁻¹ (τ − C(q, v) v − g(q)) (NaN where M is not positive definite)."""
+    n = q.shape[0]
+    F = np.empty((4, n))
+    frames(q, geom, inertia, F)
+    out = np.empty(n)
+    forward_pass(F, v, tau, inertia, gravity[0], gravity[1], np.empty((8, n)),
+                 np.empty((n, n)), np.empty((n, n)), out)
+    return out
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -165,33 +197,71 @@ def closed_loop_rhs(x: Any, qdot_d: Any, kw: float, geom: Any, inertia_true: Any
                     inertia_model: Any, gravity: Any) -> Any:  # pragma: no cover - jit
     """ẋ (2n,) = (q̇, q̈) for x = (q, q̇) (2n,), held q̇_d (n,) [rad/s], gain k_w [1/s].
 
-    ``gravity`` (2,): :func:`planar_gravity` of the robot.
+    ``gravity`` (2,): :func:`planar_gravity` of the robot. No measurement noise
+    (:func:`rhs_into` takes it).
 
     τ = RNEA_model(q, q̇, k_w (q̇_d − q̇)), q̈ = forward_true(q, q̇, τ).
     """
     n = qdot_d.shape[0]
     out = np.empty(2 * n)
-    rhs_into(x, qdot_d, kw, geom, inertia_true, inertia_model, gravity, np.empty((11, n)),
-             np.empty((2, n, n)), np.empty((2, n)), out)
+    zero = np.zeros(n)
+    rhs_into(x, qdot_d, zero, zero, False, kw, geom, inertia_true, inertia_model, gravity,
+             np.empty((WORK_ROWS, n)), np.empty((2, n, n)), out)
     return out
 
 
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def rhs_into(x: Any, qdot_d: Any, kw: float, geom: Any, inertia_true: Any, inertia_model: Any,
-             gravity: Any, work: Any, mats: Any, vecs: Any,
-             out: Any) -> None:  # pragma: no cover - jit
-    """:func:`closed_loop_rhs` into ``out`` (2n,); work arrays (11, n), (2, n, n), (2, n)."""
+@nb.njit(cache=True, error_model="numpy")
+def low_level_torque(q: Any, v: Any, qdot_d: Any, noise_q: Any, noise_v: Any, kw: float,
+                     geom: Any, inertia_model: Any, gravity: Any, W: Any,
+                     tau: Any) -> None:  # pragma: no cover - jit
+    """τ (n,) = RNEA_model(q_m, q̇_m, k_w (q̇_d − q̇_m)), q_m = q + n_q, q̇_m = q̇ + n_q̇.
+
+    The low-level controller on the measured joints (``W`` (12, n) scratch).
+    """
+    n = q.shape[0]
+    F = W[0:4]
+    S = W[4:8]
+    qm = W[8]
+    vm = W[9]
+    acc = W[10]
+    for i in range(n):
+        qm[i] = q[i] + noise_q[i]
+        vm[i] = v[i] + noise_v[i]
+        acc[i] = kw * (qdot_d[i] - vm[i])
+    frames(qm, geom, inertia_model, F)
+    rnea_pass(F, vm, acc, inertia_model, gravity[0], gravity[1], S, tau)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def rhs_into(x: Any, qdot_d: Any, noise_q: Any, noise_v: Any, noisy: bool, kw: float,
+             geom: Any, inertia_true: Any, inertia_model: Any, gravity: Any, W: Any, mats: Any,
+             out: Any) -> bool:  # pragma: no cover - jit
+    """Write the closed loop's ẋ into ``out`` (2n,); False if M(q) is not positive definite.
+
+    With ``noisy`` the controller sees ``q + noise_q``, ``q̇ + noise_v`` (the measurement noise
+    held over the interval); without, the true state (the model's link vectors are then those
+    of the true configuration). ``W`` (:data:`WORK_ROWS`, n) and ``mats`` (2, n, n) scratch.
+    """
     n = qdot_d.shape[0]
     q = x[:n]
     v = x[n:]
-    acc = vecs[0]
-    tau = vecs[1]
-    for i in range(n):
-        acc[i] = kw * (qdot_d[i] - v[i])
-    _rnea(q, v, acc, geom, inertia_model, gravity, work, tau)
+    tau = W[19]
+    if noisy:
+        low_level_torque(q, v, qdot_d, noise_q, noise_v, kw, geom, inertia_model, gravity,
+                         W[8:20], tau)
+    else:
+        F = W[8:12]
+        acc = W[12]
+        for i in range(n):
+            acc[i] = kw * (qdot_d[i] - v[i])
+        frames(q, geom, inertia_model, F)
+        rnea_pass(F, v, acc, inertia_model, gravity[0], gravity[1], W[13:17], tau)
+    Ft = W[0:4]
+    frames(q, geom, inertia_true, Ft)
     for i in range(n):
         out[i] = v[i]
-    _forward(q, v, tau, geom, inertia_true, gravity, work, mats, out[n:])
+    return forward_pass(Ft, v, tau, inertia_true, gravity[0], gravity[1], W[4:12], mats[0],
+                        mats[1], out[n:])
 
 
 def planar_gravity(robot: Robot) -> FloatArray:
