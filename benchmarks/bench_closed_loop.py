@@ -36,7 +36,8 @@ import pinocchio as pin
 
 from overact_pin import Robot
 from overact_pin.allocators import make_allocator
-from overact_pin.closed_loop import _integrate, _RigidBody, simulate_closed_loop
+from overact_pin.closed_loop import simulate_closed_loop
+from overact_pin.closed_loop.plant import RigidBody, integrate
 from overact_pin.maneuvers import PAPER_Q0, ManeuverSuite
 from overact_pin.open_loop import evaluate_open_loop
 from overact_pin.references import Ramp
@@ -120,7 +121,7 @@ def main() -> None:
     a = np.array([1.0, 2.0, -1.0])
     x = np.concatenate((q, v))
     model, data = robot.model, robot.data
-    plant = _RigidBody(robot, robot, 100.0)
+    plant = RigidBody(robot, robot, 100.0)
     plant.qdot_d = np.array([0.5, -0.2, 0.1])
     pinv = make_allocator("pinv", robot)
     pieces: dict[str, Callable[[], object]] = {
@@ -129,9 +130,9 @@ def main() -> None:
         "  bare pin.rnea": lambda: pin.rnea(model, data, q, v, a),
         "  Robot.forward_dynamics": lambda: robot.forward_dynamics(q, v, a),
         "  bare pin.aba": lambda: pin.aba(model, data, q, v, a),
-        "one interval, solve_ivp RK45": lambda: _integrate(plant, x, 0.0, 0.01,
+        "one interval, solve_ivp RK45": lambda: integrate(plant, x, 0.0, 0.01,
                                                             "solve_ivp:RK45", 1e-4, 1e-7),
-        "one interval, RK45 (default driver)": lambda: _integrate(plant, x, 0.0, 0.01, "RK45",
+        "one interval, RK45 (default driver)": lambda: integrate(plant, x, 0.0, 0.01, "RK45",
                                                                    1e-4, 1e-7),
         "EKF allocator step": lambda: alloc.step(q, np.array([0.3, 0.1])),
         "pinv allocator step": lambda: pinv.step(q, np.array([0.3, 0.1])),
@@ -145,7 +146,7 @@ def main() -> None:
     print(f"{'per call':44s} {'[µs]':>8s}")
     for name in pieces:
         print(f"{name:44s} {statistics.median(times[name]):8.2f}")
-    nfev = _integrate(plant, x, 0.0, 0.01, "RK45", 1e-4, 1e-7)[1]
+    nfev = integrate(plant, x, 0.0, 0.01, "RK45", 1e-4, 1e-7)[1]
     print(f"(one interval here takes {nfev} right-hand-side evaluations)")
 
 

@@ -12,13 +12,8 @@ import pytest
 
 from overact_pin import Robot
 from overact_pin.allocators import make_allocator
-from overact_pin.closed_loop import (
-    ClosedLoopResult,
-    MeasurementNoise,
-    _integrate,
-    _RigidBody,
-    simulate_closed_loop,
-)
+from overact_pin.closed_loop import ClosedLoopResult, MeasurementNoise, simulate_closed_loop
+from overact_pin.closed_loop.plant import RigidBody, integrate
 from overact_pin.exceptions import CheckpointError, InvalidInput, SolverError, UnknownName
 from overact_pin.maneuvers import PAPER_Q0, ManeuverSuite
 from overact_pin.open_loop import evaluate_open_loop
@@ -82,13 +77,13 @@ def predicted_ramp_error(speed: float, t: np.ndarray, kw: float, method: str) ->
 def test_free_dynamics_conserve_kinetic_energy(robot: Robot, method: str) -> None:
     # τ = 0 on the horizontal planar arm: no gravity work, so ½ q̇ᵀ M q̇ is constant
     np.testing.assert_array_equal(robot.gravity(np.array(PAPER_Q0)), np.zeros(3))
-    plant = _RigidBody(robot, None, KW)  # no model: no torque
+    plant = RigidBody(robot, None, KW)  # no model: no torque
     x = np.concatenate((PAPER_Q0, [1.0, -2.0, 3.0]))
     e0 = kinetic_energy(robot, x[:3], x[3:])
     t = np.arange(201) * TS  # 2 s, integrated interval by interval as the closed loop does
     energies = []
     for k in range(200):
-        x, _ = _integrate(plant, x, t[k], t[k + 1], method, **TIGHT)
+        x, _ = integrate(plant, x, t[k], t[k + 1], method, **TIGHT)
         energies.append(kinetic_energy(robot, x[:3], x[3:]))
     np.testing.assert_allclose(energies, e0, rtol=1e-6)
     # the motion is not trivial: the joint rates exchange energy through the Coriolis terms
@@ -354,17 +349,17 @@ def test_solver_failures_raise_solver_error_with_scipy_message(robot: Robot,
     # otherwise shrink the step towards zero)
     for method in ("solve_ivp:RK45", "RK45", "DOP853"):
         with pytest.raises(SolverError, match="diverged"):
-            _integrate(nan_rhs, np.zeros(2), 0.0, TS, method, 1e-4, 1e-7)
+            integrate(nan_rhs, np.zeros(2), 0.0, TS, method, 1e-4, 1e-7)
 
     # a failure reported by scipy carries scipy's message
-    import overact_pin.closed_loop as cl
+    import overact_pin.closed_loop.plant as cl
 
     class Failed:
         status, message, nfev = -1, "Required step size is less than spacing between numbers.", 3
 
     monkeypatch.setattr(cl, "solve_ivp", lambda *a, **k: Failed())
     with pytest.raises(SolverError, match="solve_ivp .RK45. failed.*Required step size is less"):
-        _integrate(lambda t, x: -x, np.ones(2), 0.0, TS, "solve_ivp:RK45", 1e-4, 1e-7)
+        integrate(lambda t, x: -x, np.ones(2), 0.0, TS, "solve_ivp:RK45", 1e-4, 1e-7)
     monkeypatch.undo()
 
     class Exploding:

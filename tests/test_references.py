@@ -158,3 +158,13 @@ def test_invalid_construction(build, match) -> None:
 def test_bad_reference_output_is_caught_by_sample(fun, match) -> None:
     with pytest.raises(InvalidInput, match=match):
         as_reference(fun).sample([0.0, 0.5])
+
+
+@pytest.mark.parametrize("ramp", [Ramp.from_angle(0.3, slope=1.0, origin=(0.1, 0.2)),
+                                  Ramp((0.6, 0.8, 0.0), slope=0.7, origin=(0.1, 0.2, 0.3),
+                                       t_start=0.5)])
+def test_ramp_sample_is_the_loop_vectorised(ramp: Ramp) -> None:
+    t = np.arange(301) * 0.01
+    fast, loop = ramp.sample(t), Reference.sample(ramp, t)  # the base class: sample by sample
+    np.testing.assert_array_equal(fast[0], loop[0])
+    np.testing.assert_array_equal(fast[1], loop[1])

@@ -274,6 +274,28 @@ class Ramp(_StraightPath):
         d = self._unit()
         return start + self.slope * tau * d, self.slope * d
 
+    def sample(self, t: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``(Y_d (N, m), Ẏ_d (N, m))`` at the times ``t`` (N,): :meth:`__call__` vectorised.
+
+        The same operations sample by sample (the same numbers, bit for bit), without the
+        Python call per sample (the closed loop samples every Ts).
+
+        Raises
+        ------
+        InvalidInput
+            A non-finite sample (an overflowing ramp).
+        """
+        times = as_array(t, "t", (None,))
+        start, d = self._start(), self._unit()
+        tau = times - self.t_start
+        before = (tau < 0.0)[:, None]
+        Y = np.where(before, start, start + (self.slope * tau)[:, None] * d)
+        V = np.where(before, 0.0, np.broadcast_to(self.slope * d, Y.shape))
+        if not (np.isfinite(Y).all() and np.isfinite(V).all()):
+            raise InvalidInput(f"reference {self!r} is not finite over t = [{times.min():g}, "
+                               f"{times.max():g}] s", name="reference", value=None)
+        return Y, V
+
 
 @dataclasses.dataclass(frozen=True)
 class Step(_StraightPath):

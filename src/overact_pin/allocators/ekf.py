@@ -163,6 +163,35 @@ class EKF(Allocator):
             v, P, kap, ok = step(self._v, self._P, J, np.ascontiguousarray(T), w, qd, rd, kappa)
         return v, P, float(kap), (None if ok else (1, 1))
 
+    def compiled_planar_state(self) -> tuple[FloatArray, ...] | None:
+        """``(v, P, qd, rd, kappa, geometry)`` of the compiled planar filter, else ``None``.
+
+        For a kernel that runs whole simulations with this filter's step (the closed loop,
+        :mod:`overact_pin.kernels.closed_loop`), which hands its result back through
+        :meth:`continue_from`. ``None`` unless the backend is numba and the robot a planar arm.
+        """
+        if self._compiled is None or self._compiled[2] is None:
+            return None
+        _, _, geom, qd, rd, kappa = self._compiled
+        return self._v, self._P, qd, rd, kappa, geom
+
+    def continue_from(self, v: FloatArray, P: FloatArray, covariances: FloatArray,
+                      kappas: FloatArray) -> None:
+        """Continue after K steps that a kernel ran with this filter's step.
+
+        ``v`` (N,), ``P`` (N, N): the last posterior; ``covariances`` (K, N, N) and ``kappas``
+        (K,): each step's posterior covariance and κ (for :meth:`monitor`). The filter is then
+        as if :meth:`step` had been called K times.
+        """
+        rec = self._record
+        for start in range(0, len(kappas), rec.FLUSH):  # as many steps as a flush keeps
+            rec.P.extend(covariances[start:start + rec.FLUSH])
+            rec.kappa.extend(np.asarray(kappas[start:start + rec.FLUSH], dtype=float).tolist())
+            if len(rec.P) >= rec.FLUSH:
+                rec.flush()
+        self._k += len(kappas)
+        self._v, self._P = np.asarray(v, dtype=float), np.asarray(P, dtype=float)
+
     @property
     def state(self) -> FloatArray:
         """Posterior state v = (v1 (n), v2 (n), v3 (m)) after the last step (a copy)."""

@@ -28,6 +28,8 @@ threads
 dopri5
     The closed loop's Dormand–Prince 5(4) interval with the planar right-hand side inside (one
     call per control interval).
+closed_loop
+    The whole closed loop of a planar arm with the EKF allocator in one call.
 
 What stays with Pinocchio, and why
 ----------------------------------

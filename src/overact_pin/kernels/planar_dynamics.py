@@ -269,7 +269,8 @@ def planar_gravity(robot: Robot) -> FloatArray:
     return np.ascontiguousarray(np.asarray(robot.model.gravity.linear, dtype=float)[:2])
 
 
-def planar_inertia(robot: Robot, *, check_points: int = 6) -> FloatArray:
+def planar_inertia(robot: Robot, *, check_points: int = 6,
+                   geometry: FloatArray | None = None) -> FloatArray:
     """Return the inertia table (n, 4) = (m [kg], cx [m], cy [m], Izz [kg m²]) of a planar arm.
 
     Read from Pinocchio's ``model.inertias`` of the robot (so an inertia-scaled model robot,
@@ -277,13 +278,15 @@ def planar_inertia(robot: Robot, *, check_points: int = 6) -> FloatArray:
     :meth:`Robot.inverse_dynamics` and :meth:`Robot.forward_dynamics` at ``check_points``
     deterministic states to :data:`DYNAMICS_CHECK_RTOL` (relative to the largest entry).
 
+    ``geometry``: the robot's :func:`.planar.planar_geometry` if already computed.
+
     Raises
     ------
     RobotModelError
         Not a planar arm (see :func:`.planar.planar_geometry`) or the planar dynamics do not
         match Pinocchio's.
     """
-    geom = planar_geometry(robot)
+    geom = planar_geometry(robot) if geometry is None else geometry
     model = robot.model
     rows = []
     for i in range(1, model.njoints):
