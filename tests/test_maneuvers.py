@@ -81,6 +81,15 @@ def test_reach_override(planar):
     assert ManeuverSuite(reach=1.0).saturation_radius(planar) == pytest.approx(0.995)
 
 
+def test_general_saturation_fields_enter_to_dict_only_off_their_defaults():
+    assert "stall_time" not in ManeuverSuite().to_dict()  # planar settings hashes unchanged
+    d = ManeuverSuite(stall_time=0.5, saturation_rule="envelope").to_dict()
+    assert d["stall_time"] == 0.5 and d["saturation_rule"] == "envelope"
+    assert "stall_fraction" not in d
+    assert ManeuverSuite(stall_time=0.5).stall_steps == 50
+    assert ManeuverSuite(stall_time=1e-4).stall_steps == 1
+
+
 def test_suite_is_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         ManeuverSuite().speed = 2.0  # type: ignore[misc]
@@ -100,6 +109,14 @@ def test_suite_is_frozen():
         ({"q0": (0.0, float("nan"), 0.0)}, r"q0 contains non-finite values"),
         ({"q0": ()}, r"q0 is empty"),
         ({"q0": ((0.0, 1.0),)}, r"q0 has shape \(1, 2\), expected \(any,\)"),
+        ({"saturation_rule": "sphere"},
+         r"saturation_rule = 'sphere', expected one of 'auto', 'radius', 'envelope'"),
+        ({"saturation_rule": "envelope", "reach": 1.0},
+         r"reach = 1.0 is the radius rule's sphere, but saturation_rule = 'envelope'"),
+        ({"stall_fraction": 0.0}, r"stall_fraction = 0.0, expected a finite value > 0"),
+        ({"stall_fraction": 1.0}, r"stall_fraction = 1.0, expected a value in \(0, 1\)"),
+        ({"stall_fraction": float("nan")}, r"stall_fraction = nan"),
+        ({"stall_time": -1.0}, r"stall_time = -1.0, expected a finite value > 0"),
     ],
 )
 def test_invalid_suites(kwargs, match):

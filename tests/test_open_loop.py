@@ -4,6 +4,7 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
+from overact_pin import Robot
 from overact_pin.allocators import DLSParams, EKFParams, available_allocators, make_allocator
 from overact_pin.allocators.base import Allocator, AllocatorParams, BatchAllocator
 from overact_pin.exceptions import CheckpointError, InvalidInput, UnknownName
@@ -68,6 +69,29 @@ def test_batched_equals_reference_panda(panda, name):
     # numpy and Pinocchio kinematics into ~5e-9 rad over a manoeuvre, and into 1.4e-7 rad once a
     # joint-limit bound becomes active (direction 4, joint 2): bounded at 1e-6.
     _compare(fast, ref, atol_q=1e-6 if name == "qp" else 1e-9)
+
+
+@pytest.mark.parametrize("name", ALLOCATORS)
+def test_batched_equals_reference_under_the_envelope_rule(panda, name):
+    """The general rule (envelope, joint limits, stall) on the Panda's default suite: the two
+    paths end every manoeuvre at the same sample for the same reason."""
+    suite = ManeuverSuite(n_directions=6, t_max=2.0)
+    fast = evaluate_open_loop(panda, name, suite, backend="numpy")
+    ref = evaluate_open_loop(panda, name, suite, method="reference", backend="numpy")
+    assert fast.saturation_rule == ref.saturation_rule == "envelope"
+    assert fast.end_reason.tolist() == ref.end_reason.tolist()
+    np.testing.assert_array_equal(fast.saturation_distance, ref.saturation_distance)
+    _compare(fast, ref, atol_q=1e-6 if name == "qp" else 1e-9)
+
+
+def test_batched_equals_reference_on_the_cmg_cluster():
+    cmg = Robot.cmg_pyramid()
+    suite = ManeuverSuite(n_directions=8, t_max=4.0)
+    for name in ("ekf", "sr_dither"):
+        fast = evaluate_open_loop(cmg, name, suite, backend="numpy")
+        ref = evaluate_open_loop(cmg, name, suite, method="reference", backend="numpy")
+        assert fast.end_reason.tolist() == ref.end_reason.tolist()
+        _compare(fast, ref, atol_q=1e-9)
 
 
 def test_round_off_at_an_exact_singularity_is_amplified(planar):
@@ -174,6 +198,20 @@ def test_save_load_roundtrip(tmp_path, untuned):
         else:
             assert a == b, f.name
     assert back.max_deviation_deg == untuned.max_deviation_deg and back.feasible
+
+
+def test_a_result_saved_before_the_end_reasons_loads_with_the_radius_rules(tmp_path, untuned):
+    import json
+
+    untuned.save(tmp_path / "ol")
+    meta = json.loads((tmp_path / "ol.json").read_text(encoding="utf-8"))
+    for key in ("end_reason", "saturation_distance", "saturation_rule"):
+        del meta["fields"][key]
+    (tmp_path / "ol.json").write_text(json.dumps(meta), encoding="utf-8")
+    back = OpenLoopResult.load(tmp_path / "ol")
+    assert back.end_reason.tolist() == untuned.end_reason.tolist() == ["envelope"] * 36
+    assert back.saturation_rule == "radius"
+    np.testing.assert_allclose(back.saturation_distance, untuned.saturation_distance, rtol=1e-12)
 
 
 def test_load_corrupted_is_detected(tmp_path, untuned):

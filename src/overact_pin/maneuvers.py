@@ -1,9 +1,23 @@
 """The manoeuvre suite of the allocator tuning: step commands from q0 towards the saturation.
 
-Paper §3.1 and spec §3: from the initial configuration ``q0`` the end effector is commanded a
-constant output rate ``ẏ_d = V·d_i`` along N unit directions ``d_i`` and the kinematic model
-``q_{k+1} = q_k + Ts q̇_d`` is run until the position saturation
-``|y − robot.base_output| ≥ saturation_fraction × reach`` or until ``t_max``.
+Paper §3.1 and spec §3: from the initial configuration ``q0`` the output is commanded a
+constant rate ``ẏ_d = V·d_i`` along N unit directions ``d_i`` and the kinematic model
+``q_{k+1} = q_k + Ts q̇_d`` is run until the manoeuvre saturates or until ``t_max``.
+
+When a manoeuvre saturates is the suite's *saturation rule*
+(:mod:`overact_pin.open_loop.saturation` implements it, :meth:`ManeuverSuite.rule_for` picks
+it for a robot):
+
+- ``"radius"`` (spec §3, the paper's): ``|y − robot.base_output| ≥ saturation_fraction ×
+  reach``, on the paper's kinematic model (no joint limit, no stall test). The rule of a robot
+  whose envelope is a ball about its base (:func:`~overact_pin.robot.envelope_is_ball`: the
+  planar arm), and of any robot when the suite is given a ``reach``;
+- ``"envelope"`` (every other robot): the manoeuvre along d saturates when the progress
+  ``(y − y0)·d`` reaches ``saturation_fraction ×`` the envelope distance along d
+  (:func:`~overact_pin.robot.envelope_distances`, estimated numerically), or when a joint at
+  its position limit stops the output along d (``"joint_limit"``); it ends without saturating
+  when the output's speed along d stays below ``stall_fraction × V`` for ``stall_time``
+  (``"stall"``: the allocator cannot follow).
 
 Directions: in the plane (m = 2) ``θ_i = 2πi/N``, ``d_i = (cos θ_i, sin θ_i)``; in space
 (m = 3) a deterministic Fibonacci sphere; on a line (m = 1) alternately +1 and −1.
@@ -17,13 +31,15 @@ Example
 [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [-0.0, -1.0]]
 >>> suite.n_steps_max, suite.saturation_radius(Robot.planar_3r())
 (500, 1.194)
+>>> suite.rule_for(Robot.planar_3r()), suite.rule_for(Robot.cmg_pyramid())
+('radius', 'envelope')
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -31,8 +47,13 @@ from numpy.typing import ArrayLike
 from ._validation import FloatArray, as_array, positive, positive_int
 from .directions import unit_directions
 from .exceptions import InvalidInput
-from .robot import Robot
+from .robot import Robot, envelope_is_ball
 from .robot_spec import PAPER_Q0, robot_default_q0, workspace_radius
+
+#: The saturation rules of :class:`ManeuverSuite` (``"auto"`` picks one per robot).
+SATURATION_RULES = ("auto", "radius", "envelope")
+
+SaturationRuleName = Literal["auto", "radius", "envelope"]
 
 
 def sample_directions(m: int, n_directions: int) -> FloatArray:
@@ -80,8 +101,9 @@ class ManeuverSuite:
     ts
         Sampling period of the allocator and of the kinematic model [s] (paper §3.1: 0.01 s).
     saturation_fraction
-        A manoeuvre ends when ``|y − base_output| ≥ saturation_fraction × reach`` (spec §3:
-        0.995).
+        A manoeuvre saturates at this fraction of the distance to the envelope (spec §3:
+        0.995): ``|y − base_output| ≥ saturation_fraction × reach`` under the ``"radius"``
+        rule, ``(y − y0)·d ≥ saturation_fraction × envelope distance`` under ``"envelope"``.
     t_max
         Longest manoeuvre [s] (spec §3: 5 s).
     penalty_time
@@ -107,6 +129,10 @@ class ManeuverSuite:
     t_max: float = 5.0  # spec §3
     penalty_time: float = 10.0  # spec §3
     reach: float | None = None  # spec §3: None = the robot's total chain length
+    # the general saturation (issues 13 item 5, 17 item 3); "auto" keeps spec §3 on the planar arm
+    saturation_rule: SaturationRuleName = "auto"
+    stall_fraction: float = 0.1  # a tenth of the command: "not following" (issue 13 item 5)
+    stall_time: float = 1.5  # > the SR-dither's 1.04 s escape from a CMG internal singularity
 
     def __post_init__(self) -> None:
         if self.q0 is not None:
@@ -140,6 +166,24 @@ class ManeuverSuite:
         object.__setattr__(self, "penalty_time", pen)
         if self.reach is not None:
             object.__setattr__(self, "reach", positive(self.reach, "reach"))
+        if self.saturation_rule not in SATURATION_RULES:
+            raise InvalidInput(
+                f"saturation_rule = {self.saturation_rule!r}, expected one of "
+                + ", ".join(repr(r) for r in SATURATION_RULES),
+                name="saturation_rule", value=self.saturation_rule,
+            )
+        if self.saturation_rule == "envelope" and self.reach is not None:
+            raise InvalidInput(
+                f"reach = {self.reach!r} is the radius rule's sphere, but saturation_rule = "
+                "'envelope' estimates the envelope: give one or the other",
+                name="reach", value=self.reach,
+            )
+        stall = positive(self.stall_fraction, "stall_fraction")
+        if stall >= 1.0:
+            raise InvalidInput(f"stall_fraction = {stall!r}, expected a value in (0, 1)",
+                               name="stall_fraction", value=stall)
+        object.__setattr__(self, "stall_fraction", stall)
+        object.__setattr__(self, "stall_time", positive(self.stall_time, "stall_time"))
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -177,6 +221,26 @@ class ManeuverSuite:
     def n_steps_max(self) -> int:
         """Number of samples K of the longest manoeuvre: ``t_max / ts`` rounded up."""
         return max(1, int(math.ceil(self.t_max / self.ts - 1e-9)))
+
+    @property
+    def stall_steps(self) -> int:
+        """Samples of a stall: ``stall_time / ts`` rounded up."""
+        return max(1, int(math.ceil(self.stall_time / self.ts - 1e-9)))
+
+    def rule_for(self, robot: Robot) -> Literal["radius", "envelope"]:
+        """Return the saturation rule this suite applies on ``robot`` (``saturation_rule``).
+
+        Example
+        -------
+        >>> from overact_pin import Robot
+        >>> ManeuverSuite(reach=1.0).rule_for(Robot.cmg_pyramid())
+        'radius'
+        """
+        if self.saturation_rule == "radius":
+            return "radius"
+        if self.saturation_rule == "envelope":
+            return "envelope"
+        return "radius" if self.reach is not None or envelope_is_ball(robot) else "envelope"
 
     def directions(self, m: int) -> FloatArray:
         """Return the commanded unit directions (N, m) for an output of dimension ``m``."""
@@ -217,7 +281,10 @@ class ManeuverSuite:
         return self.initial_configuration(robot)
 
     def saturation_radius(self, robot: Robot) -> float:
-        """Saturation distance [m] from ``robot.base_output``: fraction × reach.
+        """Saturation distance [m] from ``robot.base_output``: fraction × reach (radius rule).
+
+        The sphere of the ``"radius"`` rule (:meth:`rule_for`); under the ``"envelope"`` rule
+        it is only a scale (plots).
 
         With ``reach=None`` the reach is :func:`~overact_pin.robot_spec.workspace_radius`: the
         chain length for a chain that can stretch straight (the planar arm: 1.2 m), the largest
@@ -228,8 +295,19 @@ class ManeuverSuite:
         return float(self.saturation_fraction * reach)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain-data form for JSON and settings hashes."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        """Plain-data form for JSON and settings hashes.
+
+        The fields of the general saturation (``saturation_rule``, ``stall_fraction``,
+        ``stall_time``) appear only where they differ from their defaults: the planar arm's
+        numbers did not change with them, so neither do the hashes of its saved settings.
+        """
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for f in dataclasses.fields(self):
+            if f.name in _GENERAL_SATURATION_FIELDS and out[f.name] == f.default:
+                del out[f.name]
+        return out
 
 
-__all__ = ["PAPER_Q0", "ManeuverSuite", "sample_directions"]
+_GENERAL_SATURATION_FIELDS = ("saturation_rule", "stall_fraction", "stall_time")
+
+__all__ = ["PAPER_Q0", "SATURATION_RULES", "ManeuverSuite", "sample_directions"]

@@ -54,7 +54,7 @@ Example
 from .model import Robot
 from .output import OUTPUT_ROWS, OutputSpec
 from .resources import shipped_urdf
-from .workspace import default_q0, workspace_radius
+from .workspace import default_q0, envelope_distances, envelope_is_ball, workspace_radius
 
-__all__ = ["OUTPUT_ROWS", "OutputSpec", "Robot", "default_q0", "shipped_urdf",
-           "workspace_radius"]
+__all__ = ["OUTPUT_ROWS", "OutputSpec", "Robot", "default_q0", "envelope_distances",
+           "envelope_is_ball", "shipped_urdf", "workspace_radius"]
