@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 
 from overact_pin._version import __version__
-from overact_pin.cli import COMMANDS, EXIT_ERROR, build_parser, main
+from overact_pin.cli import COMMANDS, EXIT_ERROR, build_parser, interrupted_inside, main
 
 
 def test_every_command_is_registered():
@@ -61,3 +61,27 @@ def test_bad_input_is_one_line_exit_2_no_traceback(argv, match, tmp_path, capsys
     assert lines[0].startswith(f"overact-pin {argv[0]}: error: ")
     assert match in lines[0]
     assert "Traceback" not in captured.err + captured.out
+
+
+def test_an_interrupt_inside_a_compiled_kernel_is_one_line(monkeypatch, capsys):
+    """SIGINT while a numba kernel runs reaches Python as a SystemError caused by the
+    KeyboardInterrupt (seen in test_bad_inputs' SIGINT test): exit 130 and one line."""
+    from overact_pin.cli import info
+
+    def kernel(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as e:
+            raise SystemError("CPUDispatcher(...) returned a result with an exception set") from e
+
+    monkeypatch.setattr(info, "run", kernel)
+    assert main(["info"]) == 130
+    assert capsys.readouterr().err.strip() == "overact-pin info: interrupted"
+    assert not interrupted_inside(SystemError("another"))
+
+    def other(args):
+        raise SystemError("a real one")
+
+    monkeypatch.setattr(info, "run", other)
+    with pytest.raises(SystemError, match="a real one"):
+        main(["info"])

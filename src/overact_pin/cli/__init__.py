@@ -4,7 +4,8 @@ One sub-command per module of this package (``reproduce``, ``tune``, ``compare``
 ``identify``, ``design``, ``view``, ``info``); each module exposes ``register(subparsers)``
 which adds its parser and sets
 ``func`` to a handler ``(args) -> int``. :func:`main` turns every :class:`OveractError` (and
-``OSError``/``KeyboardInterrupt``) into a one-line message on stderr and a non-zero exit code:
+``OSError``/``KeyboardInterrupt``, also one that a compiled numba kernel re-raises as a
+``SystemError`` caused by it) into a one-line message on stderr and a non-zero exit code:
 users never see a deep traceback for bad input. Only this package prints or exits.
 """
 
@@ -49,6 +50,30 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def interrupted_inside(error: BaseException) -> bool:
+    """Tell whether ``error`` was caused by a ``KeyboardInterrupt`` (its cause/context chain).
+
+    A SIGINT that arrives while a compiled numba kernel runs surfaces as a ``SystemError``
+    ("returned a result with an exception set") whose chain holds the ``KeyboardInterrupt``.
+
+    Example
+    -------
+    >>> try:
+    ...     raise SystemError("kernel") from KeyboardInterrupt()
+    ... except SystemError as e:
+    ...     interrupted_inside(e)
+    True
+    """
+    seen: set[int] = set()
+    e: BaseException | None = error
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; return the exit code (0 success, 2 error, 130 interrupted)."""
     parser = build_parser()
@@ -65,6 +90,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"overact-pin {args.command}: error: {e}", file=sys.stderr)
         return EXIT_ERROR
     except KeyboardInterrupt:
+        print(f"overact-pin {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except SystemError as e:
+        if not interrupted_inside(e):
+            raise
         print(f"overact-pin {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
 
