@@ -17,8 +17,9 @@ at once with this package's batched active-set box-QP solver (:mod:`.box_qp`, ``
 the default), which states the QP's optimality conditions exactly (the bounds it holds are met
 exactly, the free gradient vanishes to round-off); ``solver="daqp"`` is the reference beside
 it, one DAQP call per row (the single step's solver). The two agree to DAQP's tolerance
-(≲ 1e-8 rad/s, tested, also with active bounds). A row the box solver cannot prove optimal
-within its iteration limit (never seen; a safeguard) is solved by DAQP.
+(within 1e-7 rad/s in the tests, rows with active bounds included). A row the box solver
+cannot prove optimal within its iteration limit (a safeguard: not seen in the tests) or whose
+problem is not finite is solved by DAQP.
 
 Example
 -------
