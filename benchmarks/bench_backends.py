@@ -1,37 +1,58 @@
 """Issue 16's table: the numba and numpy backends in one run (medians, ratios, load average).
 
-Rows:
+Rows (each against its target):
 
-- EKF single step, planar arm: numba, numpy and pink's ``solve_ik`` (one position FrameTask,
-  DAQP; ``pip install pin-pink daqp``), alternated;
-- the paper's GA budget (10 generations × 40 individuals × 36 directions), 2 workers, numba vs
-  numpy (``--skip-ga`` to leave it out: it takes minutes under load);
-- the Panda's position output, full budget, numba (``--panda``: long).
+1. EKF single step, planar arm: numba, numpy and pink's ``solve_ik`` (one position FrameTask,
+   DAQP; ``pip install pin-pink daqp``), alternated; the ratio numba / pink (≤ 0.1);
+2. the paper's GA budget (10 generations × 40 individuals × 36 directions), 2 workers, numba
+   vs numpy, alternated (numba ≥ 4× faster);
+3. the Panda's position output, full budget, numba (≤ 30 s; ``--panda``, long);
+4. the planar closed loop, 3 s simulated (EKF, the paper's PI, 20 % model error), numba and
+   numpy alternated, in times real time (numba ≥ 200×);
+5. ``overact-pin reproduce``, full budget, 2 workers, warm numba cache, in a subprocess (≤ 5 s
+   wall), with its stage timings (``results.json``); and the cold start, the same run with an
+   empty numba cache (``NUMBA_CACHE_DIR`` set to a fresh folder: compile + run; ≤ 20 s).
 
 Usage::
 
-    python benchmarks/bench_backends.py [--repeat 7] [--number 500] [--skip-ga] [--panda]
+    python benchmarks/bench_backends.py [--repeat 7] [--number 500] [--rounds 1]
+                                        [--skip-ga] [--panda] [--skip-reproduce]
 
-Compile times are excluded (each kernel runs once before timing); measure the cold start with
-``NUMBA_CACHE_DIR=$(mktemp -d) overact-pin reproduce ...`` instead.
+The machine may be shared: ``uptime``'s load average is printed at the start and the end; read
+the ratios of one run, not times across runs. Compile times are excluded from rows 1–4 (each
+kernel runs once before timing).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 
+import control
 import numpy as np
 
 from overact_pin import Robot
 from overact_pin.allocators import make_allocator
+from overact_pin.closed_loop import simulate_closed_loop
 from overact_pin.maneuvers import ManeuverSuite
+from overact_pin.references import Ramp
 from overact_pin.tuning import tune_allocator
 
 TS = 0.01
+ROWS: list[tuple[str, str, str]] = []  # (figure, measured, target), printed at the end
+
+
+def load() -> str:
+    """The 1, 5 and 15 min load averages."""
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def per_call_us(fn: Callable[[], object], number: int) -> float:
@@ -52,7 +73,7 @@ def ekf_steps(number: int, repeat: int) -> None:
         ekf = make_allocator("ekf", robot, backend=backend)
         ekf.reset(q)
 
-        def step(ekf=ekf) -> object:  # the reset keeps the monitor's record bounded
+        def step(ekf=ekf) -> object:
             return ekf.step(q, u)
         contenders[f"EKF step ({backend})"] = step
     try:
@@ -82,11 +103,15 @@ def ekf_steps(number: int, repeat: int) -> None:
             runs[k].append(per_call_us(fn, number))
     med = {k: statistics.median(v) for k, v in runs.items()}
     for k, v in med.items():
-        print(f"{k:28s} {v:9.2f} µs (min {min(runs[k]):.2f})")
+        print(f"  {k:28s} {v:9.2f} µs (min {min(runs[k]):.2f})")
     if "pink solve_ik (daqp)" in med:
         pk = med["pink solve_ik (daqp)"]
-        print(f"ratio EKF numba / pink = {med['EKF step (numba)'] / pk:.3f}, "
-              f"numpy / pink = {med['EKF step (numpy)'] / pk:.3f}")
+        ratio = med["EKF step (numba)"] / pk
+        print(f"  ratio numba / pink = {ratio:.3f}, numpy / pink = "
+              f"{med['EKF step (numpy)'] / pk:.3f}")
+        ROWS.append(("EKF single step, planar, vs pink solve_ik (daqp)",
+                     f"{ratio:.3f}× ({med['EKF step (numba)']:.1f} vs {pk:.1f} µs; numpy "
+                     f"{med['EKF step (numpy)'] / pk:.2f}×)", "≤ 0.1×"))
 
 
 def ga_budget(rounds: int) -> None:
@@ -102,17 +127,91 @@ def ga_budget(rounds: int) -> None:
                            backend=backend)
             times[backend].append(time.perf_counter() - t0)
     m = {k: statistics.median(v) for k, v in times.items()}
-    print(f"GA 10x40x36, 2 workers: numba {m['numba']:.2f} s, numpy {m['numpy']:.2f} s, "
+    print(f"  GA 10x40x36, 2 workers: numba {m['numba']:.2f} s, numpy {m['numpy']:.2f} s, "
           f"speed-up {m['numpy'] / m['numba']:.2f}x")
+    ROWS.append(("paper GA budget 10×40×36, 2 workers, numba vs numpy",
+                 f"{m['numpy'] / m['numba']:.2f}× ({m['numba']:.2f} s vs {m['numpy']:.2f} s)",
+                 "≥ 4×"))
 
 
 def panda_budget() -> None:
     """The Panda's position output, full budget, numba."""
     panda = Robot.from_example_robot_data("panda", "panda_hand_tcp", output="position")
     suite = ManeuverSuite.for_robot(panda)
+    tune_allocator(panda, ManeuverSuite.for_robot(panda, n_directions=4), generations=1,
+                   population=4, backend="numba")  # compile / load outside the timing
     t0 = time.perf_counter()
     tune_allocator(panda, suite, rng=0, workers=2, backend="numba")
-    print(f"Panda position, full budget, numba: {time.perf_counter() - t0:.1f} s")
+    wall = time.perf_counter() - t0
+    print(f"  Panda position, full budget, numba: {wall:.1f} s")
+    ROWS.append(("Panda position output, full budget, numba", f"{wall:.1f} s", "≤ 30 s"))
+
+
+def closed_loop(repeat: int) -> None:
+    """3 s of the planar closed loop, numba and numpy alternated."""
+    robot = Robot.planar_3r()
+    pi = control.tf([6.56, 13.74], [1, 0])  # paper §5
+    ramp = Ramp.from_angle(0.3, slope=1.0)
+    times: dict[str, list[float]] = {"numba": [], "numpy": []}
+
+    def run(backend: str) -> None:
+        simulate_closed_loop(robot, make_allocator("ekf", robot, backend=backend), pi, ramp,
+                             3.0, model_error=0.2, backend=backend)
+    for backend in times:
+        run(backend)
+    for _ in range(repeat):
+        for backend in times:
+            t0 = time.perf_counter()
+            run(backend)
+            times[backend].append(time.perf_counter() - t0)
+    m = {k: statistics.median(v) for k, v in times.items()}
+    print(f"  closed loop 3 s: numba {m['numba'] * 1e3:.1f} ms ({3.0 / m['numba']:.0f}× real "
+          f"time), numpy {m['numpy'] * 1e3:.1f} ms ({3.0 / m['numpy']:.0f}×)")
+    ROWS.append(("closed loop, planar, 3 s simulated (numba)",
+                 f"{3.0 / m['numba']:.0f}× real time ({m['numba'] * 1e3:.1f} ms; numpy "
+                 f"{3.0 / m['numpy']:.0f}×)", "≥ 200×"))
+
+
+def _reproduce(env: dict[str, str], out: Path) -> tuple[float, float, dict[str, float]]:
+    """One ``overact-pin reproduce`` in a subprocess: wall [s], CPU [s], stage timings."""
+    code = ("import resource, sys, time\n"
+            "from overact_pin.cli import main\n"
+            "t = time.perf_counter()\n"
+            f"main(['reproduce', '--out', {str(out)!r}, '--workers', '2', '--no-progress'])\n"
+            "r = resource.getrusage(resource.RUSAGE_SELF)\n"
+            "c = resource.getrusage(resource.RUSAGE_CHILDREN)\n"
+            "print(time.perf_counter() - t, r.ru_utime + r.ru_stime + c.ru_utime + c.ru_stime)\n")
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                          capture_output=True, text=True)
+    wall = time.perf_counter() - t0  # with the interpreter's start and the imports
+    cpu = float(proc.stdout.split()[-1])
+    stages = json.loads((out / "results.json").read_text(encoding="utf-8"))["timings_s"]
+    return wall, cpu, stages
+
+
+def reproduce_runs(repeat: int) -> None:
+    """Warm cache (median of ``repeat``) and cold start (fresh NUMBA_CACHE_DIR)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cache = Path(tmp) / "numba_cache"
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), OVERACT_PIN_BACKEND="numba")
+        cold = _reproduce(env, Path(tmp) / "cold")
+        warm = [_reproduce(env, Path(tmp) / f"warm{i}") for i in range(repeat)]
+    w = statistics.median(x[0] for x in warm)
+    c = statistics.median(x[1] for x in warm)
+    stages = {k: statistics.median(x[2][k] for x in warm) for k in warm[0][2]}
+    print(f"  reproduce, warm cache: {w:.1f} s wall, {c:.1f} CPU-s; stages "
+          + ", ".join(f"{k} {v:.2f}" for k, v in stages.items())
+          + f"; outside the stages (start, imports, report, figures) "
+            f"{w - sum(stages.values()):.1f} s")
+    print(f"  reproduce, cold (empty numba cache): {cold[0]:.1f} s wall, {cold[1]:.1f} CPU-s "
+          f"(compile ≈ {cold[1] - c:.1f} CPU-s); stages "
+          + ", ".join(f"{k} {v:.2f}" for k, v in cold[2].items()))
+    ROWS.append(("reproduce, full budget, warm cache, 2 workers",
+                 f"{w:.1f} s wall ({c:.1f} CPU-s)", "≤ 5 s"))
+    ROWS.append(("reproduce, full budget, cold start (compiles)",
+                 f"{cold[0]:.1f} s wall ({cold[1]:.1f} CPU-s, compile ≈ {cold[1] - c:.1f})",
+                 "< 20 s"))
 
 
 def main() -> None:
@@ -122,14 +221,28 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=1)
     parser.add_argument("--skip-ga", action="store_true")
     parser.add_argument("--panda", action="store_true")
+    parser.add_argument("--skip-reproduce", action="store_true")
     args = parser.parse_args()
-    print(f"load average {os.getloadavg()}")
+    start = load()
+    print(f"load average at the start: {start}")
+    print("EKF single step")
     ekf_steps(args.number, args.repeat)
+    print("closed loop")
+    closed_loop(args.repeat)
     if not args.skip_ga:
+        print("GA budget")
         ga_budget(args.rounds)
     if args.panda:
+        print("Panda")
         panda_budget()
-    print(f"load average {os.getloadavg()}")
+    if not args.skip_reproduce:
+        print("reproduce")
+        reproduce_runs(max(1, args.rounds))
+    end = load()
+    print(f"\nload average: start {start}, end {end} (2 cores)\n")
+    print("| figure | measured | target |\n|---|---|---|")
+    for row in ROWS:
+        print(f"| {row[0]} | {row[1]} | {row[2]} |")
 
 
 if __name__ == "__main__":
