@@ -266,7 +266,9 @@ def planar_maneuvers(robot: Robot, rows: Sequence[EKFParams], directions: FloatA
     """
     q0 = suite.check_robot(robot)
     geom = planar_geometry(robot) if geometry is None else np.ascontiguousarray(geometry)
-    res = [p.resolve(robot) for p in rows]
+    resolved: dict[int, EKFParams] = {}  # rows repeat their individual's parameters
+    res = [resolved[id(p)] if id(p) in resolved else resolved.setdefault(id(p), p.resolve(robot))
+           for p in rows]
     d_ref = robot.kappa_reference  # the scale-free κ (1 on the planar arm)
     return maneuver_kernel(
         q0, np.ascontiguousarray(directions, dtype=np.float64), float(suite.speed), geom,
