@@ -3,8 +3,10 @@
 Run: ``python benchmarks/bench_structured.py [--repeats N]``. Prints:
 
 1. the paper's PI problem (box [8, 12]^2, c_max = 0.66) through the general tool
-   (:func:`overact_pin.structured.paper.synthesize_pi_structured`) against today's
-   :func:`overact_pin.hinf.synthesize_pi`, alternated within each repeat (target ratio <= 1.5);
+   (:func:`overact_pin.hinf.synthesize_pi`, now a thin case of ``tune_structured``) against the
+   dedicated Nelder-Mead implementation it replaced
+   (:func:`overact_pin.hinf.reference.synthesize_pi_reference`), alternated within each
+   repeat, wall and CPU time (target ratio <= 1.5);
 2. a 10-parameter MIMO problem (2x2 decoupling gain + two PIDs with a fixed derivative filter)
    on the coupled model of spec §5 over 27 models (t1, t2, c grid 3 x 3 x 3), with 2 workers
    (target <= 10 s);
@@ -30,8 +32,8 @@ import control
 import numpy as np
 
 from overact_pin.hinf import synthesize_pi
+from overact_pin.hinf.reference import synthesize_pi_reference
 from overact_pin.structured import PID, Gain, Margins, ModelSet, Sensitivity, tune_structured
-from overact_pin.structured.paper import synthesize_pi_structured
 from overact_pin.structured.problem import StructuredProblem
 
 BOX = ((8.0, 12.0), (8.0, 12.0))
@@ -75,40 +77,56 @@ def main() -> None:
     warnings.filterwarnings("ignore", message="Unused input", category=UserWarning)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--parts", default="123", help="which parts to run (default 123)")
     args = parser.parse_args()
     r = args.repeats
+    if "1" in args.parts:
+        paper(r)
+    if "2" in args.parts or "3" in args.parts:
+        mimo(r, args.parts)
 
-    # 1. the paper's problem
-    t_gen, t_old = [], []
+
+def paper(r: int) -> None:
+    """Part 1: the paper's problem, general tool against the dedicated reference."""
+    t_gen, t_old, c_gen, c_old = [], [], [], []
     for _ in range(r):
-        t0 = time.perf_counter()
-        new = synthesize_pi_structured(*BOX, C_PAPER)
+        t0, c0 = time.perf_counter(), time.process_time()
+        new = synthesize_pi(*BOX, C_PAPER)
         t_gen.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        old = synthesize_pi(*BOX, C_PAPER)
+        c_gen.append(time.process_time() - c0)
+        t0, c0 = time.perf_counter(), time.process_time()
+        old = synthesize_pi_reference(*BOX, C_PAPER)
         t_old.append(time.perf_counter() - t0)
+        c_old.append(time.process_time() - c0)
     g, o = statistics.median(t_gen), statistics.median(t_old)
-    print(f"paper PI problem ({load()}):")
-    print(f"  general tool   {g:7.3f} s  gains {new.parameters['K.kp']:.5f} "
-          f"{new.parameters['K.ki']:.5f}  gamma {new.soft_value:.7f}")
-    print(f"  synthesize_pi  {o:7.3f} s  gains {old.kp:.5f} {old.ki:.5f}  "
-          f"gamma {old.gamma_perf:.7f}")
-    print(f"  ratio general / synthesize_pi = {g / o:.2f} (target <= 1.5)")
+    cg, co = statistics.median(c_gen), statistics.median(c_old)
+    print(f"paper PI problem, median of {r} ({load()}):")
+    print(f"  synthesize_pi (general tool)  wall {g:7.3f} s  cpu {cg:7.3f} s  gains "
+          f"{new.kp:.5f} {new.ki:.5f}  gamma {new.gamma_perf:.8f}")
+    print(f"  reference (Nelder-Mead)       wall {o:7.3f} s  cpu {co:7.3f} s  gains "
+          f"{old.kp:.5f} {old.ki:.5f}  gamma {old.gamma_perf:.8f}")
+    print(f"  ratio general / reference: wall {g / o:.2f}, cpu {cg / co:.2f} (target <= 1.5)")
 
-    # 2. the MIMO problem over 27 models, 2 workers
+
+def mimo(r: int, parts: str) -> None:
+    """Parts 2 and 3: the MIMO problem over 27 models, and the evaluation per candidate."""
     systems, reqs, kw = mimo_problem()
-    t_m = []
-    for _ in range(r):
-        t0 = time.perf_counter()
-        res = tune_structured(systems, reqs, n_starts=4, rng=0, workers=2, **kw)
-        t_m.append(time.perf_counter() - t0)
-    print(f"MIMO, {res.x.size} parameters, {res.values.shape[1]} models, 2 workers, 4 starts "
-          f"({load()}): {statistics.median(t_m):.2f} s (target <= 10 s); feasible "
-          f"{res.feasible}, soft {res.soft_value:.4f}, hard {res.hard_value:.4f}")
-
-    # 3. objective evaluation per candidate
     prob = StructuredProblem(systems, reqs, **kw)
-    x = res.x
+    x = prob.initial
+    if "2" in parts:  # the MIMO problem over 27 models, 2 workers
+        t_m = []
+        for _ in range(r):
+            t0 = time.perf_counter()
+            res = tune_structured(systems, reqs, n_starts=4, rng=0, workers=2, **kw)
+            t_m.append(time.perf_counter() - t0)
+        print(f"MIMO, {res.x.size} parameters, {res.values.shape[1]} models, 2 workers, "
+              f"4 starts, median of {r} ({load()}): {statistics.median(t_m):.2f} s "
+              f"(target <= 10 s); feasible {res.feasible}, soft {res.soft_value:.4f}, "
+              f"hard {res.hard_value:.4f}")
+        x = res.x
+    if "3" not in parts:
+        return
+    # 3. objective evaluation per candidate
     eng = prob.engines[0]
     omega = eng.omega
     labels = list(systems[0].labels)

@@ -19,7 +19,9 @@ from overact_pin.exceptions import (  # noqa: E402
     InvalidInput,
     UnknownName,
 )
-from overact_pin.hinf import PIDesign, evaluate_design, synthesize_pi  # noqa: E402
+from overact_pin.hinf import PIDesign, evaluate_design, reference, synthesize_pi  # noqa: E402
+from overact_pin.hinf.design import _design_from  # noqa: E402
+from overact_pin.hinf.structure import ControllerStructure  # noqa: E402
 
 XI, WD = 0.7, 3.0
 # Assumed boxes for the paper's numbers (the paper does not print its identified box): an
@@ -113,7 +115,7 @@ def test_constraint_is_active_when_it_binds():
 
 
 def test_backoff_when_the_exact_check_finds_a_violation(monkeypatch):
-    """An optimistic sampled evaluation (||T_c|| 0.5 % low) is caught and corrected."""
+    """The reference: an optimistic sampled ||T_c|| (0.5 % low) is caught and corrected."""
     peaks, design_from = hinf._Family.peaks, hinf._design_from
     checks = []
 
@@ -126,8 +128,8 @@ def test_backoff_when_the_exact_check_finds_a_violation(monkeypatch):
         return checks[-1]
 
     monkeypatch.setattr(hinf._Family, "peaks", optimistic)
-    monkeypatch.setattr(hinf.synthesis, "_design_from", counted)  # where synthesize_pi looks
-    d = synthesize_pi((10.0, 10.0), (10.0, 10.0), 0.8)
+    monkeypatch.setattr(reference, "_design_from", counted)  # where the reference looks
+    d = reference.synthesize_pi_reference((10.0, 10.0), (10.0, 10.0), 0.8)
     assert len(checks) >= 2
     assert checks[0].gamma_coupling > 1 / 0.8  # the first solution violated the exact check
     assert d.feasible and d.gamma_coupling <= (1 - 0.5e-4) / 0.8
@@ -330,3 +332,36 @@ def test_wide_box_and_tight_coupling_still_feasible_with_small_gains():
     assert d.gamma_coupling < 1.0 / 0.9208
     assert d.kp < 0.1 and d.ki < d.kp
     assert np.all(d.pole_real_max < 0)
+
+
+# ----------------------------------------------------------------------------- the reference
+REFERENCE_CASES = [(BOX_A, C_PAPER), (((10.0, 10.0), (10.0, 10.0)), 0.66),
+                   pytest.param(((10.0, 10.0), (10.0, 10.0)), 0.8, marks=pytest.mark.slow),
+                   pytest.param(BOX_B, C_PAPER, marks=pytest.mark.slow)]
+
+
+@pytest.mark.parametrize(("box", "c_max"), REFERENCE_CASES)
+def test_same_optimum_as_the_dedicated_reference(box, c_max, design_a):
+    """synthesize_pi (the general tuner) against the dedicated Nelder-Mead it replaced.
+
+    gamma agrees to 1e-6 and is never worse by more than the sampling accuracy (5e-8); the
+    gains agree only to ~1e-3 because gamma is quadratic along the valley of the kink.
+    """
+    ours = design_a if (box, c_max) == (BOX_A, C_PAPER) else synthesize_pi(*box, c_max)
+    ref = reference.synthesize_pi_reference(*box, c_max)
+    assert ours.feasible and ref.feasible
+    assert ours.gamma_perf == pytest.approx(ref.gamma_perf, rel=1e-6)
+    assert ours.gamma_perf <= ref.gamma_perf * (1 + 5e-8)
+    np.testing.assert_allclose(ours.gains, ref.gains, rtol=2e-3)
+    assert ours.gamma_coupling <= (1 - 0.5e-4) / c_max
+
+
+def test_reported_norms_equal_the_slycot_check(design_a):
+    """The design's norms (the tuner's certification) against slycot's on the same grid."""
+    d = design_a
+    e = _design_from(ControllerStructure.pi(), d.gains, *BOX_A, C_PAPER, XI, WD, (7, 7), None)
+    np.testing.assert_array_equal(d.models, e.models)
+    np.testing.assert_allclose(d.gamma_perf_models, e.gamma_perf_models, rtol=1e-8)
+    np.testing.assert_allclose(d.gamma_coupling_models, e.gamma_coupling_models, rtol=1e-8)
+    np.testing.assert_allclose(d.pole_real_max, e.pole_real_max, rtol=1e-9)
+    np.testing.assert_allclose(d.vertex_poles, e.vertex_poles, rtol=1e-12)

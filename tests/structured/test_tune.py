@@ -9,7 +9,7 @@ from _bisection import bisection_norm
 from scipy.optimize import minimize
 
 from overact_pin.exceptions import InfeasibleSpecification, InvalidInput, UnknownName
-from overact_pin.hinf import synthesize_pi
+from overact_pin.hinf.reference import synthesize_pi_reference
 from overact_pin.structured import (
     PI,
     ComplementarySensitivity,
@@ -84,7 +84,7 @@ def box_a():
 def test_paper_problem_gives_synthesize_pi_gains(t1b, t2b, c, box_a):
     ours = box_a if (t1b, t2b, c) == ((8.0, 12.0), (8.0, 12.0), 0.66) else \
         synthesize_pi_structured(t1b, t2b, c)
-    ref = synthesize_pi(t1b, t2b, c)
+    ref = synthesize_pi_reference(t1b, t2b, c)
     assert ours.feasible and ref.feasible
     np.testing.assert_allclose(gains(ours), [ref.kp, ref.ki], rtol=1e-3)
     assert ours.soft_value == pytest.approx(ref.gamma_perf, rel=1e-5)

@@ -34,15 +34,17 @@ Method (a nonsmooth, sampled-uncertainty, multi-start local method):
    around their grid maxima by a vectorised section search in log omega (the many-point form of
    golden section) and a parabolic step, and the analytic limits at omega = 0 and omega -> inf
    are included, so the sampled value is accurate to ~1e-9.
-3. *Optimisation*: Nelder-Mead on the log-gains of an exact penalty
-   ``max gamma + mu * max(0, max ||T_c|| - bound)`` (unstable candidates are rejected), from the
-   best of a batch of random starts drawn with ``np.random.default_rng(rng)``; the best strictly
-   feasible point visited is kept, so the optimiser never returns a violating design.
-4. *Refinement*: the design is re-evaluated with exact H-infinity norms (slycot ``ab13dd`` through
-   :func:`control.norm`, after a stability check of the closed-loop poles) on a denser model grid
-   (``validation_grid``, default 7 x 7). If the dense check finds a violation or an unstable
-   model, those models join the optimisation set, the constraint is backed off by the violation,
-   and the problem is solved again.
+3. *Start points*: a batch of random log-gains and the small-gain ray, screened at once with
+   the exact penalty ``max gamma + mu * max(0, max ||T_c|| - bound)`` of step 2 (random
+   numbers from ``np.random.default_rng(rng)``); the best few, and the best one that meets the
+   coupling bound, start the tuner.
+4. *Optimisation and certification*: the general structured tuner
+   (:func:`overact_pin.structured.tune_structured`: peak singular-vector subgradients, BFGS on
+   the max function, exact penalty continuation) on the grid of step 1; every reported norm is
+   then certified exactly (Hamiltonian / Bruinsma–Steinbuch, cross-checked with slycot
+   ``ab13dd``) on a denser model grid (``validation_grid``, default 7 x 7), and the models that
+   violate the constraint there join the optimisation. The dedicated Nelder–Mead method this
+   replaced is kept as :func:`~overact_pin.hinf.reference.synthesize_pi_reference`.
 
 The paper (MATLAB structured H-infinity) reports K = 6.56 + 13.74/s (:data:`PAPER_GAINS`) for
 c_max = 0.66, xi = 0.7, wd = 3 rad/s on an identified box it does not print; see
@@ -52,10 +54,9 @@ Modules, one concept each, in the order of the method: :mod:`~overact_pin.hinf.s
 (the tunable controller: PI, PID), :mod:`~overact_pin.hinf.box` (the (t1, t2) box, its model
 grids, the frequency grid, input checks), :mod:`~overact_pin.hinf.frequency` (step 2, the
 batched sampled evaluation), :mod:`~overact_pin.hinf.exact` (the exact transfers and H∞ norms),
-:mod:`~overact_pin.hinf.design` (the result :class:`PIDesign` and :func:`evaluate_design`) and
-:mod:`~overact_pin.hinf.synthesis` (steps 3–4, :func:`synthesize_pi`). A general structured H∞
-tuner (``overact_pin.structured``) can reuse the result, exact-check and structure modules and
-stand beside ``synthesis`` as another way to compute the gains.
+:mod:`~overact_pin.hinf.design` (the result :class:`PIDesign` and :func:`evaluate_design`),
+:mod:`~overact_pin.hinf.synthesis` (steps 3–4, :func:`synthesize_pi`) and
+:mod:`~overact_pin.hinf.reference` (the dedicated Nelder–Mead reference).
 
 Example
 -------

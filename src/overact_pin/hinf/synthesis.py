@@ -1,17 +1,36 @@
-"""The structured H∞ synthesis: multi-start Nelder–Mead on an exact penalty, then exact checks."""
+"""The structured H∞ synthesis of the PI / PID: the paper's problem on the general tuner.
+
+:func:`synthesize_pi` states the problem of :mod:`overact_pin.hinf` (soft ||S/S_des||, hard
+||T_c|| < 1/c_max on the (t1, t2) box) with the blocks and requirements of
+:mod:`overact_pin.structured` and solves it with :func:`~overact_pin.structured.tune_structured`
+(peak-singular-vector subgradients, BFGS, certification with exact norms). What stays specific
+to the PI is cheap: the start points (a batch of random log-gains and the small-gain ray of
+:mod:`~.reference`, screened at once with the polynomial evaluation of :mod:`~.frequency`) and
+the exact check of the result on the validation grid (:func:`~.design._design_from`, slycot).
+
+The dedicated Nelder–Mead implementation it replaces is kept as
+:func:`~.reference.synthesize_pi_reference`. Both reach the same optimum: gamma within ~1e-7
+relative; the gains only to ~1e-4 relative, because at this nonsmooth optimum (two equal peaks,
+or a peak and the coupling bound) gamma grows only quadratically along the valley of the kink,
+so a 1e-8 change of gamma moves the gains by ~1e-4.
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
 
+import control
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import minimize
 
 from .._validation import FloatArray, positive, positive_int
 from ..exceptions import InfeasibleSpecification, InvalidInput, SolverError
 from ..paper import PI_GAINS, TEMPLATE_WD, TEMPLATE_XI
+from ..structured import PI, PID, ModelSet, Sensitivity, WeightedGain, tune_structured
+from ..structured.paper import axis_plant
+from ..structured.requirements import Requirement
+from ..structured.result import StructuredResult
 from .box import (
     _bounds,
     _c_max,
@@ -19,132 +38,86 @@ from .box import (
     _model_grid,
     _optional_positive,
     _resolve_structure,
+    _vertices,
     default_frequencies,
 )
 from .design import PIDesign, _design_from
 from .frequency import _Family
+from .reference import (
+    _BOUND_DECADES,
+    _START_DECADES,
+    _gains_text,
+    _generator,
+    _Objective,
+    _search_box,
+)
 from .structure import ControllerStructure
 
 #: The paper's result (paper §5, eq. after Fig 10) for c_max = 0.66.
 PAPER_GAINS = PI_GAINS
 
-# Weight of the exact penalty on the coupling constraint (gamma per unit of violation of ||T_c||).
-# It must exceed the constraint's multiplier d gamma / d bound: ~10 for the [8, 12]^2 box at
-# c_max = 0.66, but ~1e5 at c_max = 0.99, so it starts at 1e3 and is raised tenfold (up to
-# _PENALTY_MAX) while the polished optimum still violates the constraint.
-_PENALTY = 1e3
-_PENALTY_MAX = 1e9
-# Objective value of an unstable candidate (any stable candidate is better).
-_UNSTABLE = 1e15
-# Log-gain search box around the reference gains: random starts within +-2 decades, the
-# optimiser within +-4 decades (8 decades down for ki).
-_START_DECADES = 2.0
-_BOUND_DECADES = 4.0
-# Rounds of "add violating models, back off, re-solve" before giving up.
-_MAX_ROUNDS = 5
+
+def _model_set(t1b: tuple[float, float], t2b: tuple[float, float], shape: tuple[int, int],
+               vshape: tuple[int, int]) -> ModelSet:
+    """Return the optimisation grid of the box, certified on the validation grid joined to it."""
+
+    def build(grid: FloatArray, name: str, certify: ModelSet | None = None) -> ModelSet:
+        labels = [{"t1": float(a), "t2": float(b)} for a, b in grid]
+        return ModelSet([axis_plant(**lab) for lab in labels], labels=labels, certify=certify,
+                        name=name)
+
+    opt = _model_grid(t1b, t2b, shape)
+    dense = np.unique(np.vstack([_model_grid(t1b, t2b, vshape), opt]), axis=0)
+    return build(opt, "box", build(dense, "box (validation)"))
 
 
-class _Objective:
-    """Exact-penalty objective on log-gains; remembers the best strictly feasible point seen.
-
-    f(x) = max_m gamma_m + penalty * max(0, max_m ||T_c||_m - bound) for candidates stable at
-    every model, and _UNSTABLE (1 + largest pole real part) otherwise.
-    """
-
-    def __init__(self, family: _Family, bound: float) -> None:
-        self.family = family
-        self.bound = bound
-        self.penalty = _PENALTY
-        self.violation = 0.0  # max(0, worst ||T_c|| - bound) of the last candidate evaluated
-        self.best_x: FloatArray | None = None
-        self.best_gamma = math.inf
-        self.min_coupling = math.inf  # smallest worst-case ||T_c|| among stable candidates
-
-    def batch(self, X: FloatArray) -> FloatArray:
-        """Objective of the log-gain rows of X (c, p), evaluated together; (c,)."""
-        gains = np.exp(X)
-        maxre = self.family.stability(gains).max(axis=1)
-        gam, tau = self.family.peaks(gains)
-        gw, tw = gam.max(axis=1), tau.max(axis=1)
-        stable = (maxre < 0.0) & np.isfinite(gw) & np.isfinite(tw)
-        viol = np.maximum(tw - self.bound, 0.0)
-        self.violation = float(viol[-1]) if stable[-1] else math.inf
-        f = np.where(stable, gw + self.penalty * viol, _UNSTABLE * (1.0 + np.maximum(maxre, 0.0)))
-        for i in np.flatnonzero(stable):
-            self.min_coupling = min(self.min_coupling, float(tw[i]))
-            if tw[i] <= self.bound and gw[i] < self.best_gamma:
-                self.best_gamma, self.best_x = float(gw[i]), X[i].copy()
-        return f
-
-    def __call__(self, x: FloatArray) -> float:
-        return float(self.batch(x[None, :])[0])
-
-
-def _search_box(struct: ControllerStructure, t1b: tuple[float, float],
-                t2b: tuple[float, float], wd: float) -> FloatArray:
-    """Return reference log-gains: crossover near wd on the mean model, PI zero below it."""
-    t1c, t2c = math.sqrt(t1b[0] * t1b[1]), math.sqrt(t2b[0] * t2b[1])
-    kp = wd * max(wd, t2c) / t1c  # |L(j wd)| ~ 1 with L ~ t1 kp / (s (s + t2))
-    ref = [kp, kp * min(wd, t2b[0]) / 2.0, 0.1 * kp / wd]  # ki / kp < t2_lo (Routh)
-    return np.log(np.array(ref[: struct.n_gains]))
-
-
-def _nelder_mead(obj: _Objective, x0: FloatArray, lo: FloatArray, hi: FloatArray, *,
-                 step: float, xatol: float, restarts: int = 0) -> tuple[FloatArray, float]:
-    """Run Nelder-Mead from x0 (initial simplex of size ``step``).
-
-    It is restarted from its result with a fresh, smaller simplex while that still improves (at
-    most ``restarts`` times). Returns the last (x, f).
-    """
-    p = x0.size
-    x, fbest = x0, math.inf
-    for _ in range(restarts + 1):
-        simplex = np.clip(np.vstack([x, x + step * np.eye(p)]), lo, hi)
-        res = minimize(obj, x, method="Nelder-Mead", bounds=list(zip(lo, hi, strict=True)),
-                       options={"initial_simplex": simplex, "xatol": xatol,
-                                "fatol": 1e-3 * xatol, "maxfev": 300 * p, "adaptive": p > 2})
-        if not res.fun < fbest - 1e-12:
-            break
-        x, fbest, step = res.x, float(res.fun), max(10.0 * xatol, 0.1 * step)
-    return x, fbest
-
-
-def _multistart(obj: _Objective, x_ref: FloatArray, gen: np.random.Generator, n_starts: int,
-                extra: Sequence[FloatArray]) -> None:
-    """Multi-start search; the result is ``obj.best_x``.
-
-    Random log-gains are screened in one batch, a coarse Nelder-Mead runs from the best
-    ``n_starts`` (and from ``extra``), and the best local solution is polished with restarts.
-    """
+def _starts(struct: ControllerStructure, models: FloatArray, xi: float, wd: float,
+            omega: FloatArray, target: float, x_ref: FloatArray, gen: np.random.Generator,
+            n: int) -> FloatArray:
+    """Best ``n`` log-gain start points (n, p) of a batch screened at once (see module doc)."""
     p = x_ref.size
     ln10 = math.log(10.0)
-    # ki may go twice as far down: small-gain designs need ki / kp -> 0 (see the ray below).
     down = np.array([1.0, 2.0, 1.0])[:p]
-    lo, hi = x_ref - down * _BOUND_DECADES * ln10, x_ref + _BOUND_DECADES * ln10
-    X = x_ref + gen.uniform(-1.0, 1.0, (max(16 * n_starts, 32), p)) * _START_DECADES * ln10
-    # Small gains with ki / kp -> 0 (kp ~ a, ki ~ a^2, kd ~ a): there ||T_c||_inf - 1 ~
-    # ki / (t2 kp) + t1 kp / t2^2 -> 0, so some point of this curve meets any c_max < 1, a
-    # feasible start even when the coupling constraint is tight.
+    X = x_ref + gen.uniform(-1.0, 1.0, (max(16 * n, 32), p)) * _START_DECADES * ln10
+    # the small-gain ray (kp ~ a, ki ~ a^2): feasible for any c_max < 1 (reference module)
     ray = x_ref - np.linspace(0.0, _BOUND_DECADES, 17)[:, None] * ln10 * down
-    X = np.vstack([X, ray])
+    X = np.vstack([x_ref, X, ray])
+    obj = _Objective(_Family(struct, models, xi, wd, omega), target)
     f = np.concatenate([obj.batch(X[i:i + 16]) for i in range(0, len(X), 16)])
-    starts = [*X[np.argsort(f, kind="stable")[:n_starts]], *extra]
-    local = [_nelder_mead(obj, x0, lo, hi, step=0.3, xatol=1e-3) for x0 in starts]
-    x = min(local, key=lambda r: r[1])[0]
-    while True:  # exact-penalty continuation: raise the weight until the optimum is feasible
-        x, _ = _nelder_mead(obj, x, lo, hi, step=0.05, xatol=1e-7, restarts=3)
-        obj(x)
-        if obj.violation <= 0.0 or obj.penalty >= _PENALTY_MAX:
-            break
-        obj.penalty *= 10.0
+    best = list(np.argsort(f, kind="stable")[:n])
+    if obj.best_x is not None and not any(np.array_equal(X[i], obj.best_x) for i in best):
+        # the best candidate that meets the coupling bound (the penalised ranking may hold
+        # none when the bound forces tiny gains): the tuner then never ends infeasible
+        return np.vstack([X[best[:-1]], obj.best_x]) if n > 1 else obj.best_x[None]
+    return X[best]
 
 
-def _generator(rng: int | np.random.Generator | None) -> np.random.Generator:
-    try:
-        return np.random.default_rng(rng)
-    except (TypeError, ValueError) as e:
-        raise InvalidInput(f"rng = {rng!r}, expected an int seed, a numpy Generator or None",
-                           name="rng", value=rng) from e
+def _design_of(res: StructuredResult, struct: ControllerStructure, gains: FloatArray,
+               t1b: tuple[float, float], t2b: tuple[float, float], c: float, xi: float,
+               wd: float, gmax: float | None, accept: float) -> PIDesign:
+    """Return the :class:`PIDesign` of a certified result (its exact norms per model)."""
+    models = np.array([[lab["t1"], lab["t2"]] for lab in res.model_labels])
+    gam = np.asarray(res.values[0], dtype=float)
+    tau = np.asarray(res.values[1], dtype=float) * accept
+    maxre = np.asarray(res.spectral_abscissa, dtype=float)
+    verts = _vertices(t1b, t2b)
+    num = struct.numerator(gains)
+    poles = []
+    for t1, t2 in verts:
+        r = np.roots(np.polyadd(np.polymul([1.0, t2, 0.0], struct.den), t1 * num))
+        poles.append(r[np.lexsort((r.imag, r.real))])
+    ip, ic = int(np.argmax(gam)), int(np.argmax(tau))
+    feasible = (bool(np.all(maxre < 0.0)) and bool(tau[ic] < 1.0 / c)
+                and (gmax is None or bool(gam[ip] <= gmax)))
+    return PIDesign(
+        structure=struct.name, kp=float(gains[0]), ki=float(gains[1]),
+        kd=float(gains[2]) if struct.n_gains > 2 else 0.0, n_f=struct.n_f,
+        t1_bounds=t1b, t2_bounds=t2b, c_max=c, xi=xi, wd=wd, gamma_max=gmax,
+        gamma_perf=float(gam[ip]), gamma_coupling=float(tau[ic]),
+        worst_perf_model=tuple(models[ip]), worst_coupling_model=tuple(models[ic]),
+        feasible=feasible, models=models, gamma_perf_models=gam, gamma_coupling_models=tau,
+        pole_real_max=maxre, vertices=verts, vertex_poles=np.array(poles),
+    )
 
 
 def synthesize_pi(
@@ -161,15 +134,16 @@ def synthesize_pi(
     gamma_max: float | None = None,
     n_freq: int = 2000,
     validation_grid: Sequence[int] = (7, 7),
-    n_starts: int = 6,
+    n_starts: int = 3,
     margin: float = 1e-4,
 ) -> PIDesign:
     """Robust structured H-infinity design of K(s) for the box of models (paper §5, spec §6).
 
     Minimises the worst-case gamma = ||S/S_des||_inf over the (t1, t2) box subject to the
-    worst-case ||T_c||_inf < 1/c_max and closed-loop stability (method in the module docstring).
-    The returned design is checked with exact norms on ``validation_grid`` and never violates
-    the coupling constraint there.
+    worst-case ||T_c||_inf < 1/c_max and closed-loop stability, with
+    :func:`overact_pin.structured.tune_structured` (module docstring). The returned design is
+    checked with exact norms on ``validation_grid`` and never violates the coupling constraint
+    there.
 
     Parameters
     ----------
@@ -190,11 +164,12 @@ def synthesize_pi(
     gamma_max
         Optional hard requirement gamma <= gamma_max.
     n_freq
-        Points of the frequency grid (:func:`default_frequencies`).
+        Points of the frequency grid of the start screening (:func:`default_frequencies`).
     validation_grid
-        (n_t1, n_t2) of the exact check; with the defaults it contains ``grid``.
+        (n_t1, n_t2) of the exact check (joined with ``grid``).
     n_starts
-        Number of Nelder-Mead starts (the best of 16 n_starts random candidates).
+        Starts of the tuner: the best of a screened batch of 16 n_starts random log-gains and
+        the small-gain ray.
     margin
         Relative safety margin, 0 < margin < 0.5: the optimiser targets
         ||T_c|| <= (1 - margin) / c_max and the exact check accepts up to (1 - margin/2) / c_max.
@@ -214,7 +189,7 @@ def synthesize_pi(
         ``gamma_max`` cannot be met (the message gives the best gamma reached), or no stable
         design meeting the coupling constraint was found.
     SolverError
-        slycot failed, or the exact check kept finding violations.
+        slycot failed, or the exact check disagrees with the tuner's certification.
 
     Example
     -------
@@ -242,37 +217,48 @@ def synthesize_pi(
             "||S/S_des||_inf >= 1 since S/S_des -> 1 at high frequency",
             requirement="gamma_max", best=1.0,
         )
-
-    target = bound * (1.0 - margin)  # what the optimiser aims at (sampled models and norms)
-    accept = bound * (1.0 - margin / 2.0)  # what the exact check accepts
-    models = _model_grid(t1b, t2b, shape)
+    target = bound * (1.0 - margin)  # what the optimiser aims at
+    accept = bound * (1.0 - margin / 2.0)  # the hard bound, certified exactly
     x_ref = _search_box(struct, t1b, t2b, wd)
-    extra: list[FloatArray] = []
-    for _ in range(_MAX_ROUNDS):
-        obj = _Objective(_Family(struct, models, xi, wd, omega), target)
-        _multistart(obj, x_ref, gen, n_starts, extra)
-        if obj.best_x is None:
-            raise InfeasibleSpecification(
-                f"coupling requirement ||T_c||_inf < 1/c_max = {bound:.6g} not met by any stable "
-                f"{struct.name.upper()} found on t1 in {list(t1b)}, t2 in {list(t2b)}: the best "
-                f"worst-case ||T_c||_inf reached is {obj.min_coupling:.6g}",
-                requirement="coupling", best=obj.min_coupling,
-            )
-        design = _design_from(struct, np.exp(obj.best_x), t1b, t2b, c, xi, wd, vshape, gmax)
-        bad = (design.pole_real_max >= 0.0) | (design.gamma_coupling_models > accept)
-        if not bad.any():
-            break
-        # The sampled models or frequencies missed a worse (or unstable) model: add the offending
-        # models, back the target off by the violation, and solve again from the last optimum.
-        models = np.unique(np.vstack([models, design.models[bad]]), axis=0)
-        if np.isfinite(design.gamma_coupling) and design.gamma_coupling > accept:
-            target -= design.gamma_coupling - target
-        extra = [obj.best_x]
+    X0 = np.exp(_starts(struct, _model_grid(t1b, t2b, shape), xi, wd, omega, target, x_ref,
+                        gen, n_starts))
+    p = struct.n_gains
+    down = np.array([1.0, 2.0, 1.0])[:p]
+    lo = np.exp(x_ref - down * _BOUND_DECADES * math.log(10.0))
+    hi = np.exp(x_ref + _BOUND_DECADES * math.log(10.0))
+    X0 = np.clip(X0, lo, hi)
+    if struct.n_f is None:
+        K: PI | PID = PI("K", "e", "u", kp=X0[0, 0], ki=X0[0, 1], lower=lo, upper=hi)
     else:
+        K = PID("K", "e", "u", kp=X0[0, 0], ki=X0[0, 1], kd=X0[0, 2], tf=1.0 / struct.n_f,
+                lower=lo, upper=hi)
+    s = control.tf("s")
+    reqs: list[Requirement] = [Sensitivity("y", max_gain=s**2 / (s**2 + 2 * xi * wd * s + wd**2),
+                                      name="S/S_des")]
+    if c > 0.0:
+        reqs.append(WeightedGain("w", "z", bound=accept, hard=True, name="coupling"))
+    err = control.summing_junction(["r", "-y"], "e", name="err")
+    res = tune_structured(
+        [_model_set(t1b, t2b, shape, vshape), err, K], reqs,
+        inputs=["r", "w"], points=["y"], n_starts=max(n_starts, len(X0)), rng=gen,
+        starts=list(X0[1:]), margin=1.0 - target / accept if c > 0.0 else 1e-4,
+        raise_infeasible=False)
+    if not res.feasible:
+        best = res.hard_value * accept if np.isfinite(res.hard_value) else math.inf
+        raise InfeasibleSpecification(
+            f"coupling requirement ||T_c||_inf < 1/c_max = {bound:.6g} not met by any stable "
+            f"{struct.name.upper()} found on t1 in {list(t1b)}, t2 in {list(t2b)}: the best "
+            f"worst-case ||T_c||_inf reached is {best:.6g}",
+            requirement="coupling", best=best, result=res,
+        )
+    gains = np.array([res.parameters[f"K.{n}"] for n in struct.gain_names])
+    design = (_design_from(struct, gains, t1b, t2b, c, xi, wd, vshape, gmax) if c == 0.0 else
+              _design_of(res, struct, gains, t1b, t2b, c, xi, wd, gmax, accept))
+    if np.any(design.pole_real_max >= 0.0) or design.gamma_coupling > accept:
         raise SolverError(
-            f"the exact check on the {vshape[0]}x{vshape[1]} validation grid still finds "
+            f"the exact check on the {vshape[0]}x{vshape[1]} validation grid finds "
             f"||T_c||_inf = {design.gamma_coupling:.6g} > {accept:.6g} or an unstable model "
-            f"after {_MAX_ROUNDS} rounds; use a finer grid or more frequencies",
+            "where the tuner certified the design; use a finer grid",
             design=design,
         )
     if gmax is not None and design.gamma_perf > gmax:
@@ -285,8 +271,3 @@ def synthesize_pi(
             requirement="gamma_max", best=design.gamma_perf, design=design,
         )
     return design
-
-
-def _gains_text(d: PIDesign) -> str:
-    names = d.controller_structure.gain_names
-    return ", ".join(f"{n} = {v:.4g}" for n, v in zip(names, d.gains, strict=True))

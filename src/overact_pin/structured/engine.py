@@ -155,7 +155,30 @@ def _take(d: SpecData, *index: Any) -> SpecData:
 
 
 def _fro2(a: ComplexArray) -> FloatArray:
+    if a.shape[-2:] == (1, 1):
+        v = a[..., 0, 0]
+        return np.asarray(v.real**2 + v.imag**2, dtype=float)
     return np.asarray(np.sum(a.real**2 + a.imag**2, axis=(-2, -1)), dtype=float)
+
+
+def inv_small(A: NDArray[Any]) -> ComplexArray:
+    """Inverse of a stack of square matrices (..., n, n): closed forms for n <= 2.
+
+    The batched LAPACK call costs a few microseconds per matrix and its Python overhead;
+    for the 1 x 1 and 2 x 2 return differences of SISO and two-channel loops the elementwise
+    closed forms (1 / a, the adjugate over the determinant) are several times faster.
+    """
+    n = A.shape[-1]
+    if n == 1:
+        return cast(ComplexArray, 1.0 / A)
+    if n == 2:
+        a, b, c, d = A[..., 0, 0], A[..., 0, 1], A[..., 1, 0], A[..., 1, 1]
+        det = a * d - b * c
+        out = np.empty(A.shape, dtype=complex)
+        out[..., 0, 0], out[..., 0, 1] = d / det, -b / det
+        out[..., 1, 0], out[..., 1, 1] = -c / det, a / det
+        return cast(ComplexArray, out)
+    return cast(ComplexArray, np.linalg.inv(A))
 
 
 def lft(data: SpecData | tuple[ComplexArray | None, ...], K: NDArray[Any], M: NDArray[Any]
@@ -298,7 +321,7 @@ class Engine:
         ne = Eu.shape[-2]
         cands = []
         with np.errstate(all="ignore"):
-            Minv = np.linalg.inv(np.eye(ne) - Eu @ K)  # (M, F, ne, ne)
+            Minv = inv_small(np.eye(ne) - Eu @ K)  # (M, F, ne, ne)
             for k, i in enumerate(self.gain_idx):
                 sv = _smax(lft(self._grid[k], K, Minv))  # (M, F)
                 sv = np.where(np.isfinite(sv), sv, np.inf)
@@ -318,7 +341,7 @@ class Engine:
         K = self.net.k_frequency(x, self.omega)
         Eu = self._Eu
         with np.errstate(all="ignore"):
-            return lft(self._grid[k], K, np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ K))
+            return lft(self._grid[k], K, inv_small(np.eye(Eu.shape[-2]) - Eu @ K))
 
     def _pairs_sigma(self, x: FloatArray, ks: NDArray[np.intp], mods: NDArray[np.intp],
                      omega: FloatArray
@@ -329,7 +352,7 @@ class Engine:
         """
         Qw, Qu, Ew, Eu = self.net.frequency(self.models[mods], omega)
         K = self.net.k_frequency(x, omega)
-        Minv = np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ K)
+        Minv = inv_small(np.eye(Eu.shape[-2]) - Eu @ K)
         out = np.empty(omega.size)
         data: list[tuple[ComplexArray | None, ...]] = [()] * omega.size
         for k in np.unique(ks):
@@ -349,7 +372,7 @@ class Engine:
         K = self.net.k_frequency(x, omega)
         ne = Eu.shape[-2]
         with np.errstate(all="ignore"):
-            T = lft(data, K, np.linalg.inv(np.eye(ne) - Eu @ K))
+            T = lft(data, K, inv_small(np.eye(ne) - Eu @ K))
         return T, data[1], data[2], Eu, K
 
     def _candidates(self, k: int, sv: FloatArray, vals: FloatArray
@@ -403,7 +426,7 @@ class Engine:
             d = _take(self._fgrid[int(k)], m, ii)
             Eu = self._fEu[m, ii]
             Kc = Kf[sel]
-            f[sel] = _smax(lft(d, Kc, np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ Kc)))
+            f[sel] = _smax(lft(d, Kc, inv_small(np.eye(Eu.shape[-2]) - Eu @ Kc)))
         f = np.where(np.isfinite(f), f, -np.inf)
         rows = np.arange(ks.size)
         jb = np.argmax(f, axis=1)
@@ -465,7 +488,7 @@ class Engine:
             Zu, Yw = d[1], d[2]
             K = self.net.k_frequency(x, np.array([omega0]))[0]
             with np.errstate(all="ignore"):
-                T = lft(d, K, np.linalg.inv(np.eye(Eu.shape[-2]) - Eu @ K))
+                T = lft(d, K, inv_small(np.eye(Eu.shape[-2]) - Eu @ K))
         U, _, Vh = np.linalg.svd(T)
         uu, vv = U[:, 0], Vh[0].conj()
         nu = K.shape[0]

@@ -345,8 +345,11 @@ class Interconnection:
             a, bb, c, d = (np.asarray(m, dtype=float) for m in b.matrices(x[ps]))
             g = np.broadcast_to(d, (omega.size, *d.shape)).astype(complex)
             if a.shape[0]:
-                g = g + c @ np.linalg.solve(s[:, None, None] * np.eye(a.shape[0]) - a,
-                                            np.broadcast_to(bb, (omega.size, *bb.shape)))
+                if a.shape[0] == 1:  # a PI / first-order block: (jw - a)^-1 elementwise
+                    g = g + (c @ bb) / (s[:, None, None] - a[0, 0])
+                else:
+                    g = g + c @ np.linalg.solve(s[:, None, None] * np.eye(a.shape[0]) - a,
+                                                np.broadcast_to(bb, (omega.size, *bb.shape)))
             out[:, us, es] = g
         return out
 

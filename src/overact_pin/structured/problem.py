@@ -159,6 +159,8 @@ class StructuredProblem:
             self.omega = np.unique(w)
         self.engines = [Engine(self.net, self.specs, self.omega, self.eps)]
         self.mu = _MU0
+        # best point with every hard value <= target seen by objective() in this run
+        self._feasible: tuple[float, FloatArray] | None = None
         self.has_delay = any(c.tau > 0 for c in self.net.components)
 
     def _labels(self, fixed: Sequence[Any]) -> tuple[dict[str, float], ...]:
@@ -246,6 +248,8 @@ class StructuredProblem:
             h = float(vals[self.hard_idx].max())
             if not self.soft_idx:
                 return self._grad(x, vals, peaks, self.hard_idx)
+            if h <= self.target and (self._feasible is None or phi < self._feasible[0]):
+                self._feasible = (phi, x.copy())
             if h > self.target:  # the hard gradient only where the penalty is active
                 phi += self.mu * (h - self.target)
                 grad = grad + self.mu * self._grad(x, vals, peaks, self.hard_idx)[1]
@@ -277,6 +281,7 @@ class StructuredProblem:
                 return StartResult(index, x0, False, math.inf, math.inf, math.inf, float(r.f),
                                    hist, calls)
         self.mu = _MU0
+        self._feasible = None
         x = x0
         while True:
             res = bfgs(self.objective, x, lo, hi, max_iter=max_iter,
@@ -291,6 +296,10 @@ class StructuredProblem:
             if not self.soft_idx or hard <= self.target or self.mu >= _MU_MAX:
                 break
             self.mu *= 10.0
+        if self.soft_idx and hard > self.target and self._feasible is not None:
+            # never end infeasible after visiting a feasible point (it is the best one seen)
+            x = self._feasible[1]
+            soft, hard, stable, alpha = self.measures(x)
         return StartResult(index, x, stable, soft, hard, float(res.f), alpha, hist, calls)
 
     # ------------------------------------------------------------------ certification
