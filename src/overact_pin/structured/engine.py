@@ -243,6 +243,9 @@ class Engine:
         # where evaluate() found each (spec, model) value: (kind, ...) for gradient()
         self._src_key: bytes = b""
         self._src: dict[tuple[int, int], tuple[object, ...]] = {}
+        # (spec, local model, value, omega) of every refined peak of the last evaluate()
+        self.pieces: tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray] = (
+            np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros(0))
         M, F = self.models.size, self.omega.size
         models = np.repeat(np.arange(M), F)
         om = np.tile(self.omega, M)
@@ -304,6 +307,8 @@ class Engine:
         """
         net, R, M = self.net, len(self.specs), self.models.size
         self._src_key, self._src = x.tobytes(), {}
+        e = np.zeros(0)
+        self.pieces = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), e, e)
         ev = self.poles(x)
         alpha = ev.real.max(axis=1) if ev.shape[1] else np.full(M, -math.inf)
         stable = bool(np.all(alpha <= -self.eps))
@@ -456,6 +461,8 @@ class Engine:
             bestw = np.where(better, up, bestw)
             psrc = {int(c): pdata[n] for n, c in enumerate(okc) if better[c]}
         gi = np.array(self.gain_idx)[ks]
+        # every refined peak (a spec and model may have several): the pieces of the max
+        self.pieces = (gi, mods.copy(), best.copy(), np.exp(bestw))
         for c in range(ks.size):
             i, j = int(gi[c]), int(mods[c])
             if best[c] > values[i, j]:
@@ -465,13 +472,18 @@ class Engine:
                                    ("fine", int(ks[c]), j, int(fsrc[c])))
 
     # ------------------------------------------------------------------ subgradients
-    def gradient(self, x: FloatArray, i: int, j: int, omega0: float) -> FloatArray:
-        """D value / dx (p,) of spec ``i`` on (local) model ``j`` at its peak ``omega0``."""
+    def gradient(self, x: FloatArray, i: int, j: int, omega0: float, *,
+                 cached: bool = True) -> FloatArray:
+        """D value / dx (p,) of spec ``i`` on (local) model ``j`` at its peak ``omega0``.
+
+        With ``cached`` the fixed data where :meth:`evaluate` found the largest peak of
+        (i, j) is reused (``omega0`` must be that peak); else it is recomputed at ``omega0``.
+        """
         spec = self.specs[i]
         if isinstance(spec, PoleSpec):
             return self._fd(lambda z: float(pole_values(self.poles(z)[j:j + 1], spec)[0]), x)
         k = self.gain_idx.index(i)
-        src = self._src.get((i, j)) if self._src_key == x.tobytes() else None
+        src = self._src.get((i, j)) if cached and self._src_key == x.tobytes() else None
         if src is None:
             T, Zu, Yw, Eu, K = (a[0] for a in self.spec_at(x, k, np.array([j]),
                                                            np.array([omega0])))

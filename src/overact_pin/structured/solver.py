@@ -182,6 +182,100 @@ def polish(oracle: Oracle, res: LocalResult, lower: FloatArray, upper: FloatArra
     return LocalResult(x, f, hist, calls)
 
 
+Piece = tuple[float, FloatArray]
+
+
+def standard_qp(Q: FloatArray, f: FloatArray, E: FloatArray, e: FloatArray,
+                z0: FloatArray, max_iter: int = 200) -> FloatArray:
+    """Minimise 1/2 z^T Q z - f^T z subject to E z = e, z >= 0 (Q positive semidefinite).
+
+    A primal active-set method from the feasible ``z0``: solve the equality-constrained
+    problem on the free variables (least squares: Q may be singular), step to it or to the
+    first bound met, and free the fixed variable of most negative multiplier when the
+    subproblem is solved. Finite for these small problems (tens of variables).
+    """
+    n = f.size
+    # a tiny ridge makes every subproblem's solution unique (Q is often singular: rank <= p)
+    Q = Q + 1e-12 * max(float(np.trace(Q)), 1e-300) * np.eye(n)
+    z = z0.astype(float).copy()
+    free = z > 0
+    for _ in range(max_iter):
+        F = np.flatnonzero(free)
+        k, m = F.size, E.shape[0]
+        K = np.zeros((k + m, k + m))
+        K[:k, :k] = Q[np.ix_(F, F)]
+        K[:k, k:] = -E[:, F].T
+        K[k:, :k] = E[:, F]
+        rhs = np.r_[f[F], e]
+        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+        target = np.zeros(n)
+        target[F] = sol[:k]
+        step = target - z
+        neg = (step < 0) & free
+        alpha, hit = 1.0, -1
+        if np.any(neg):
+            ratios = -z[neg] / step[neg]
+            if float(ratios.min()) < 1.0:
+                alpha, hit = float(ratios.min()), int(np.flatnonzero(neg)[np.argmin(ratios)])
+        z = z + alpha * step
+        if hit >= 0:  # a bound became active: fix it
+            z[hit] = 0.0
+            free[hit] = False
+            continue
+        y = sol[k:]
+        w = Q @ z - f - E.T @ y  # multipliers of z >= 0 (>= 0 at the optimum)
+        w[free] = 0.0
+        j = int(np.argmin(w))
+        if w[j] >= -1e-14 * (1.0 + float(np.abs(f).max())):
+            break
+        free[j] = True
+    return np.maximum(z, 0.0)
+
+
+def proximal_step(soft: list[Piece], hard: list[Piece], mu: float, target: float,
+                  tau: float, x: FloatArray, scale: FloatArray, lower: FloatArray,
+                  upper: FloatArray) -> tuple[FloatArray, float]:
+    """Step of the proximal bundle method on the exact penalty (Apkarian & Noll 2006).
+
+    The cuts ``(value at x, gradient)`` give the model
+    ``max_k (f_k + g_k d) + mu max(0, max_l (h_l - target + g_l d))``; the step minimises it
+    plus ``|d / scale|^2 / (2 tau)``. Solved exactly in the dual (weights lam on the simplex
+    for the soft cuts, nu >= 0 with sum nu <= mu for the hard ones; d = -tau scale^2 (G^T lam
+    + H^T nu)) by :func:`standard_qp`, then clipped to the bounds. At a kink where
+    two models or two peaks of one model are equal, the step moves along the valley (the
+    min-norm element of the cuts' convex hull) where BFGS line searches only meet the kink.
+    Returns ``(d, predicted decrease of the model)``.
+    """
+    p = x.size
+    f0 = max(v for v, _ in soft)
+    fs = np.array([v for v, _ in soft]) - f0
+    Gs = np.array([g * scale for _, g in soft]).reshape(len(soft), p)
+    fh = np.array([v - target for v, _ in hard])
+    Gh = np.array([g * scale for _, g in hard]).reshape(len(hard), p)
+    ns, nh = fs.size, fh.size
+    f = np.r_[fs, fh]
+    G = np.vstack([Gs, Gh])
+    # dual variables: soft weights (sum 1), hard weights and a slack (sum mu), all >= 0
+    Q = np.zeros((ns + nh + 1, ns + nh + 1))
+    Q[: ns + nh, : ns + nh] = tau * (G @ G.T)
+    E = np.zeros((2, ns + nh + 1))
+    E[0, :ns] = 1.0
+    E[1, ns:] = 1.0
+    z0 = np.zeros(ns + nh + 1)
+    z0[int(np.argmax(fs))] = 1.0
+    z0[-1] = mu
+    z = standard_qp(Q, np.r_[f, 0.0], E, np.array([1.0, mu]), z0)
+    lam = z[: ns + nh]
+    dz = -tau * (G.T @ lam)
+    d = np.clip(x + dz * scale, lower, upper) - x
+    dz = d / scale
+    phi = mu * max(0.0, float(fh.max()) if fh.size else 0.0)  # minus f0, like the model
+    model = float(np.max(fs + Gs @ dz))
+    if fh.size:
+        model += mu * max(0.0, float(np.max(fh + Gh @ dz)))
+    return d, phi - model
+
+
 @dataclass
 class StartResult:
     """One start of the multi-start search (internal, picklable)."""
@@ -197,4 +291,4 @@ class StartResult:
     evaluations: int = 0
 
 
-__all__ = ["LocalResult", "StartResult", "bfgs", "polish"]
+__all__ = ["LocalResult", "StartResult", "bfgs", "polish", "proximal_step"]
