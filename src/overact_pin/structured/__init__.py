@@ -30,6 +30,7 @@ from .blocks import (
     TunableBlock,
 )
 from .delay_margin import DelayMargins, delay_margin
+from .delay_requirement import DelayMargin
 from .models import Delay, ModelSet
 from .norms import certified_norm, hinf_norm
 from .requirements import (
@@ -50,6 +51,7 @@ __all__ = [
     "PID",
     "ComplementarySensitivity",
     "Delay",
+    "DelayMargin",
     "DelayMargins",
     "ExpressionBlock",
     "Gain",

@@ -37,13 +37,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, NamedTuple, cast
+from typing import NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .delay_requirement import DelaySpec, sampled_delay_values
 from .interconnect import Interconnection
+from .lft import SpecData, _reshape, _take, inv_small, lft
 from .requirements import SS, GainSpec, PoleSpec, pole_values
+
+Spec = GainSpec | PoleSpec | DelaySpec
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -90,7 +94,7 @@ def weight_frequency(w: SS | None, omega: FloatArray, size: int) -> ComplexArray
     return g
 
 
-def default_omega(net: Interconnection, specs: Sequence[GainSpec | PoleSpec],
+def default_omega(net: Interconnection, specs: Sequence[Spec],
                   points_per_decade: int = POINTS_PER_DECADE) -> FloatArray:
     """Log grid [rad/s] spanning three decades beyond the fixed dynamics and weights.
 
@@ -138,74 +142,6 @@ def _smax(T: ComplexArray) -> FloatArray:
     return np.asarray(np.linalg.svd(T, compute_uv=False)[..., 0], dtype=float)
 
 
-#: Fixed data of one gain requirement at (model, frequency) pairs: Zw, Zu, Yw of the LFT
-#: T = Zw + Zu K (I - Eu K)^-1 Yw and, when the outputs are combinations of the blocks'
-#: inputs, Zl, Z0 of the same T = Zl (I - Eu K)^-1 Yw + Z0 (else None).
-SpecData = tuple[ComplexArray, ComplexArray, ComplexArray, ComplexArray | None,
-                 ComplexArray | None]
-
-
-def _reshape(d: SpecData, M: int, F: int) -> SpecData:
-    return cast(SpecData, tuple(None if a is None else a.reshape(M, F, *a.shape[1:])
-                                for a in d))
-
-
-def _take(d: SpecData, *index: Any) -> SpecData:
-    return cast(SpecData, tuple(None if a is None else a[index] for a in d))
-
-
-def _fro2(a: ComplexArray) -> FloatArray:
-    if a.shape[-2:] == (1, 1):
-        v = a[..., 0, 0]
-        return np.asarray(v.real**2 + v.imag**2, dtype=float)
-    return np.asarray(np.sum(a.real**2 + a.imag**2, axis=(-2, -1)), dtype=float)
-
-
-def inv_small(A: NDArray[Any]) -> ComplexArray:
-    """Inverse of a stack of square matrices (..., n, n): closed forms for n <= 2.
-
-    The batched LAPACK call costs a few microseconds per matrix and its Python overhead;
-    for the 1 x 1 and 2 x 2 return differences of SISO and two-channel loops the elementwise
-    closed forms (1 / a, the adjugate over the determinant) are several times faster.
-    """
-    n = A.shape[-1]
-    if n == 1:
-        return cast(ComplexArray, 1.0 / A)
-    if n == 2:
-        a, b, c, d = A[..., 0, 0], A[..., 0, 1], A[..., 1, 0], A[..., 1, 1]
-        det = a * d - b * c
-        out = np.empty(A.shape, dtype=complex)
-        out[..., 0, 0], out[..., 0, 1] = d / det, -b / det
-        out[..., 1, 0], out[..., 1, 1] = -c / det, a / det
-        return cast(ComplexArray, out)
-    return cast(ComplexArray, np.linalg.inv(A))
-
-
-def lft(data: SpecData | tuple[ComplexArray | None, ...], K: NDArray[Any], M: NDArray[Any]
-        ) -> ComplexArray:
-    """T(jw) of a gain requirement from its fixed data, K(jw) and M = (I - Eu K)^-1.
-
-    Two exact forms of the same T: the LFT Zw + Zu K M Yw, and, when available,
-    Zl M Yw + Z0 (:meth:`~.interconnect.Interconnection.as_block_inputs`). Each pair takes
-    the form with the smaller rounding-error bound (sum of the magnitudes of its two
-    terms): where the loop gain is large, e.g. the sensitivity S ~ 1/(K G) at low frequency
-    with integrators, the LFT is a difference of two nearly equal terms of size 1 (for
-    ``||S / S_des||`` with ``|K G| ~ 1e10`` at 1e-5 rad/s it loses 6 digits) and the second
-    form is accurate; where the loop gain is small, the other way round.
-    """
-    Zw, Zu, Yw = (cast(ComplexArray, a) for a in data[:3])
-    MY = M @ Yw
-    cd = Zu @ (K @ MY)
-    Td = Zw + cd
-    if len(data) < 5 or data[3] is None or data[4] is None:
-        return cast(ComplexArray, Td)
-    Zl, Z0 = data[3], data[4]
-    cl = Zl @ MY
-    Tl = Z0 + cl
-    use = (_fro2(Z0) + _fro2(cl)) < (_fro2(Zw) + _fro2(cd))
-    return cast(ComplexArray, np.where(use[..., None, None], Tl, Td))
-
-
 class Engine:
     """Precomputed evaluation of the requirements over the models and a frequency grid.
 
@@ -224,7 +160,7 @@ class Engine:
         Indices of the models of ``net`` to use (default all).
     """
 
-    def __init__(self, net: Interconnection, specs: Sequence[GainSpec | PoleSpec],
+    def __init__(self, net: Interconnection, specs: Sequence[Spec],
                  omega: FloatArray | None = None, eps: float = 1e-7,
                  models: Sequence[int] | NDArray[np.intp] | None = None) -> None:
         self.net = net
@@ -240,6 +176,10 @@ class Engine:
         self._lam = [net.as_block_inputs(cast(GainSpec, self.specs[i]).rows)
                      for i in self.gain_idx]
         self.pole_idx = [i for i, s in enumerate(self.specs) if isinstance(s, PoleSpec)]
+        # delay margins: a sub-engine holding the sensitivity at the point
+        self._delay = {i: Engine(net, [cast(DelaySpec, s).sensitivity], self.omega, eps,
+                                 self.models)
+                       for i, s in enumerate(self.specs) if isinstance(s, DelaySpec)}
         # where evaluate() found each (spec, model) value: (kind, ...) for gradient()
         self._src_key: bytes = b""
         self._src: dict[tuple[int, int], tuple[object, ...]] = {}
@@ -319,6 +259,9 @@ class Engine:
         for i in self.pole_idx:
             s = cast(PoleSpec, self.specs[i])
             values[i] = pole_values(ev, s)
+        for i, sub in self._delay.items():
+            values[i], peaks[i] = sampled_delay_values(
+                sub, x, cast(DelaySpec, self.specs[i]).min_delay)
         if not self.gain_idx:
             return Evaluation(values, alpha, stable, peaks)
         K = net.k_frequency(x, self.omega)  # (F, nu, ne)
@@ -482,6 +425,10 @@ class Engine:
         spec = self.specs[i]
         if isinstance(spec, PoleSpec):
             return self._fd(lambda z: float(pole_values(self.poles(z)[j:j + 1], spec)[0]), x)
+        if isinstance(spec, DelaySpec):
+            sub = self._delay[i]
+            return self._fd(lambda z: float(sampled_delay_values(sub, z, spec.min_delay)[0][j]),
+                            x)
         k = self.gain_idx.index(i)
         src = self._src.get((i, j)) if cached and self._src_key == x.tobytes() else None
         if src is None:

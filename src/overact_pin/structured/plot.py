@@ -52,6 +52,7 @@ def plot_requirements(result: StructuredResult, *, omega: Any = None, ncols: int
     """
     import matplotlib.pyplot as plt
 
+    from .delay_requirement import DelaySpec
     from .requirements import PoleSpec
 
     prob = result.problem
@@ -80,6 +81,14 @@ def plot_requirements(result: StructuredResult, *, omega: Any = None, ncols: int
                     ax.plot(-y / slope, sgn * y, color="C3", ls=":")
             ax.set_xlabel("Re [rad/s]")
             ax.set_ylabel("Im [rad/s]")
+            continue
+        if isinstance(spec, DelaySpec):
+            v = result.values[i]
+            dm = np.where(v > 0, spec.min_delay / np.where(v > 0, v, 1.0), np.inf)
+            ax.bar(np.arange(dm.size), np.where(np.isfinite(dm), dm, 0.0), color="0.6")
+            ax.axhline(spec.min_delay, color="k", ls="--", lw=1.0, label="min delay")
+            ax.set_xlabel("certification model")
+            ax.set_ylabel("delay margin [s]")
             continue
         w, sv = result.frequency_response(i, omega)
         worst = result.worst_model[i]

@@ -39,12 +39,15 @@ from numpy.typing import NDArray
 
 from ..exceptions import InvalidInput, SolverError
 from .blocks import TunableBlock
-from .engine import Engine, default_omega
+from .bundle import bundle_polish
+from .delay_margin import loop_delay_margin
+from .delay_requirement import DelaySpec
+from .engine import Engine, Spec, default_omega
 from .interconnect import Interconnection
 from .models import ModelSet
 from .norms import certified_norm, hinf_norm
 from .requirements import GainSpec, PoleSpec, Requirement, pole_values
-from .solver import LocalResult, Piece, StartResult, bfgs, polish, proximal_step
+from .solver import LocalResult, StartResult, bfgs, polish
 
 FloatArray = NDArray[np.float64]
 
@@ -56,13 +59,6 @@ _MU_MAX = 1e6
 # recomputes anyway).
 _LINE_ITER = 40
 _SCREEN_LINE_ITER = 10
-# Proximal bundle steps that end the final polish (solver.proximal_step): iterations, the
-# pieces taken (within this fraction of the worst value), the initial prox parameter.
-_BUNDLE_ITER = 40
-_BUNDLE_NEAR = 1e-3
-_BUNDLE_TAU = 1e-3
-_BUNDLE_CUTS = 20
-_BUNDLE_SHIFT = 1.0
 # Relative progress over 5 iterations below which a screening run stops.
 _SCREEN_FTOL = 1e-6
 
@@ -147,7 +143,7 @@ class StructuredProblem:
         # only plain data is kept (python-control systems do not pickle: spawned workers)
         self.hard_flags = tuple(bool(r.hard) for r in reqs)
         self.cert_labels = self._labels(fixed)
-        self.specs: list[GainSpec | PoleSpec] = [r.compile(self.net) for r in reqs]
+        self.specs: list[Spec] = [r.compile(self.net) for r in reqs]
         self.hard_idx = [i for i, h in enumerate(self.hard_flags) if h]
         self.soft_idx = [i for i, h in enumerate(self.hard_flags) if not h]
         if not (math.isfinite(eps) and eps >= 0.0):
@@ -278,99 +274,6 @@ class StructuredProblem:
                 phi += self.mu * (h - self.target)
         return phi
 
-    def _pieces(self, x: FloatArray, idx: list[int], floor: float = -math.inf) -> list[Piece]:
-        """(value, gradient) of every peak of the requirements ``idx`` near their worst value.
-
-        Each model's largest peak and every other refined peak (:attr:`.engine.Engine.pieces`)
-        within ``_BUNDLE_NEAR`` of the worst value (and above ``floor``).
-        """
-        evs = [e.evaluate(x) for e in self.engines]
-        top = max(float(ev.values[idx].max()) for ev in evs)
-        cut = max(top - _BUNDLE_NEAR * max(abs(top), 1e-12), floor)
-        out: list[Piece] = []
-        for e, ev in zip(self.engines, evs, strict=True):
-            for i in idx:
-                for jm in np.flatnonzero(ev.values[i] >= cut).tolist():
-                    out.append((float(ev.values[i, jm]),
-                                e.gradient(x, i, jm, float(ev.peaks[i, jm]))))
-            gi, mods, best, w = e.pieces
-            for c in range(gi.size):
-                i, j = int(gi[c]), int(mods[c])
-                if (i in idx and best[c] >= cut
-                        and not abs(w[c] - ev.peaks[i, j]) <= 1e-9 * w[c]):
-                    out.append((float(best[c]), e.gradient(x, i, j, float(w[c]), cached=False)))
-        return out
-
-    def _bundle(self, x: FloatArray, f: float) -> tuple[FloatArray, float, int]:
-        """Proximal bundle iterations from ``x`` (value ``f``); returns (x, value, calls).
-
-        The model keeps the cuts (linearisations) of every peak near the worst value at the
-        current point and at the last trial points (a rejected trial point adds its cuts: a
-        null step), downshifted to stay below the function for a nonconvex objective
-        (Apkarian & Noll 2006, "Nonsmooth H-infinity synthesis", §4).
-        """
-        if not np.isfinite(f):
-            return x, f, 0
-        lo, hi = self.lower, self.upper
-        tau, calls = _BUNDLE_TAU, 0
-        soft_idx, hard_idx = ((self.soft_idx, self.hard_idx) if self.soft_idx else
-                              (self.hard_idx, []))
-        mu = self.mu if self.soft_idx else 0.0
-        scale = np.where(np.abs(x) > 1e-8, np.abs(x), 1e-8)
-
-        def cuts_at(y: FloatArray) -> tuple[list[tuple[FloatArray, Piece]],
-                                           list[tuple[FloatArray, Piece]]]:
-            s_ = [(y, pc) for pc in self._pieces(y, soft_idx)]
-            h_ = ([(y, pc) for pc in self._pieces(y, hard_idx, floor=self.target - 0.05)]
-                  if hard_idx else [])
-            return s_, h_
-
-        def shifted(cuts: list[tuple[FloatArray, Piece]], top: float) -> list[Piece]:
-            out = []
-            for y, (v, g) in cuts:
-                dz = (x - y) / scale
-                out.append((min(v + float(g @ (x - y)), top - _BUNDLE_SHIFT * float(dz @ dz))
-                            if np.any(dz) else v, g))
-            return out
-
-        soft_cuts, hard_cuts = cuts_at(x)
-        calls += 1
-        for _ in range(_BUNDLE_ITER):
-            fs = max(v for y, (v, _) in soft_cuts if y is x or np.array_equal(y, x))
-            hs = [v for y, (v, _) in hard_cuts if np.array_equal(y, x)]
-            soft = shifted(soft_cuts, fs)
-            hard = shifted(hard_cuts, max(hs) if hs else self.target)
-            d, pred = proximal_step(soft, hard, mu, self.target, tau, x, scale, lo, hi)
-            if not np.any(d):
-                break
-            if not pred > 1e-14 * (1.0 + abs(f)):  # no model decrease at this prox size
-                tau *= 0.25
-                if tau < 1e-12:
-                    break
-                continue
-            xt = x + d
-            ft = self.value(xt)
-            calls += 1
-            if not np.isfinite(ft):
-                tau *= 0.25
-                continue
-            st, ht = cuts_at(xt)
-            if ft <= f - 0.1 * pred:  # serious step
-                x, f, tau = xt, ft, min(2.0 * tau, 1.0)
-                soft_cuts = (soft_cuts + st)[-_BUNDLE_CUTS:]
-                hard_cuts = (hard_cuts + ht)[-_BUNDLE_CUTS:]
-            else:  # null step: the trial point's cuts improve the model
-                soft_cuts = (soft_cuts + st)[-_BUNDLE_CUTS:]
-                hard_cuts = (hard_cuts + ht)[-_BUNDLE_CUTS:]
-                tau *= 0.5
-                if tau < 1e-12:
-                    break
-            # the current point's own cuts stay in the bundle
-            if not any(np.array_equal(y, x) for y, _ in soft_cuts):
-                s0, h0 = cuts_at(x)
-                soft_cuts, hard_cuts = soft_cuts + s0, hard_cuts + h0
-        return x, f, calls
-
     def _alpha(self, x: FloatArray) -> tuple[float, FloatArray | None]:
         vals = [e.alpha_gradient(x) for e in self.engines]
         k = int(np.argmax([v[0] for v in vals]))
@@ -405,7 +308,7 @@ class StructuredProblem:
                        line_iter=_LINE_ITER if final else _SCREEN_LINE_ITER)
             if final:
                 res = polish(self.objective, res, lo, hi, max_iter=max_iter)
-                xb, fb, nb = self._bundle(res.x, res.f)
+                xb, fb, nb = bundle_polish(self, res.x, res.f)
                 res = LocalResult(xb, fb, [*res.history, fb], res.evaluations + nb)
             hist.extend(res.history)
             calls += res.evaluations
@@ -426,6 +329,8 @@ class StructuredProblem:
         """Weighted closed-loop state space of requirement ``i`` per model (None: unstable)."""
         spec = self.specs[i]
         net = self.cert_net if certify else self.net
+        if isinstance(spec, DelaySpec):
+            spec = spec.sensitivity
         if not isinstance(spec, GainSpec):
             raise InvalidInput(f"requirement {spec.label!r} is not a frequency-domain one",
                                name=spec.label, value=i)
@@ -476,6 +381,9 @@ class StructuredProblem:
             if isinstance(spec, PoleSpec):
                 values[i] = pole_values(ev, spec)
                 continue
+            if isinstance(spec, DelaySpec):
+                values[i], peaks[i], cross[i] = self._certify_delay(x, i, dense)
+                continue
             loops = self.closed_loop(x, i)
             for j, sysj in enumerate(loops):
                 if sysj is None:
@@ -487,6 +395,26 @@ class StructuredProblem:
                     c = certified_norm(*sysj)
                     values[i, j], peaks[i, j], cross[i, j] = c.value, c.omega_peak, c.slycot
         return Certified(values, peaks, cross, alpha)
+
+    def _certify_delay(self, x: FloatArray, i: int, dense: Any
+                       ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Delay-margin values, crossovers and the sampled cross-check on the certification."""
+        spec = cast(DelaySpec, self.specs[i])
+        S = spec.sensitivity
+        A, B, C, D = self.cert_net.closed_loop(x, S.w_cols, S.rows)
+        w = np.geomspace(self.omega[0], self.omega[-1], 4 * self.omega.size)
+        Mc = A.shape[0]
+        vals, wc = np.full(Mc, np.inf), np.full(Mc, np.nan)
+        for j in range(Mc):
+            if A.shape[1] and np.max(np.linalg.eigvals(A[j]).real) > -self.eps:
+                continue
+            dm, wc[j], _ = loop_delay_margin(A[j], B[j], C[j], D[j], w)
+            vals[j] = 0.0 if math.isinf(dm) else (spec.min_delay / dm if dm > 0 else np.inf)
+        if dense is None:
+            dense = Engine(self.cert_net, [spec], self.omega, self.eps).evaluate(
+                x, force_values=True)
+            return vals, wc, dense.values[0]
+        return vals, wc, dense.values[i]
 
     def restrict(self, models: Sequence[int]) -> None:
         """Optimise on these models of the optimisation set only (an active set)."""

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import control
 import numpy as np
@@ -37,6 +37,9 @@ from numpy.typing import NDArray
 
 from ..exceptions import InvalidInput
 from .interconnect import Interconnection
+
+if TYPE_CHECKING:
+    from .delay_requirement import DelaySpec
 
 FloatArray = NDArray[np.float64]
 SS = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
@@ -144,7 +147,7 @@ class Requirement(ABC):
         return type(self).__name__
 
     @abstractmethod
-    def compile(self, net: Interconnection) -> GainSpec | PoleSpec:
+    def compile(self, net: Interconnection) -> GainSpec | PoleSpec | DelaySpec:
         """Resolve the signal names on ``net`` (raise on unknown names)."""
 
     def _cols(self, net: Interconnection, inputs: tuple[str, ...]) -> list[int]:
