@@ -19,8 +19,8 @@ import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-#: Entries of results.json that are not results (wall-clock times).
-VOLATILE = ("timings_s",)
+#: Entries of results.json that are not results (wall-clock times, the kernel backend).
+VOLATILE = ("timings_s", "backend")
 
 
 def key_numbers(results_json: Path) -> dict:
