@@ -1381,7 +1381,7 @@ NB07 = [
         bound), and the delay margin of the designs.
         """),
     setup_code("""
-        from overact_pin import synthesize_pi
+        from overact_pin.hinf.reference import synthesize_pi_reference
         from overact_pin.structured import (
             PI,
             PID,
@@ -1401,17 +1401,18 @@ NB07 = [
         $\\|S/S_{des}\\|_\\infty$ (the template $S_{des} = s^2/(s^2 + 2\\xi\\omega_d s +
         \\omega_d^2)$, $\\xi = 0.7$, $\\omega_d = 3$ rad/s) and the hard small-gain
         requirement $\\|T_c\\|_\\infty \\le 1/c_{max}$ ($c_{max} = 0.66$). The general tool
-        and the dedicated `synthesize_pi` agree to three digits on the gains and to $10^{-5}$ on
-        $\\gamma$ (the cell asserts it).
+        and the dedicated Nelder–Mead `synthesize_pi_reference` (which `synthesize_pi`, now
+        a thin case of this tool, replaced) agree to three digits on the gains and to
+        $10^{-5}$ on $\\gamma$ (the cell asserts it).
         """),
     code("""
         BOX, C_MAX = ((8.0, 12.0), (8.0, 12.0)), 0.66
         general = synthesize_pi_structured(*BOX, C_MAX)
-        today = synthesize_pi(*BOX, C_MAX)
+        today = synthesize_pi_reference(*BOX, C_MAX)
         kp, ki = general.parameters["K.kp"], general.parameters["K.ki"]
         print(f"tune_structured: K = {kp:.4f} + {ki:.4f}/s, gamma {general.soft_value:.6f}, "
               f"worst ||T_c|| c_max = {general.value('coupling'):.6f} (<= 1)")
-        print(f"synthesize_pi:   K = {today.kp:.4f} + {today.ki:.4f}/s, "
+        print(f"reference:       K = {today.kp:.4f} + {today.ki:.4f}/s, "
               f"gamma {today.gamma_perf:.6f}")
         assert abs(kp / today.kp - 1) < 1e-3 and abs(ki / today.ki - 1) < 1e-3
         assert abs(general.soft_value - today.gamma_perf) < 1e-5 and general.feasible
