@@ -251,8 +251,8 @@ def test_spawned_workers_need_the_main_guard(tmp_path, guarded):
 
 
 def test_stability_gradient_stays_inside_the_bounds():
-    # a filter time constant at its lower bound 1e-6: the central difference would step to
-    # tf = 0 (no filter, 1/tf = inf); next to a bound the difference is one-sided
+    # a filter time constant at its lower bound: a central difference could step to tf <= 0
+    # (no filter, 1/tf = inf); next to a bound the difference is one-sided
     from overact_pin.structured import PID
     from overact_pin.structured.engine import Engine
     from overact_pin.structured.interconnect import Interconnection
@@ -269,3 +269,17 @@ def test_stability_gradient_stays_inside_the_bounds():
     xp = x.copy()
     xp[3] += h
     assert g[3] == pytest.approx((eng.alpha_gradient(xp)[0] - a) / h, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_pid_with_a_tuned_filter_on_the_paper_problem():
+    """The filter runs to its lower bound (it only costs phase); with the default bound
+    (tf / 100) the design is certified, where tf >= 1e-6 s made the exact norms disagree."""
+    from overact_pin.structured import PID
+    from overact_pin.structured.paper import pi_problem
+
+    systems, reqs, kw = pi_problem((8.0, 12.0), (8.0, 12.0), 0.66)
+    block = PID("K", "e", "u", kp=3.5, ki=4.5, kd=0.05, tf=0.1, tune_filter=True)
+    res = tune_structured([systems[0], systems[1], block], reqs, n_starts=2, **kw)
+    assert res.feasible and res.parameters["K.tf"] == pytest.approx(1e-3, rel=1e-9)
+    assert res.soft_value < 0.5 * 3.0167  # well below the PI's gamma

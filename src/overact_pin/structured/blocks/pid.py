@@ -73,7 +73,17 @@ class PID(TunableBlock):
     tune_filter
         Also tune ``tf``.
     lower, upper
-        Bounds of the parameters in order (default: gains >= 0, tf in (1e-6, inf)).
+        Bounds of the parameters in order (default: gains >= 0, tf >= tf / 100).
+
+    Notes
+    -----
+    A tuned filter always runs to its lower bound: the filter only costs phase, so the
+    optimum is the improper ideal PID. With the former default bound tf >= 1e-6 s the paper's
+    problem ended at tf = 1e-6 (a closed-loop pole at -1e6 rad/s, kd / tf ~ 1e6), where the
+    exact H-infinity norms of slycot and of the Bruinsma–Steinbuch iteration disagreed by 1e-6
+    and the certification refused the design. The default is now two decades below the
+    initial value; give ``lower`` for another (the achievable gamma keeps improving as it is
+    lowered).
 
     Example
     -------
@@ -94,7 +104,7 @@ class PID(TunableBlock):
                                value=tf)
         pn = tuple(f"{name}.{k}" for k in ("kp", "ki", "kd", "tf")[: 4 if tune_filter else 3])
         x0 = as_array([kp, ki, kd, tf0][: len(pn)], f"{name} initial gains", (len(pn),))
-        dlo = [0.0, 0.0, 0.0, 1e-6][: len(pn)]
+        dlo = [0.0, 0.0, 0.0, tf0 / 100.0][: len(pn)]
         lo, hi = _bounds(dlo if lower is None else lower,
                          np.inf if upper is None else upper, x0, pn, name)
         super().__init__(name, _names(input, f"{name}.input", 1),
