@@ -13,11 +13,12 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "overact_pin"
 #: Layers from the bottom up; a module may import only from its own layer or below.
 LAYERS = {
     "paper": 0, "exceptions": 0, "_version": 0, "_workers": 1, "_io": 1, "config": 1,
-    "tuning": 3, "hinf": 3, "structured": 3, "plots": 3,
+    "tuning": 3, "hinf": 3, "structured": 3, "plots": 3, "spacecraft": 3,
     "pipeline": 4, "viewer": 5, "cli": 6,
 }
 CORE = ("robot", "robot_spec", "_validation", "allocators", "kernels", "open_loop", "kinematic",
-        "closed_loop", "references", "maneuvers", "identification")
+        "closed_loop", "references", "maneuvers", "identification", "systems", "outputs",
+        "directions", "dopri")
 OUTER = [p for p in SRC.rglob("*.py") if p.relative_to(SRC).parts[0].removesuffix(".py")
          in LAYERS]
 

@@ -1,7 +1,8 @@
 """Which robot to run on, as plain data (config files, the CLI, the pipeline).
 
-A :class:`RobotSpec` names the built-in planar arm, a URDF file, or an example-robot-data robot,
-with its end-effector frame, output and initial configuration, and builds the :class:`Robot`.
+A :class:`RobotSpec` names a built-in system (the paper's planar arm ``"planar_3r"``, the
+four-CMG pyramid cluster ``"cmg_pyramid"``), a URDF file, or an example-robot-data robot, with
+its end-effector frame, output and initial configuration, and builds the :class:`Robot`.
 
 Example
 -------
@@ -11,6 +12,9 @@ Example
 3
 >>> RobotSpec(example_robot_data="panda", ee_frame="panda_hand_tcp").build().n
 7
+>>> cluster = RobotSpec(builtin="cmg_pyramid")
+>>> cluster.build().m, cluster.is_cluster
+(3, True)
 """
 
 from __future__ import annotations
@@ -30,6 +34,13 @@ from .robot.workspace import default_q0, workspace_radius
 #: The paper's initial configuration (paper §3.1, spec §0): an equilateral triangle, y0 = (0, 0).
 PAPER_Q0 = (5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3)
 
+#: The built-in systems (``[robot] builtin``).
+BUILTINS = ("planar_3r", "cmg_pyramid")
+
+#: The cluster's start: every gimbal at 0, the zero-momentum configuration h(0) = 0 with
+#: det AAᵀ = 1.19 h0⁶ (spec/cmg.md), where the spacecraft's slews start (issue 14).
+CMG_Q0 = (0.0, 0.0, 0.0, 0.0)
+
 
 @dataclasses.dataclass(frozen=True)
 class RobotSpec:
@@ -38,7 +49,11 @@ class RobotSpec:
     Parameters
     ----------
     builtin
-        ``"planar_3r"`` (the paper's arm) when neither ``urdf`` nor ``example_robot_data`` is set.
+        When neither ``urdf`` nor ``example_robot_data`` is set: ``"planar_3r"`` (the paper's
+        arm) or ``"cmg_pyramid"`` (:meth:`Robot.cmg_pyramid`, q = the 4 gimbal angles, y = the
+        rotor momentum; ``reproduce`` then closes the loop on the spacecraft's slews, see
+        :mod:`overact_pin.pipeline.cluster`). The cluster takes no ``ee_frame``, ``output``
+        nor ``fixed_base``.
     urdf
         Path of a URDF file.
     example_robot_data
@@ -50,8 +65,8 @@ class RobotSpec:
         ``"xy"``, ``"position"`` or a list of rows; default ``"xy"`` for the planar arm,
         ``"position"`` otherwise.
     q0
-        Initial configuration [rad]; default the paper's q0 for the planar arm, else a
-        configuration chosen by :meth:`initial_configuration`.
+        Initial configuration [rad]; default the paper's q0 for the planar arm, δ = 0 for the
+        cluster (:data:`CMG_Q0`), else a configuration chosen by :meth:`initial_configuration`.
     fixed_base
         Lock a floating root joint (so100, so101); a no-op, recorded in ``robot.chain``, on a
         fixed-base model.
@@ -71,10 +86,17 @@ class RobotSpec:
                               key="robot")
         if self.fixed_base and not (self.urdf or self.example_robot_data):
             raise ConfigError("robot: 'fixed_base' applies to 'urdf' or 'example_robot_data' "
-                              "robots, not to the built-in planar arm", key="fixed_base")
-        if self.builtin != "planar_3r" and not (self.urdf or self.example_robot_data):
-            raise ConfigError(f"robot: unknown built-in robot {self.builtin!r}; expected "
-                              "'planar_3r'", key="builtin", value=self.builtin)
+                              f"robots, not to the built-in {self.builtin!r}", key="fixed_base")
+        if self.builtin not in BUILTINS and not (self.urdf or self.example_robot_data):
+            raise ConfigError(f"robot: unknown built-in robot {self.builtin!r}; expected one "
+                              f"of {', '.join(map(repr, BUILTINS))}", key="builtin",
+                              value=self.builtin, valid=list(BUILTINS))
+        if self.is_cluster:
+            for key in ("ee_frame", "output"):
+                if getattr(self, key) is not None:
+                    raise ConfigError(f"robot: {key!r} does not apply to the built-in "
+                                      "'cmg_pyramid' (its output is the rotor momentum)",
+                                      key=key, value=getattr(self, key))
         if isinstance(self.output, list):
             object.__setattr__(self, "output", tuple(self.output))
         if self.q0 is not None:
@@ -102,8 +124,8 @@ class RobotSpec:
         >>> RobotSpec.named("ur5").example_robot_data
         'ur5'
         """
-        if name == "planar_3r":
-            return cls(fixed_base=fixed_base)
+        if name in BUILTINS:
+            return cls(builtin=name, fixed_base=fixed_base)
         return cls(example_robot_data=name, fixed_base=fixed_base)
 
     @classmethod
@@ -121,8 +143,13 @@ class RobotSpec:
 
     @property
     def is_builtin(self) -> bool:
-        """True for the built-in planar arm."""
+        """True for a built-in system (the planar arm or the CMG cluster)."""
         return self.urdf is None and self.example_robot_data is None
+
+    @property
+    def is_cluster(self) -> bool:
+        """True for the built-in CMG pyramid cluster."""
+        return self.is_builtin and self.builtin == "cmg_pyramid"
 
     @property
     def label(self) -> str:
@@ -138,6 +165,8 @@ class RobotSpec:
         if self.example_robot_data is not None:
             return Robot.from_example_robot_data(self.example_robot_data, self.ee_frame,
                                                  output=output, fixed_base=self.fixed_base)
+        if self.is_cluster:
+            return Robot.cmg_pyramid()
         if self.output is None or self.output == "xy":
             return Robot.planar_3r()
         return Robot.from_urdf(shipped_urdf(self.builtin), "ee", output=output, name=self.builtin)
@@ -145,11 +174,14 @@ class RobotSpec:
     def initial_configuration(self, robot: Robot) -> FloatArray:
         """Return the manoeuvres' start configuration (n,) [rad].
 
-        ``q0`` if given, the paper's for the planar arm, else a well-conditioned configuration
-        (see :func:`~overact_pin.robot.workspace.default_q0`).
+        ``q0`` if given, the paper's for the planar arm, δ = 0 for the cluster
+        (:data:`CMG_Q0`), else a well-conditioned configuration (see
+        :func:`~overact_pin.robot.workspace.default_q0`).
         """
         if self.q0 is not None:
             return as_vector(self.q0, "q0", robot.n)
+        if self.is_cluster:
+            return np.array(CMG_Q0)
         if self.is_builtin:
             return np.array(PAPER_Q0)
         return default_q0(robot)
@@ -181,4 +213,5 @@ def robot_default_q0(robot: Robot) -> FloatArray:
     return q0.copy()
 
 
-__all__ = ["PAPER_Q0", "RobotSpec", "default_q0", "robot_default_q0", "workspace_radius"]
+__all__ = ["BUILTINS", "CMG_Q0", "PAPER_Q0", "RobotSpec", "default_q0", "robot_default_q0",
+           "workspace_radius"]

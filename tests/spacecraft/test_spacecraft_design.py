@@ -99,3 +99,39 @@ def test_slews_complete_with_the_designed_controller(sc, design, which, measured
 def test_bad_input(args, match):
     with pytest.raises(InvalidInput, match=match):
         design_attitude_pd(*args, np.eye(3))
+
+
+def test_responses_match_the_tuners_values_at_the_vertices(design):
+    """The design's own |S|, |T_wz| (from the gains alone, for loaded designs and Fig 11)
+    give the tuner's certified γ and coupling on the box's vertices."""
+    w = np.logspace(-4, 4, 20000)
+    S, T = design.responses(w)
+    template = np.abs(sensitivity_template(design.omega_d, design.zeta)(1j * w))
+    res = design.result
+    row = {label: i for i, label in enumerate(res.labels)}
+    vertex = [k for k, m in enumerate(res.model_labels)
+              if m["t1"] in design.t1_bounds and m["t2"] in design.t2_bounds
+              and m["rho"] in design.inertia_range]
+    assert len(vertex) == 8
+    np.testing.assert_allclose(np.sort((S / template).max(axis=1)),
+                               np.sort(res.values[row["S at y"], vertex]), rtol=1e-5)
+    np.testing.assert_allclose(np.sort(design.c_max * T.max(axis=1)),
+                               np.sort(res.values[row["coupling"], vertex]), rtol=1e-5)
+
+
+def test_save_load_round_trip(design, tmp_path):
+    from overact_pin.exceptions import CheckpointError
+    from overact_pin.spacecraft.design import AttitudeDesign
+
+    design.save(tmp_path / "design")
+    back = AttitudeDesign.load(tmp_path / "design.json")
+    assert back == design   # every field but the tuner's result (compared below)
+    np.testing.assert_array_equal(back.result.x, design.result.x)
+    fig = back.plot()
+    assert len(fig.axes) == 2
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    (tmp_path / "design.json").write_text('{"format": 1, "kind": "SlewResult"}')
+    with pytest.raises(CheckpointError, match="expected an 'AttitudeDesign'"):
+        AttitudeDesign.load(tmp_path / "design")

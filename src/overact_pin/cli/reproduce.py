@@ -33,9 +33,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="settings (tables [robot] [suite] [search] [ga] [identification] "
                         "[design] [closed_loop]); default: the paper's")
     p.add_argument("--robot", default=None, metavar="NAME",
-                   help="run on this robot instead of the config's: 'planar_3r' or an "
-                        "example-robot-data name (e.g. ur5), loaded with its defaults (the tip "
-                        "of the longest chain as end effector)")
+                   help="run on this robot instead of the config's: 'planar_3r', "
+                        "'cmg_pyramid' (the CMG cluster; its closed loop is the spacecraft's "
+                        "slews) or an example-robot-data name (e.g. ur5), loaded with its "
+                        "defaults (the tip of the longest chain as end effector)")
     p.add_argument("--fixed-base", action="store_true",
                    help="with --robot: lock a floating root joint (so100, so101)")
     p.add_argument("--out", default="overact_pin_out", metavar="DIR",
@@ -81,6 +82,11 @@ def run(args: argparse.Namespace) -> int:
                                    population=fast.ga.population))
     if args.seed is not None:
         cfg = dataclasses.replace(cfg, ga=dataclasses.replace(cfg.ga, seed=args.seed))
+    if args.compare and cfg.robot.is_cluster:
+        raise InvalidInput("--compare tunes every allocator against the arms' closed loop (a "
+                           "ramp); on the CMG cluster reproduce already compares the EKF, the "
+                           "pseudo-inverse and the SR-dither inverse on the slews (report.md)",
+                           name="compare", value=True)
     display = _Progress(enabled=not args.no_progress)
     try:
         with warnings.catch_warnings():  # shown below, one line each
@@ -91,6 +97,12 @@ def run(args: argparse.Namespace) -> int:
         display.close()
     for note in result.warnings:
         print(f"overact-pin reproduce: warning: {note}", file=sys.stderr)
+    from ..pipeline.result import ReproduceResult
+
+    if not isinstance(result, ReproduceResult):  # the CMG cluster: its slews
+        _print_cluster(result.summary())
+        print(f"wrote {args.out}/results.json, {args.out}/report.md and the figures")
+        return 0
     s = result.summary()
     d, i, c = s["design"], s["identification"], s["closed_loop"]
     print(f"robot: {s['robot']}")
@@ -114,6 +126,26 @@ def run(args: argparse.Namespace) -> int:
         print(cmp.markdown())
     print(f"wrote {args.out}/results.json, {args.out}/report.md and the figures")
     return 0
+
+
+def _print_cluster(s: dict[str, Any]) -> None:
+    """Print the cluster run's headline numbers: tuning, identification, PD, the slews."""
+    o, i, d = s["open_loop"]["chosen"], s["identification"], s["design"]
+    print(f"robot: {s['robot']}")
+    print(f"chosen allocator: max deviation {o['max_deviation_deg']:.3f} deg, mean time to "
+          f"saturation {o['mean_time_to_saturation_s']:.3f} s")
+    print(f"identified (allocator + gimbal loops): t1 in [{i['t1_bounds_per_s'][0]:.4g}, "
+          f"{i['t1_bounds_per_s'][1]:.4g}] 1/s, t2 in [{i['t2_bounds_per_s'][0]:.4g}, "
+          f"{i['t2_bounds_per_s'][1]:.4g}] 1/s, c_max = {d['c_max_used']:.4g}")
+    print(f"attitude PD: kp_hat = {d['kp_hat_per_s2']:.4g} 1/s^2, kd_hat = "
+          f"{d['kd_hat_per_s']:.4g} 1/s, gamma = {d['gamma']:.4f}, coupling "
+          f"{d['coupling']:.3g}, margins {d['margins']:.3g}")
+    for name, sl in s["closed_loop"]["slews"].items():
+        cells = []
+        for law, r in sl["laws"].items():
+            t = r["slew_time_s"]
+            cells.append(f"{law} {f'{t:.2f} s' if t is not None else 'not completed'}")
+        print(f"{name}: " + ", ".join(cells))
 
 
 def _compare_progress(label: str, g: int, total: int, info: dict[str, Any]) -> None:

@@ -15,6 +15,11 @@ generation):
 Then ``results.json`` (every number, with units), the figures, and ``report.md`` (the paper's
 values beside ours) are written.
 
+On the built-in CMG cluster (``[robot] builtin = "cmg_pyramid"``) the same stages run with the
+cluster's high-level loop: the identification of allocator + gimbal loops on the free-flying
+spacecraft, the attitude PD by structured H∞, and the spacecraft's slews with the EKF, the
+pseudo-inverse and the SR-dither inverse side by side (:mod:`~overact_pin.pipeline.cluster`).
+
 One concept per module: :mod:`~overact_pin.pipeline.schema` (the configuration of every
 command, in one place), :mod:`~overact_pin.pipeline.stages` (the stage computations),
 :mod:`~overact_pin.pipeline.folder` (the run folder and its resume state),
@@ -31,6 +36,7 @@ True
 
 from __future__ import annotations
 
+from .cluster import ClusterReproduceResult, reproduce_cluster
 from .folder import TUNING_CHECKPOINT
 from .report import FIGURES, PAPER, render_report, summarize, write_outputs
 from .result import ReproduceResult
@@ -53,6 +59,7 @@ __all__ = [
     "STAGES",
     "TUNING_CHECKPOINT",
     "ClosedLoopConfig",
+    "ClusterReproduceResult",
     "DesignConfig",
     "GAConfig",
     "IdentificationConfig",
@@ -65,6 +72,7 @@ __all__ = [
     "load_tuning_config",
     "render_report",
     "reproduce",
+    "reproduce_cluster",
     "summarize",
     "write_outputs",
 ]

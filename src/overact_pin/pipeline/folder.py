@@ -17,6 +17,8 @@ from typing import Any
 from .._io import atomic_write_json, atomic_write_text, read_json
 from ..config import dump_toml
 from ..exceptions import CheckpointError
+from .cluster_layout import CLUSTER_FIGURES, CLUSTER_STAGE_FILES
+from .cluster_layout import stage_files as cluster_stage_files
 from .marker import claim
 from .report import FIGURES
 from .schema import ReproduceConfig, TuningConfig
@@ -41,8 +43,13 @@ def _read_state(folder: Path) -> dict[str, Any]:
     return state
 
 
-def stage_files(name: str) -> tuple[str, ...]:
-    """Return the files (relative to the run folder) the stage ``name`` saves."""
+def stage_files(name: str, *, cluster: bool = False) -> tuple[str, ...]:
+    """Return the files (relative to the run folder) the stage ``name`` saves.
+
+    ``cluster=True``: the CMG cluster's run (:mod:`~overact_pin.pipeline.cluster_layout`).
+    """
+    if cluster:
+        return cluster_stage_files(name)
     return tuple(f"{stem}{ext}" for stem in _STAGE_STEMS[name] for ext in (".json", ".npz"))
 
 
@@ -55,10 +62,13 @@ _STAGE_STEMS = {
 }
 
 #: Everything ``reproduce`` may write into its folder (recorded in the run marker).
-RUN_FILES: tuple[str, ...] = (
+#: The CMG cluster's run writes its own figures and stage files (one list: a folder's marker
+#: names everything a ``reproduce`` run may write there, whatever the robot).
+RUN_FILES: tuple[str, ...] = tuple(dict.fromkeys((
     "stages", "reproduce.toml", "tuning.toml", "results.json", "report.md", *FIGURES,
     *(f for name in _STAGE_STEMS for f in stage_files(name)),
-)
+    *CLUSTER_FIGURES, *CLUSTER_STAGE_FILES,
+)))
 
 
 def _digest(path: Path) -> str:
@@ -148,7 +158,8 @@ def mark_done(folder: Path, name: str, cfg: ReproduceConfig) -> None:
     state = _read_state(folder)
     done = [s for s in state.get("done", []) if s != name] + [name]
     files = dict(state.get("files", {}))
-    files[name] = {f: _digest(folder / f) for f in stage_files(name)}
+    files[name] = {f: _digest(folder / f)
+                   for f in stage_files(name, cluster=cfg.robot.is_cluster)}
     atomic_write_json(_state_path(folder), {"settings": cfg.settings_hash(), "done": done,
                                             "files": files})
 

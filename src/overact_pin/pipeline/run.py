@@ -8,7 +8,7 @@ import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..closed_loop import ClosedLoopResult
 from ..exceptions import CheckpointError, InvalidInput, RunWarning
@@ -21,6 +21,9 @@ from .folder import TUNING_CHECKPOINT, is_done, mark_done, prepare
 from .report import write_outputs
 from .result import ReproduceResult
 from .schema import ReproduceConfig
+
+if TYPE_CHECKING:
+    from .cluster import ClusterReproduceResult
 
 #: The stages, in order; each is saved in the output folder under its name.
 STAGES = ("tuning", "open_loop", "identification", "design", "closed_loop")
@@ -36,8 +39,13 @@ def reproduce(
     workers: int | None = None,
     resume: bool = True,
     progress: ProgressCallback | None = None,
-) -> ReproduceResult:
+) -> ReproduceResult | ClusterReproduceResult:
     """Run the paper's whole procedure (see the module docstring); return every result.
+
+    On the built-in CMG cluster (``[robot] builtin = "cmg_pyramid"``) this is
+    :func:`~overact_pin.pipeline.cluster.reproduce_cluster` (the closed loop is then the
+    spacecraft's slews) and the result a
+    :class:`~overact_pin.pipeline.cluster.ClusterReproduceResult`.
 
     Parameters
     ----------
@@ -56,7 +64,7 @@ def reproduce(
 
     Returns
     -------
-    ReproduceResult
+    ReproduceResult or ClusterReproduceResult
 
     Raises
     ------
@@ -81,6 +89,10 @@ def reproduce(
     if progress is not None and not callable(progress):
         raise InvalidInput(f"progress = {progress!r}, expected a callable or None",
                            name="progress", value=progress)
+    if cfg.robot.is_cluster:
+        from .cluster import reproduce_cluster
+
+        return reproduce_cluster(cfg, out, workers=workers, resume=resume, progress=progress)
     report = progress or (lambda stage, info: None)
     # everything that can be checked is checked before the folder is touched
     robot = cfg.robot.build()

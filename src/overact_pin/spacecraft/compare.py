@@ -60,8 +60,8 @@ def steering_law(name: str, spacecraft: Spacecraft) -> Any:
         return PseudoInverse(spacecraft.beta, spacecraft.h0)
     if name == "sr_dither":
         return SRDitherSteering(spacecraft.beta, spacecraft.h0)
-    from .. import Robot
     from ..allocators import make_allocator
+    from ..robot import Robot
 
     registry_name = name.split(":", 1)[1] if name.startswith("allocator:") else name
     robot = Robot.cmg_pyramid(spacecraft.beta, spacecraft.h0)

@@ -47,14 +47,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import control
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import as_array, positive
-from ..exceptions import InvalidInput
+from .._io import atomic_write_json, read_json, to_jsonable
+from .._validation import FloatArray, as_array, positive
+from ..exceptions import CheckpointError, InvalidInput
 from ..identification import Identification
 from ..structured import (
     Gain,
@@ -66,6 +69,9 @@ from ..structured import (
     tune_structured,
 )
 from .attitude import DEFAULT_OMEGA_N, DEFAULT_ZETA, AttitudePD
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Relative inertia uncertainty ρ = J / J̄ of the design (±20 %: a spacecraft's inertia is known
 #: to a few percent from CAD, propellant and deployables move it further; chosen).
@@ -150,6 +156,94 @@ class AttitudeDesign:
                 f"[{a:.5g}, {b:.5g}], t2 in [{c:.5g}, {d:.5g}] 1/s, c_max = {self.c_max:.3g}, "
                 f"J/J̄ in [{e:.3g}, {f:.3g}]: γ = {self.gamma:.4f}, coupling "
                 f"{self.coupling:.3g}, margins {self.margins:.3g}")
+
+    def responses(self, omega: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``|S(jω)|`` and ``|T_w→z(jω)|`` at the box's vertices (t1, t2, ρ), from the gains alone.
+
+        With P(s) = ρ s² (s + t2) and the axis plant of :func:`axis_plant`: the sensitivity
+        at y with the loop opened at y only (the rate feedback k̂_d stays closed, as in the
+        tuner's requirement) S = (P + k̂_d t1 s)/(P + k̂_d t1 s + k̂_p t1), and T_{w→z} =
+        −(t1 C + t2 ρ s²)/(ρ s³ + t2 ρ s² + t1 C) with C = k̂_p + k̂_d s (independent of
+        the tuner: also for a loaded design).
+
+        Returns
+        -------
+        (S, T)
+            Each (8, W): one row per vertex, ``omega`` [rad/s] of length W.
+        """
+        w = np.asarray(omega, dtype=float)
+        s = 1j * w
+        C = self.kp_hat + self.kd_hat * s
+        S, T = [], []
+        for t1 in self.t1_bounds:
+            for t2 in self.t2_bounds:
+                for rho in self.inertia_range:
+                    P = rho * s**2 * (s + t2)
+                    inner = P + self.kd_hat * t1 * s
+                    S.append(np.abs(inner / (inner + self.kp_hat * t1)))
+                    T.append(np.abs((t1 * C + t2 * rho * s**2)
+                                    / (rho * s**3 + t2 * rho * s**2 + t1 * C)))
+        return np.array(S), np.array(T)
+
+    def plot(self, fig: Figure | None = None) -> Figure:
+        """Draw ``|S|`` against the template S_des and ``|T_w→z|`` against 1/c_max (Fig 11)."""
+        from .plotting import plot_attitude_design
+
+        return plot_attitude_design(self, fig=fig)
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Save as ``path.json`` and the tuner's result as ``path_tuner.json/.npz`` (atomic).
+
+        Returns the JSON path. Example: ``design.save(folder / "design")``.
+        """
+        base = Path(path)
+        if base.suffix in (".json", ".npz"):
+            base = base.with_suffix("")
+        self.result.save(base.with_name(base.name + "_tuner"))
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                  if f.name != "result"}
+        return atomic_write_json(base.with_suffix(".json"),
+                                 {"format": 1, "kind": "AttitudeDesign",
+                                  "fields": to_jsonable(fields)})
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> AttitudeDesign:
+        """Load what :meth:`save` wrote.
+
+        Raises
+        ------
+        CheckpointError
+            The files are missing, corrupted or hold another kind of result.
+        """
+        base = Path(path)
+        if base.suffix in (".json", ".npz"):
+            base = base.with_suffix("")
+        meta = read_json(base.with_suffix(".json"), what="saved attitude design")
+        if meta.get("kind") != "AttitudeDesign" or meta.get("format") != 1:
+            raise CheckpointError(f"saved result {str(base)!r}.json is a {meta.get('kind')!r}, "
+                                  "expected an 'AttitudeDesign' of format 1", path=base)
+        result = StructuredResult.load(base.with_name(base.name + "_tuner"))
+        try:
+            f = meta["fields"]
+            ctrl = f["controller"]
+
+            def pair(key: str) -> tuple[float, float]:
+                lo, hi = (float(x) for x in f[key])
+                return lo, hi
+
+            j1, j2, j3 = (float(x) for x in f["inertia"])
+            return cls(controller=AttitudePD(kp=tuple(ctrl["kp"]), kd=tuple(ctrl["kd"]),
+                                             ki=tuple(ctrl["ki"])),
+                       kp_hat=float(f["kp_hat"]), kd_hat=float(f["kd_hat"]),
+                       t1_bounds=pair("t1_bounds"), t2_bounds=pair("t2_bounds"),
+                       c_max=float(f["c_max"]), inertia_range=pair("inertia_range"),
+                       inertia=(j1, j2, j3), omega_d=float(f["omega_d"]),
+                       zeta=float(f["zeta"]), gamma=float(f["gamma"]),
+                       coupling=float(f["coupling"]), margins=float(f["margins"]),
+                       feasible=bool(f["feasible"]), result=result)
+        except (KeyError, TypeError, ValueError) as e:
+            raise CheckpointError(f"saved attitude design {str(base)!r} is corrupted: "
+                                  f"{type(e).__name__}: {e}", path=base) from e
 
 
 def _box(x: ArrayLike, name: str) -> tuple[float, float]:

@@ -22,6 +22,37 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 
+def plot_attitude_design(design: Any, fig: Figure | None = None) -> Figure:
+    """Draw an :class:`~overact_pin.spacecraft.design.AttitudeDesign` like paper Fig 11.
+
+    Left: ``|S(jω)|`` at every vertex of the (t1, t2, ρ) box and the template ``|S_des(jω)|``;
+    right: ``|T_w→z(jω)|`` and the small-gain bound 1/c_max (:meth:`AttitudeDesign.responses`).
+    """
+    from .design import sensitivity_template
+
+    if fig is None:
+        fig = _pyplot().figure(figsize=(10, 4), layout="constrained")
+    ax_s, ax_t = fig.subplots(1, 2)
+    w = np.logspace(-3, 3, 400)
+    S, T = design.responses(w)
+    tpl = sensitivity_template(design.omega_d, design.zeta)
+    S_des = np.abs(np.asarray(tpl(1j * w), dtype=complex))
+    for row in S:
+        ax_s.loglog(w, row, color="C0", lw=0.8, alpha=0.7)
+    ax_s.loglog(w, S_des, "k--", label="template |S_des|")
+    ax_s.set_title(f"|S| over the box (γ = {design.gamma:.4f})")
+    for row in T:
+        ax_t.loglog(w, row, color="C1", lw=0.8, alpha=0.7)
+    if design.c_max > 0:
+        ax_t.axhline(1.0 / design.c_max, color="k", ls="--", label="bound 1/c_max")
+    ax_t.set_title("|T_w→z| over the box")
+    for ax in (ax_s, ax_t):
+        ax.set_xlabel("ω [rad/s]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(loc="lower right")
+    return fig
+
+
 def plot_slews(*results: Any, fig: Figure | None = None) -> Figure:
     """Draw slews (:class:`~overact_pin.spacecraft.slew.SlewResult`) side by side.
 
@@ -66,4 +97,4 @@ def plot_slews(*results: Any, fig: Figure | None = None) -> Figure:
     return fig
 
 
-__all__ = ["plot_slews"]
+__all__ = ["plot_attitude_design", "plot_slews"]
