@@ -7,13 +7,16 @@ tuning's 40 individuals × 36 directions), interleaved in each repeat so machine
 all alike; medians, and the median of the per-repeat ratios against the baseline
 ``Robot.planar_3r().kinematics_batch`` (vectorised numpy pass, m = 2, n = 3):
 
-- ``cmg momentum (vectorised)``: :class:`WeightedFrameAxes` of the CMG pyramid (4 rotor frames,
-  nv = 8): rotations, angular Jacobians and Hessian vectorised over the rows (numpy);
+- ``cmg momentum (Robot)``: ``Robot.cmg_pyramid().kinematics_batch`` (m = 3, n = 4), what the
+  manoeuvre suite and the tuning call: the cluster's locked model has each rotor frame on one
+  gimbal joint, so :class:`~overact_pin.outputs.weighted_axes.SingleJointAxes` applies (the
+  joint placements and axes read from the Pinocchio model once; per call, the (B, 8) cosines
+  and sines times three constant matrices). Issue 13's target: ≤ 3× the planar row;
+- ``cmg momentum (rotation pass, rotors free)``: :class:`WeightedFrameAxes` on the full model
+  (4 rotor frames, nv = 8, two joints per frame): the vectorised rotation pass
+  (:class:`~overact_pin.outputs.batch_rotations.BatchRotations`);
 - ``cmg momentum (Pinocchio Hessian)``: the generic per-row pass (``Output.kinematics_batch``);
 - ``panda pose``: :class:`FramePose` of the Panda's TCP (m = 6, nv = 9), per-row pass.
-
-The issue's target (≤ 3× the planar row) needs a batched forward pass of the cluster (the
-integration phase); this script measures where the outputs stand.
 """
 
 from __future__ import annotations
@@ -60,9 +63,12 @@ def main() -> None:
     pose, pdata = FramePose(pmodel, "panda_hand_tcp"), pmodel.createData()
     Qa = rng.uniform(pmodel.lowerPositionLimit, pmodel.upperPositionLimit, (B, pmodel.nq))
 
+    cluster = Robot.cmg_pyramid()
+    Qg = rng.uniform(-np.pi, np.pi, (B, 4))
     cases: dict[str, Callable[[], object]] = {
         "planar position (baseline)": lambda: planar.kinematics_batch(Qp),
-        "cmg momentum (vectorised)": lambda: out.kinematics_batch(data, Qc),
+        "cmg momentum (Robot)": lambda: cluster.kinematics_batch(Qg),
+        "cmg momentum (rotation pass, rotors free)": lambda: out.kinematics_batch(data, Qc),
         "cmg momentum (Pinocchio Hessian)": lambda: Output.kinematics_batch(out, data, Qc),
         "panda pose": lambda: pose.kinematics_batch(pdata, Qa),
     }
@@ -74,10 +80,10 @@ def main() -> None:
             times[name].append(per_row(fn, B))
     base = times["planar position (baseline)"]
     print(f"kinematics_batch, B = {B}, {args.repeat} interleaved repeats")
-    print(f"{'output':34s} {'µs/row':>9s} {'× planar':>9s}")
+    print(f"{'output':42s} {'µs/row':>9s} {'× planar':>9s}")
     for name, ts in times.items():
         ratio = statistics.median(t / b for t, b in zip(ts, base, strict=True))
-        print(f"{name:34s} {statistics.median(ts) * 1e6:9.2f} {ratio:9.1f}")
+        print(f"{name:42s} {statistics.median(ts) * 1e6:9.2f} {ratio:9.1f}")
 
 
 if __name__ == "__main__":

@@ -108,3 +108,63 @@ def test_multi_dof_joint_uses_the_generic_path(fd_check):
     assert ws > 0.1  # the tangent directions of SO(3) do not commute
     Y, J, H = out.kinematics_batch(model.createData(), np.stack(qs))
     np.testing.assert_array_equal(H[1], out.kinematics(model.createData(), qs[1])[2])
+
+
+def _gimbals_model(unit: bool = True):
+    """Three frames on two world-parented joints: an unaligned revolute joint carrying two of
+    them, and a continuous (cos, sin) joint; rotated placements everywhere."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    rot = pin.exp3
+    axis = np.array([0.3, -0.5, 0.8])  # norm 0.99
+    j1 = model.addJoint(0, pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis) if unit
+                                                           else axis),
+                        pin.SE3(rot(np.array([0.4, -0.2, 0.9])), np.array([0.1, 0.2, 0.3])), "a")
+    j2 = model.addJoint(0, pin.JointModelRUBY(),
+                        pin.SE3(rot(np.array([-0.7, 0.3, 0.1])), np.zeros(3)), "b")
+    for j in (j1, j2):
+        model.appendBodyToJoint(j, pin.Inertia.FromBox(1.0, 0.1, 0.1, 0.1), pin.SE3.Identity())
+    for name, j, w in (("f1", j1, (0.2, 0.5, -0.3)), ("f2", j1, (1.1, 0.0, 0.4)),
+                       ("f3", j2, (-0.6, 0.2, 0.7))):
+        model.addFrame(pin.Frame(name, j, 0, pin.SE3(rot(np.array(w)), np.zeros(3)),
+                                 pin.FrameType.OP_FRAME))
+    return model
+
+
+def test_single_joint_frames_use_the_rodrigues_plan():
+    """Frames each on one world-parented joint (a gimbal cluster): the constant-matrix batch
+    against Pinocchio's per-row kinematic Hessian, frames sharing a joint and a continuous
+    joint included."""
+    from overact_pin.outputs import Output
+
+    model = _gimbals_model()
+    out = WeightedFrameAxes(model, ["f1", "f2", "f3"], [(1, 0, 0), (0.3, -0.4, 0.5), (0, 0, 2)],
+                            [0.7, -1.3, 2.0])
+    assert out._single is not None
+    skewed = _gimbals_model(unit=False)  # a non-unit axis turns by θ‖a‖: the generic path
+    assert WeightedFrameAxes(skewed, ["f1"], [(1, 0, 0)], [1.0])._single is None
+    rng = np.random.default_rng(5)
+    a, b = rng.uniform(-3.5, 3.5, 30), rng.uniform(-3.5, 3.5, 30)
+    Q = np.column_stack([a, np.cos(b), np.sin(b)])
+    fast = out.kinematics_batch(model.createData(), Q)
+    generic = Output.kinematics_batch(out, model.createData(), Q)
+    for x, y in zip(fast, generic, strict=True):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-14)
+        assert x.flags.c_contiguous
+
+
+def test_locked_cluster_batch_against_the_closed_form():
+    """Robot.cmg_pyramid's batch (the Rodrigues plan) at 10⁴ gimbal angles: h, J, H to 1e-12;
+    the full model (rotors free: two joints per rotor frame) keeps the rotation pass."""
+    from overact_pin import Robot
+
+    robot = Robot.cmg_pyramid()
+    Q = np.random.default_rng(6).uniform(-2 * np.pi, 2 * np.pi, (10_000, 4))
+    Y, J, H = robot.kinematics_batch(Q)
+    np.testing.assert_allclose(Y, cmg.momentum(Q), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(J, cmg.momentum_jacobian(Q), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(H, cmg.momentum_hessian(Q), rtol=0, atol=1e-12)
+    locked = cmg.lock_rotors(cmg.build_model())
+    assert cmg.momentum_output(locked, h0=1.0)._single is not None
+    assert cmg.momentum_output(cmg.build_model())._single is None

@@ -36,8 +36,10 @@ def joint_kinds(model: pin.Model) -> list[tuple[str, FloatArray] | None]:
     Read from each joint's motion subspace S (6, 1) in its own frame (Pinocchio's
     ``data.joints[j].S``): a revolute joint (``"revolute"``, or ``"continuous"`` with its
     (cos, sin) coordinates) has a pure angular S, a prismatic joint a pure linear one; any other
-    joint (several DoF, helical, …) gives None. (Pinocchio 4.1's Python binding of
-    ``JointModelRevoluteUnboundedUnaligned`` has no ``axis`` attribute; S works for all.)
+    joint (several DoF, helical, …), or a joint whose axis is not a unit vector (Pinocchio
+    then turns by θ‖a‖; URDF axes are normalised by the parser), gives None. (Pinocchio 4.1's
+    Python binding of ``JointModelRevoluteUnboundedUnaligned`` has no ``axis`` attribute; S
+    works for all.)
     """
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
@@ -48,7 +50,10 @@ def joint_kinds(model: pin.Model) -> list[tuple[str, FloatArray] | None]:
         if jm.nv == 1 and jm.nq in (1, 2):
             S = np.asarray(data.joints[j].S, dtype=float).reshape(6)
             lin, ang = S[:3], S[3:]
-            if not np.any(lin) and np.any(ang):
+            unit = abs(float(np.linalg.norm(S)) - 1.0) < 1e-12
+            if not unit:  # a non-unit axis scales the angle (pin.JointModelRevoluteUnaligned)
+                kind = None
+            elif not np.any(lin) and np.any(ang):
                 kind = ("continuous" if jm.nq == 2 else "revolute"), ang / np.linalg.norm(ang)
             elif np.any(lin) and not np.any(ang) and jm.nq == 1:
                 kind = "prismatic", lin / np.linalg.norm(lin)

@@ -34,7 +34,89 @@ import pinocchio as pin
 from .._validation import FloatArray, as_array
 from ..exceptions import InvalidInput
 from .base import Kinematics, Output, frame_hessian, frame_jacobian
-from .batch_rotations import BatchRotations, supported
+from .batch_rotations import BatchRotations, joint_kinds, supported
+
+
+class SingleJointAxes:
+    """The batch of Σ_i w_i R_i(q) a_i when each frame is turned by one revolute joint only.
+
+    If frame i hangs (through fixed placements) on a single revolute joint j_i whose parent is
+    the world, R_i(θ) a_i = P_i Rot(u_i, θ) b_i with P_i the joint placement's rotation, u_i
+    its axis and b_i = F_i a_i (F_i the frame's placement in the joint), so by Rodrigues
+
+        v_i(θ) = c0_i + cos θ c1_i + sin θ c2_i,
+        c0_i = P_i (u_i·b_i) u_i,   c1_i = P_i (b_i − (u_i·b_i) u_i),   c2_i = P_i (u_i × b_i),
+
+    and h = Σ w_i v_i, ∂h/∂θ_j = Σ_{i: j_i = j} w_i (−sin θ c1_i + cos θ c2_i), ∂²h/∂θ_j² =
+    Σ_{i: j_i = j} w_i (−cos θ c1_i − sin θ c2_i), every mixed second derivative 0. The
+    constants are read once from the Pinocchio model (placements, motion subspaces); y, J and
+    H are linear in (cos θ_i, sin θ_i), so each call is the (B, 2k) cosines and sines (from the
+    half-angle tangent, as the arms' batch: numpy's tan is vectorised) times three constant
+    matrices (a gimbal cluster: the CMG pyramid's locked model). :meth:`build` returns None
+    for any other model.
+    """
+
+    def __init__(self, c0: FloatArray, c1: FloatArray, c2: FloatArray, iq: np.ndarray,
+                 continuous: np.ndarray, select: FloatArray) -> None:
+        k, nv = select.shape
+        self.c0 = c0  # (3,)
+        self.iq, self.continuous = iq, continuous  # (k,)
+        self.nv = nv
+        # Y = [c s] @ MY + c0;  J = [c s] @ MJ;  H = [c s] @ MH (flattened (3, nv), (3, nv, nv))
+        self.MY = np.vstack([c1, c2])  # (2k, 3)
+        self.MJ = np.vstack([np.einsum("ix,iv->ixv", c2, select).reshape(k, 3 * nv),
+                             np.einsum("ix,iv->ixv", -c1, select).reshape(k, 3 * nv)])
+        diag = np.einsum("iv,vw->ivw", select, np.eye(nv))  # (k, nv, nv): e_v e_vᵀ per frame
+        self.MH = np.vstack([np.einsum("ix,ivw->ixvw", -c1, diag).reshape(k, 3 * nv * nv),
+                             np.einsum("ix,ivw->ixvw", -c2, diag).reshape(k, 3 * nv * nv)])
+
+    @classmethod
+    def build(cls, model: pin.Model, frame_ids: Sequence[int], axes: FloatArray,
+              weights: FloatArray) -> SingleJointAxes | None:
+        """Return the plan for ``model``'s frames, or None if a frame is not on one joint."""
+        kinds = joint_kinds(model)
+        k = len(frame_ids)
+        c0, c1, c2 = np.zeros(3), np.empty((k, 3)), np.empty((k, 3))
+        iq, cont = np.empty(k, dtype=np.intp), np.zeros(k, dtype=bool)
+        select = np.zeros((k, model.nv))
+        for i, (fid, a, w) in enumerate(zip(frame_ids, axes, weights, strict=True)):
+            frame = model.frames[fid]
+            j = int(frame.parentJoint)
+            if j == 0 or list(model.supports[j]) != [0, j] or int(model.parents[j]) != 0:
+                return None
+            info = kinds[j - 1]
+            if info is None or info[0] == "prismatic":
+                return None
+            kind, u = info
+            P = np.asarray(model.jointPlacements[j].rotation, dtype=float)
+            b = np.asarray(frame.placement.rotation, dtype=float) @ a
+            along = float(u @ b) * u
+            c0 += w * (P @ along)
+            c1[i] = w * (P @ (b - along))
+            c2[i] = w * (P @ np.cross(u, b))
+            iq[i] = int(model.joints[j].idx_q)
+            cont[i] = kind == "continuous"
+            select[i, int(model.joints[j].idx_v)] = 1.0
+        return cls(c0, c1, c2, iq, cont, select)
+
+    def __call__(self, Q: FloatArray) -> Kinematics:
+        """``(Y (B, 3), J (B, 3, nv), H (B, 3, nv, nv))`` at Pinocchio configurations ``Q``."""
+        B, k, nv = Q.shape[0], len(self.iq), self.nv
+        tq = np.tan(0.5 * Q[:, self.iq])  # (B, k)
+        t2 = tq * tq
+        inv = 1.0 / (1.0 + t2)
+        cs = np.empty((B, 2 * k))
+        np.multiply(1.0 - t2, inv, out=cs[:, :k])
+        np.multiply(tq + tq, inv, out=cs[:, k:])
+        if np.any(self.continuous):  # (cos, sin) are the joint's own coordinates
+            cols = np.flatnonzero(self.continuous)
+            cs[:, cols] = Q[:, self.iq[cols]]
+            cs[:, k + cols] = Q[:, self.iq[cols] + 1]
+        Y = cs @ self.MY
+        Y += self.c0
+        J = (cs @ self.MJ).reshape(B, 3, nv)
+        H = (cs @ self.MH).reshape(B, 3, nv, nv)
+        return Y, J, H
 
 
 def weighted_axes_batch(R: FloatArray, Jw: FloatArray, *, axes: FloatArray,
@@ -103,6 +185,8 @@ class WeightedFrameAxes(Output):
         # the vectorised batch needs 1-DoF joints only (see :meth:`kinematics_batch`)
         self._tree = BatchRotations(model) if supported(model) else None
         self._one_dof = self._tree is not None
+        self._single = (SingleJointAxes.build(model, self.frame_ids, self.axes, self.weights)
+                        if self._one_dof else None)
 
     def _from_data(self, data: pin.Data, order: int) -> tuple[FloatArray, ...]:
         model, nv = self.model, self.nv
@@ -143,12 +227,16 @@ class WeightedFrameAxes(Output):
         joint j (Pinocchio numbers ancestors first), else 0, so by the Jacobi identity
         H[:, j, k] = Σ_i w_i ω_a × (ω_b × v_i) with a = min(j, k), b = max(j, k) — the same
         tensor as Pinocchio's kinematic Hessian (the tests check both paths agree to round-off).
-        Otherwise, the generic per-row Pinocchio pass.
+        When moreover each frame is turned by a single revolute joint on the world (a gimbal
+        cluster), the closed Rodrigues form of :class:`SingleJointAxes` (constants read from
+        the model once). Otherwise, the generic per-row Pinocchio pass.
         """
         if self._tree is None:
             return super().kinematics_batch(data, Q)
         self._check_data(data)
         Q = as_array(Q, "Q", (None, self.nq))
+        if self._single is not None:
+            return self._single(Q)
         R, Jw = self._tree.frames(Q, self.frame_ids)
         return weighted_axes_batch(R, Jw, axes=self.axes, weights=self.weights)
 
