@@ -274,5 +274,12 @@ def test_shipped_through_the_package_and_docstring_examples():
     from overact_pin.robot import shipped_urdf
 
     assert shipped_urdf("cmg_pyramid").read_text() == cmg.pyramid_urdf()
-    result = doctest.testmod(cmg, optionflags=doctest.ELLIPSIS)
-    assert result.failed == 0 and result.attempted >= 10
+    import importlib
+
+    attempted = 0
+    for name in ("", ".parameters", ".model", ".closed_form", ".envelope", ".singularities"):
+        module = importlib.import_module(cmg.__name__ + name)
+        result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+        assert result.failed == 0, name
+        attempted += result.attempted
+    assert attempted >= 10
