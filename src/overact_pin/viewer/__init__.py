@@ -32,7 +32,9 @@ and the end effector, cylinders between them, from Pinocchio's joint and frame p
 Modules, one concept each: :mod:`~overact_pin.viewer.playback` (what is played, from a
 result), :mod:`~overact_pin.viewer.server` (the loopback server and the connection),
 :mod:`~overact_pin.viewer.scene` (robot, skeleton, paths, animation),
-:mod:`~overact_pin.viewer.handle` (:class:`Viewer`, :func:`show`) and
+:mod:`~overact_pin.viewer.handle` (:class:`Viewer`, :func:`show`),
+:mod:`~overact_pin.viewer.cluster` (the CMG spacecraft: bus, gimbals, rotors and the momentum
+arrow; :func:`show_cluster`, used by :func:`show` for slews and results on the cluster) and
 :mod:`~overact_pin.viewer.results` (saved results of a run folder). Only public APIs of meshcat
 and Pinocchio are used (meshcat's own server app, its ``Visualizer`` constructor, Pinocchio's
 ``loadViewerModel``).
@@ -54,7 +56,8 @@ True
 
 from __future__ import annotations
 
-from .handle import Viewer, open_in_browser, show
+from .cluster import ClusterPlayback
+from .handle import Viewer, open_in_browser, show, show_cluster
 from .playback import Playback
 from .results import KNOWN_RESULTS, find_results, load_result, load_run
 from .scene import (
@@ -67,6 +70,7 @@ from .scene import (
 from .server import SERVER_TIMEOUT, MeshcatServer
 
 __all__ = [
+    "ClusterPlayback",
     "KNOWN_RESULTS",
     "REFERENCE_COLOR",
     "SERVER_TIMEOUT",
@@ -82,4 +86,5 @@ __all__ = [
     "load_run",
     "open_in_browser",
     "show",
+    "show_cluster",
 ]

@@ -13,6 +13,7 @@ import numpy as np
 from .._validation import FloatArray
 from ..exceptions import InvalidInput
 from ..robot import Robot
+from .cluster import ClusterPlayback, ClusterScene, is_slew
 from .playback import Playback, to_world
 from .scene import (
     _ROOT,
@@ -50,6 +51,9 @@ class Viewer:
         Pinocchio's ``MeshcatVisualizer`` of the robot shown (``None`` before :meth:`load`).
     playback
         The :class:`Playback` shown (``None`` before :meth:`load`).
+    cluster_playback
+        The :class:`~overact_pin.viewer.cluster.ClusterPlayback` shown by
+        :meth:`load_cluster` (``None`` otherwise).
     server
         The :class:`MeshcatServer` this handle owns, or ``None``.
     robot
@@ -85,6 +89,7 @@ class Viewer:
         self.skeleton = False
         self.opened = False
         self.robot: Robot | None = None
+        self.cluster_playback: ClusterPlayback | None = None
         self._animation: Any = None
 
     # -------------------------------------------------------------- construction
@@ -127,13 +132,51 @@ class Viewer:
         playback = Playback.from_result(robot, result, direction)
         with server_errors():
             self.meshcat[_ROOT].delete()
-            self.robot, self.playback = robot, playback
+            self.robot, self.playback, self.cluster_playback = robot, playback, None
             self.pinocchio_visualizer, self.skeleton = load_robot(self.meshcat, robot)
             draw_lines(self.meshcat, playback)
             self._pose(playback.q[0])
             self._animation = build_animation(self.meshcat, self.pinocchio_visualizer, robot,
                                               skeleton=self.skeleton, playback=playback)
             self._aim_camera(playback)
+            if self._animation is not None:
+                self.meshcat.set_animation(self._animation, play=play, repetitions=1)
+            else:
+                self._clear_animation()
+        return self
+
+    def load_cluster(self, result: Any, *, direction: int | None = None, play: bool = True,
+                     beta: float | None = None, h0: float = 1.0) -> Viewer:
+        """Draw the CMG spacecraft playing ``result`` (a slew, or gimbal-angle trajectories).
+
+        The bus, gimbals and rotors of the spacecraft's Pinocchio model and the momentum
+        arrow (:mod:`~overact_pin.viewer.cluster`), replacing what was shown.
+
+        Parameters
+        ----------
+        result
+            A :class:`~overact_pin.spacecraft.slew.SlewResult` (bus attitude and gimbals), or
+            a result with ``t``, ``q`` on :meth:`Robot.cmg_pyramid` (gimbals, bus still).
+        direction
+            The manoeuvre of a result with a direction axis (``None``: all, in turn).
+        play
+            Start playing at once.
+        beta, h0
+            Skew angle [rad] and rotor momentum [N·m·s] (of the arrow).
+
+        Returns
+        -------
+        Viewer
+            ``self``.
+        """
+        playback = ClusterPlayback.from_result(result, direction, beta=beta, h0=h0)
+        scene = ClusterScene(beta)
+        with server_errors():
+            self.meshcat[_ROOT].delete()
+            self.robot, self.playback, self.cluster_playback = None, None, playback
+            self.skeleton = False
+            self.pinocchio_visualizer, self._animation = scene.draw(self.meshcat, playback)
+            self.set_camera((0.9, -0.9, 0.7))
             if self._animation is not None:
                 self.meshcat.set_animation(self._animation, play=play, repetitions=1)
             else:
@@ -153,7 +196,8 @@ class Viewer:
 
     def play(self) -> None:
         """Restart the animation from its first frame."""
-        self._require_robot()
+        if self.cluster_playback is None:
+            self._require_robot()
         if self._animation is not None:
             with server_errors():
                 self.meshcat.set_animation(self._animation, play=True, repetitions=1)
@@ -207,11 +251,18 @@ class Viewer:
     def __repr__(self) -> str:
         what = "empty" if self.playback is None else (
             f"{len(self.playback.segments)} manoeuvre(s), {len(self.playback.t)} frames")
+        if self.cluster_playback is not None:
+            what = f"CMG cluster ({self.cluster_playback.source}), " \
+                   f"{len(self.cluster_playback.t)} frames"
         return f"Viewer({self.url!r}, {what})"
 
     # -------------------------------------------------------------- internals
     def _require_robot(self) -> Robot:
         if self.robot is None:
+            if self.cluster_playback is not None:
+                raise InvalidInput("this viewer shows the CMG cluster (load_cluster): a robot "
+                                   "configuration cannot be displayed; call load(robot, "
+                                   "result) first", name="robot")
             raise InvalidInput("nothing is shown yet: call load(robot, result) first",
                                name="robot")
         return self.robot
@@ -314,12 +365,57 @@ def show(
     True
     >>> handle.close()
     """
+    _check_server_options(viewer, zmq_url, port)
+    if is_slew(result) or getattr(robot, "name", None) == "cmg_pyramid":
+        return show_cluster(result, direction=direction, viewer=viewer, open=open,
+                            zmq_url=zmq_url, port=port, play=play)
+    Playback.from_result(robot, result, direction)  # validate before starting anything
+    return _show(lambda h: h.load(robot, result, direction=direction, play=play), viewer=viewer,
+                 open=open, zmq_url=zmq_url, port=port)
+
+
+def show_cluster(
+    result: Any,
+    *,
+    direction: int | None = None,
+    viewer: Viewer | Any | None = None,
+    open: bool = False,  # noqa: A002 - as show()
+    zmq_url: str | None = None,
+    port: int | None = None,
+    play: bool = True,
+) -> Viewer:
+    """Play a slew (bus attitude and gimbals) or gimbal-angle trajectories of the CMG cluster.
+
+    The spacecraft's bus, gimbals and rotors (Pinocchio's model and geometry) and the
+    momentum arrow (:mod:`~overact_pin.viewer.cluster`); :func:`show` calls this for a slew
+    or for a result on :meth:`Robot.cmg_pyramid`. Options as :func:`show`.
+
+    Example
+    -------
+    >>> from overact_pin.spacecraft import PseudoInverse, Slew, build_spacecraft, simulate_slew
+    >>> res = simulate_slew(build_spacecraft(), PseudoInverse(), Slew([0, 0, 1], 0.1),
+    ...                     duration=0.2)
+    >>> with show_cluster(res) as viewer:
+    ...     viewer.cluster_playback.source
+    'slew'
+    """
+    _check_server_options(viewer, zmq_url, port)
+    ClusterPlayback.from_result(result, direction)  # validate before starting anything
+    return _show(lambda h: h.load_cluster(result, direction=direction, play=play),
+                 viewer=viewer, open=open, zmq_url=zmq_url, port=port)
+
+
+def _check_server_options(viewer: Any, zmq_url: str | None, port: int | None) -> None:
     if viewer is not None and (zmq_url is not None or port is not None):
         raise InvalidInput("give either viewer or zmq_url/port, not both", name="viewer")
     if zmq_url is not None and port is not None:
         raise InvalidInput("port is for a server started here: give either zmq_url or port",
                            name="port", value=port)
-    Playback.from_result(robot, result, direction)  # validate before starting anything
+
+
+def _show(load: Any, *, viewer: Viewer | Any | None, open: bool,  # noqa: A002
+          zmq_url: str | None, port: int | None) -> Viewer:
+    """Get the handle (given, connected or started), ``load(handle)``, open the page."""
     if isinstance(viewer, Viewer):
         handle = viewer
     elif viewer is not None:
@@ -329,7 +425,7 @@ def show(
     else:
         handle = Viewer.start(port=port)
     try:
-        handle.load(robot, result, direction=direction, play=play)
+        load(handle)
     except BaseException:
         if handle is not viewer:
             handle.close()

@@ -18,6 +18,7 @@ KNOWN_RESULTS: tuple[tuple[str, str, str], ...] = (
     ("open_loop", "overact_pin.open_loop", "OpenLoopResult"),
     ("closed_loop", "overact_pin.closed_loop", "ClosedLoopResult"),
     ("kinematic", "overact_pin.kinematic", "KinematicResult"),
+    ("slew", "overact_pin.spacecraft.slew", "SlewResult"),
 )
 
 
@@ -28,7 +29,8 @@ def find_results(folder: str | os.PathLike[str]) -> dict[str, Path]:
 
     Returns ``{name: path without suffix}``: the known kinds first (``open_loop``,
     ``closed_loop``, ``kinematic``: :data:`KNOWN_RESULTS`), then any other saved result
-    (``NAME.json`` + ``NAME.npz`` written by ``save``) whose fields include ``t`` and ``q``.
+    (``NAME.json`` + ``NAME.npz`` written by ``save``) whose fields include ``t`` and ``q``, or
+    ``t``, ``attitude`` and ``delta`` (a spacecraft slew, e.g. ``singular_slew_ekf``).
 
     Raises
     ------
@@ -50,7 +52,8 @@ def find_results(folder: str | os.PathLike[str]) -> dict[str, Path]:
         except CheckpointError:
             continue  # not a saved result: nothing to view
         fields = meta.get("fields")
-        if isinstance(fields, dict) and "t" in fields and "q" in fields:
+        if isinstance(fields, dict) and "t" in fields and (
+                "q" in fields or {"attitude", "delta"} <= set(fields)):  # a slew
             found[jpath.stem] = jpath.with_suffix("")
     return found
 
