@@ -256,3 +256,47 @@ def test_default_camera_frames_the_workspace_from_above(page, server, robot):
     # workspace) sits in the middle of the picture
     centre = np.array([0.5 * (gx.min() + gx.max()), 0.5 * (gy.min() + gy.max())])
     assert np.linalg.norm(centre - [W / 2, H / 2]) < 0.1 * H, centre
+
+
+def test_cmg_cluster_renders_its_rotors_turning_and_the_momentum_arrow(page, server):
+    """The CMG spacecraft (issue 13 §6): the orange rotor discs show through the translucent
+    bus and move as the gimbals turn; the magenta momentum arrow is absent at h = 0 and long
+    once the manoeuvre has built up momentum."""
+    from overact_pin.maneuvers import ManeuverSuite
+    from overact_pin.open_loop import evaluate_open_loop
+    from overact_pin.viewer import show_cluster
+    from overact_pin.viewer.cluster import ARROW_COLOR
+
+    res = evaluate_open_loop(Robot.cmg_pyramid(), "pinv",
+                             ManeuverSuite(q0=np.zeros(4), n_directions=3))
+    magenta = np.array([(ARROW_COLOR >> 16) & 255, (ARROW_COLOR >> 8) & 255, ARROW_COLOR & 255])
+    orange = np.array([0.95, 0.5, 0.1]) * 255  # urdf/cmg_pyramid.urdf "orange"
+
+    def masks(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        px = img.astype(float)
+        return (np.linalg.norm(px - magenta, axis=2) < 60,
+                np.linalg.norm(px - orange, axis=2) < 80)
+
+    with show_cluster(res, direction=0, zmq_url=server.zmq_url) as handle:
+        handle.set_background((1.0, 1.0, 1.0))
+        handle.meshcat["/Grid"].set_property("visible", False)
+        handle.meshcat["/Axes"].set_property("visible", False)
+        load(page, handle.url)
+        duration = page.evaluate("() => viewer.animator.duration")
+        assert duration == pytest.approx(handle.cluster_playback.duration, rel=1e-5)
+        found = []
+        for when in (0.0, duration):
+            seek(page, when)
+            deadline = time.monotonic() + 30.0
+            while True:
+                arrow, rotors = masks(screenshot(page))
+                if rotors.sum() > 200 and (when == 0.0 or arrow.sum() > 150):
+                    break
+                if time.monotonic() > deadline:
+                    pytest.fail(f"at t = {when} s: {int(rotors.sum())} rotor pixels, "
+                                f"{int(arrow.sum())} arrow pixels")
+                page.wait_for_timeout(200)
+            found.append((arrow, rotors))
+    (arrow0, rotors0), (arrow1, rotors1) = found
+    assert arrow0.sum() < 20  # h(0) = 0: no arrow
+    assert (rotors0 ^ rotors1).sum() > 0.3 * rotors0.sum()  # the gimbals turned the rotors
