@@ -8,7 +8,7 @@ z moment). The table ``inertia`` (n, 4) = ``(m, cx, cy, Izz)`` and the geometry 
 
 - :func:`planar_rnea`: τ = M(q) a + C(q, v) v + g(q), the planar recursive Newton–Euler pass
   (gravity's in-plane part through the base acceleration, like Pinocchio's RNEA);
-- :func:`planar_forward`: q̈ = M⁻¹(τ − C v − g), M from n RNEA columns, Cholesky solve
+- :func:`planar_forward`: q̈ = M⁻¹(τ − C v − g), M by composite-rigid-body sums, Cholesky solve
   (Pinocchio's ABA computes the same quantity by another recursion: agreement to round-off);
 - :func:`closed_loop_rhs`: ẋ = (q̇, q̈) of the closed loop's rigid body under the low-level
   controller τ = k_w M̂(q)(q̇_d − q̇) + Ĉ(q, q̇) with the model's inertia table (M̂, Ĉ = RNEA of
@@ -128,7 +128,7 @@ def forward_pass(F: Any, v: Any, tau: Any, inertia: Any, gx: float, gy: float, W
                  M: Any, L: Any, out: Any) -> bool:  # pragma: no cover - jit
     """q̈ (n,) = M⁻¹ (τ − C v − g) into ``out`` from the link vectors ``F`` (4, n).
 
-    M from n :func:`rnea_pass` columns (unit accelerations, no velocity, no gravity), Cholesky
+    M by the composite-rigid-body sums of the chain, C v + g by one :func:`rnea_pass`, Cholesky
     solve. ``W`` (8, n), ``M``, ``L`` (n, n) scratch. False (and NaN) if M is not positive
     definite.
     """
@@ -144,12 +144,24 @@ def forward_pass(F: Any, v: Any, tau: Any, inertia: Any, gx: float, gy: float, W
     rnea_pass(F, v, zero, inertia, gx, gy, S, col)
     for i in range(n):
         b[i] = tau[i] - col[i]
+    # M by the composite-rigid-body sums of a planar chain (the lower triangle, which the
+    # factorisation reads): M_ij = Σ_{k ≥ i} Izz_k + m_k (c_k − p_i)·(c_k − p_j) for i ≥ j,
+    # with c_k − p_j = r_k + Σ_{j ≤ l < k} d_l accumulated backwards (e, col: x and y)
+    for i in range(n):
+        for j in range(i + 1):
+            M[i, j] = 0.0
     for k in range(n):
-        e[k] = 1.0
-        rnea_pass(F, zero, e, inertia, 0.0, 0.0, S, col)
-        e[k] = 0.0
-        for i in range(k, n):  # the lower triangle is what the factorisation reads
-            M[i, k] = col[i]
+        for j in range(k, -1, -1):
+            if j == k:
+                e[j] = F[2, k]
+                col[j] = F[3, k]
+            else:
+                e[j] = e[j + 1] + F[0, j]
+                col[j] = col[j + 1] + F[1, j]
+        mk = inertia[k, 0]
+        for i in range(k + 1):
+            for j in range(i + 1):
+                M[i, j] += inertia[k, 3] + mk * (e[i] * e[j] + col[i] * col[j])
     if not cholesky_lower(M, L):
         for i in range(n):
             out[i] = math.nan
