@@ -74,6 +74,44 @@ def test_registry_lists_and_builds_every_allocator(planar):
         assert name in repr(alloc)
 
 
+def test_registry_holds_each_class_under_its_own_name():
+    from overact_pin.allocators import _REGISTRY
+
+    assert {name: cls.name for name, cls in _REGISTRY.items()} == {n: n for n in ALLOCATORS}
+    assert all(issubclass(cls, Allocator) for cls in _REGISTRY.values())
+
+
+def test_registry_imports_without_the_optional_qp_dependencies():
+    """Every allocator module is imported with the package: without qpsolvers/daqp the package
+    still imports, the others build, and "qp" says how to install its extra."""
+    import subprocess
+    import sys
+
+    code = """
+import importlib.abc, sys
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("qpsolvers", "daqp"):
+            raise ImportError(name)
+sys.meta_path.insert(0, Block())
+import importlib.util
+real = importlib.util.find_spec
+importlib.util.find_spec = lambda n, *a: None if n in ("qpsolvers", "daqp") else real(n, *a)
+from overact_pin import Robot
+from overact_pin.allocators import available_allocators, make_allocator
+from overact_pin.exceptions import SolverError
+robot = Robot.planar_3r()
+built = [make_allocator(n, robot).name for n in available_allocators() if n != "qp"]
+try:
+    make_allocator("qp", robot)
+except SolverError as e:
+    print(len(built), "pip install overact_pin[qp]" in str(e))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120)
+    assert out.stdout.split() == [str(len(ALLOCATORS) - 1), "True"], out.stderr
+
+
 def test_unknown_allocator_lists_valid_names(planar):
     with pytest.raises(UnknownName, match=r"unknown allocator 'ekff'; valid names: dls, ekf, "
                                           r"gradient_projection, pinv, qp"):

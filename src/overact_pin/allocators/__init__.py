@@ -29,7 +29,6 @@ Example
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
 
 from ..exceptions import UnknownName
@@ -48,19 +47,15 @@ from .ekf import EKF, BatchEKF, EKFParams
 from .gradient_projection import GPParams, GradientProjection
 from .health import Health
 from .pinv import PinvParams, PseudoInverse
-from .qp import QPParams, qp_available
+from .qp import QPAllocator, QPParams, qp_available
 from .resolve import allocator_name_for, resolve_allocator
 from .sr_dither import BatchSRDither, SRDither, SRDitherParams
 
-#: Registry: name → ``"module:Class"`` (imported on use, so a missing optional dependency of one
-#: allocator never breaks the others).
-_REGISTRY: dict[str, str] = {
-    "dls": "dls:DLS",
-    "ekf": "ekf:EKF",
-    "gradient_projection": "gradient_projection:GradientProjection",
-    "pinv": "pinv:PseudoInverse",
-    "qp": "qp:QPAllocator",
-    "sr_dither": "sr_dither:SRDither",
+#: Registry: name → allocator class. Every module is imported with the package: none needs an
+#: optional dependency at import time (``"qp"`` checks for qpsolvers and daqp when it is built,
+#: and says how to install them), so one dict of classes is all the registry needs.
+_REGISTRY: dict[str, type[Allocator]] = {
+    cls.name: cls for cls in (DLS, EKF, GradientProjection, PseudoInverse, QPAllocator, SRDither)
 }
 
 
@@ -85,9 +80,7 @@ def allocator_class(name: str) -> type[Allocator]:
         valid = available_allocators()
         raise UnknownName(f"unknown allocator {name!r}; valid names: {', '.join(valid)}",
                           name=name, valid=valid)
-    module, cls = _REGISTRY[name].split(":")
-    found: type[Allocator] = getattr(importlib.import_module(f".{module}", __name__), cls)
-    return found
+    return _REGISTRY[name]
 
 
 def make_allocator(name: str, robot: Robot, ts: float = DEFAULT_TS,

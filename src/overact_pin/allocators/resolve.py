@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..exceptions import InvalidInput, SolverError, UnknownName
+from ..exceptions import InvalidInput, UnknownName
 from ..robot import Robot
 from .base import DEFAULT_TS, Allocator, AllocatorParams
 
@@ -51,11 +51,7 @@ def allocator_name_for(params: AllocatorParams) -> str:
 
     names = available_allocators()
     for name in names:
-        try:
-            cls = allocator_class(name)
-        except (ImportError, SolverError):  # an optional allocator that is not installed
-            continue
-        if cls.Params is type(params):
+        if allocator_class(name).Params is type(params):
             return name
     raise UnknownName(
         f"no allocator takes parameters of type {type(params).__name__}; allocators: "
