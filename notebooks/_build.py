@@ -280,7 +280,7 @@ NB01 = [
     code("""
         from overact_pin import simulate_kinematic
 
-        run = simulate_kinematic(robot, "ekf", q0, np.array([1.0, 0.0]), duration=1.0)
+        run = simulate_kinematic(robot, "ekf", q0, ydot_d_fn=np.array([1.0, 0.0]), duration=1.0)
         print("end-effector position after 1 s [m]:", run.y[-1].round(3))
         """),
     viewer_cell("robot", "run"),
@@ -430,7 +430,7 @@ NB02 = [
         escape = {}
         print(f"{'allocator':20s} " + "".join(f"{s:>34s}" for s in starts))
         for label, alloc in allocators.items():
-            runs = [simulate_kinematic(robot, alloc, q, command, duration=1.0)
+            runs = [simulate_kinematic(robot, alloc, q, ydot_d_fn=command, duration=1.0)
                     for q in starts.values()]
             escape[label] = runs
             cells = "".join(f"  y(1 s) = ({r.y[-1, 0]:6.3f}, {r.y[-1, 1]:6.3f}), "

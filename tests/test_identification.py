@@ -136,9 +136,9 @@ def test_model_and_transfer_function_of_identification():
 
 def test_averaged_response_is_interval_average_of_continuous_response():
     t1, t2, c, k, fine = 9.0, 10.0, 0.3, 50, 200
-    along, cross = averaged_step_response(t1, t2, c, V, TS, k)
+    along, cross = averaged_step_response(t1, t2, c, speed=V, ts=TS, n=k)
     t = np.arange(k * fine + 1) * TS / fine
-    continuous = model_step_response(t1, t2, c, V, t)  # python-control simulation
+    continuous = model_step_response(t1, t2, c, speed=V, t=t)  # python-control simulation
     for got, sig in zip((along, cross), continuous, strict=True):
         seg = np.stack([sig[j * fine:(j + 1) * fine + 1] for j in range(k)])
         ref = np.trapezoid(seg, dx=TS / fine, axis=1) / TS  # average over [kTs, (k+1)Ts]
@@ -302,8 +302,9 @@ def test_invalid_results():
         (lambda: coupling_matrix(0.1, 0), r"m = 0, expected an integer >= 1"),
         (lambda: coupled_model(-1.0, 1.0), r"t1 = -1.0, expected a finite value > 0"),
         (lambda: coupled_model(1.0, 1.0, c=float("nan")), r"expected \|c\| < 1"),
-        (lambda: averaged_step_response(1.0, 1.0, 0.0, 1.0, 0.01, -1), r"n = -1"),
-        (lambda: model_step_response(1.0, 1.0, 0.0, 1.0, [0.0]), r"at least 2 increasing"),
+        (lambda: averaged_step_response(1.0, 1.0, 0.0, speed=1.0, ts=0.01, n=-1), r"n = -1"),
+        (lambda: model_step_response(1.0, 1.0, 0.0, speed=1.0, t=[0.0]),
+         r"at least 2 increasing"),
     ],
 )
 def test_invalid_model_arguments(call, match):
@@ -479,6 +480,6 @@ def test_window_mask_ends_at_the_first_drop_below_the_running_peak():
 
     along = np.array([0.2, 0.6, 1.0, 0.95, 0.85, 1.0])
     tk = TS * np.arange(along.size)
-    assert window_mask(0.9, along, tk, TS).tolist() == [True] * 4 + [False] * 2
-    assert window_mask((0.01, 0.04), along, tk, TS).tolist() == [False, True, True, True,
+    assert window_mask(0.9, along, tk, ts=TS).tolist() == [True] * 4 + [False] * 2
+    assert window_mask((0.01, 0.04), along, tk, ts=TS).tolist() == [False, True, True, True,
                                                                  False, False]

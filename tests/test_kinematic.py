@@ -12,7 +12,7 @@ from overact_pin.kinematic import KinematicResult, simulate_kinematic
 
 def test_shapes_and_the_update_law(planar, q0):
     alloc = make_allocator("dls", planar)
-    res = simulate_kinematic(planar, alloc, q0, np.array([0.3, -0.1]), 0.5)
+    res = simulate_kinematic(planar, alloc, q0, ydot_d_fn=np.array([0.3, -0.1]), duration=0.5)
     K = 50
     assert res.t.shape == (K + 1,) and res.q.shape == (K + 1, 3) and res.y.shape == (K + 1, 2)
     assert res.qdot_d.shape == (K, 3) and res.ydot.shape == (K, 2)
@@ -34,7 +34,7 @@ def test_callable_command_sees_time_and_output(planar, q0):
         seen.append((t, y.copy()))
         return np.array([np.cos(t), 0.0]) - y  # a proportional pull to (cos t, 0)
 
-    res = simulate_kinematic(planar, "pinv", q0, command, 0.1)
+    res = simulate_kinematic(planar, "pinv", q0, ydot_d_fn=command, duration=0.1)
     assert [t for t, _ in seen] == pytest.approx(list(res.t[:-1]))
     np.testing.assert_allclose(np.array([y for _, y in seen]), res.y[:-1])
     np.testing.assert_allclose(res.ydot_d[3], [np.cos(res.t[3]), 0.0] - res.y[3])
@@ -42,7 +42,8 @@ def test_callable_command_sees_time_and_output(planar, q0):
 
 def test_ekf_escape_and_monitor(planar):
     """The spec §2 number from the simulation entry point, with the EKF's monitor."""
-    res = simulate_kinematic(planar, "ekf", np.zeros(3), np.array([-1.0, 0.0]), 1.0)
+    res = simulate_kinematic(planar, "ekf", np.zeros(3), ydot_d_fn=np.array([-1.0, 0.0]),
+                             duration=1.0)
     np.testing.assert_allclose(res.y[-1], [0.32, 0.01], atol=0.01)
     assert set(res.monitor) == {"p_eig_min", "p_eig_max", "finite", "kappa"}
     assert res.monitor["p_eig_min"].shape == (100,) and (res.monitor["p_eig_min"] > 0).all()
@@ -52,7 +53,7 @@ def test_save_load_roundtrip(tmp_path, planar, panda):
     for robot, q, u, name in ((planar, np.zeros(3), [-1.0, 0.0], "ekf"),
                               (panda, np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]),
                                [0.1, 0.0, 0.05], "pinv")):
-        res = simulate_kinematic(robot, name, q, np.array(u), 0.3)
+        res = simulate_kinematic(robot, name, q, ydot_d_fn=np.array(u), duration=0.3)
         path = res.save(tmp_path / f"run_{name}")
         assert path.name == f"run_{name}.json"
         back = KinematicResult.load(tmp_path / f"run_{name}")
@@ -70,13 +71,13 @@ def test_save_load_roundtrip(tmp_path, planar, panda):
 
 
 def test_plot_planar_and_3d(planar, panda, q0):
-    res = simulate_kinematic(planar, "pinv", q0, np.array([0.2, 0.1]), 0.2)
+    res = simulate_kinematic(planar, "pinv", q0, ydot_d_fn=np.array([0.2, 0.1]), duration=0.2)
     fig = res.plot()
     assert len(fig.axes) == 2
     assert fig.axes[0].get_xlabel() == "y₁ [m]"
     assert len(fig.axes[1].get_lines()) == 3  # one rate per joint
     res3 = simulate_kinematic(panda, "dls", np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8]),
-                              np.array([0.1, 0.0, 0.05]), 0.2)
+                              ydot_d_fn=np.array([0.1, 0.0, 0.05]), duration=0.2)
     fig3 = res3.plot()
     assert fig3.axes[0].name == "3d" and len(fig3.axes[1].get_lines()) == 7
 
@@ -105,4 +106,5 @@ def test_invalid_input(planar, q0, kwargs, error, match):
 def test_allocator_of_another_robot(planar, panda, q0):
     with pytest.raises(InvalidInput, match=r"allocator is built for a robot with n = 7, "
                        r"m = 3; robot 'planar_3r' has n = 3"):
-        simulate_kinematic(planar, make_allocator("pinv", panda), q0, np.zeros(2), 0.1)
+        simulate_kinematic(planar, make_allocator("pinv", panda), q0, ydot_d_fn=np.zeros(2),
+                           duration=0.1)

@@ -41,7 +41,7 @@ def test_kinematic():
 
     robot = Robot.planar_3r()
     q0 = np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3])
-    res = simulate_kinematic(robot, "pinv", q0, np.array([0.8, 0.5]), 0.2)
+    res = simulate_kinematic(robot, "pinv", q0, ydot_d_fn=np.array([0.8, 0.5]), duration=0.2)
     fig = plots.plot_kinematic(res)
     path, rates = fig.axes
     assert _labels(path) == ("y₁ [m]", "y₂ [m]")

@@ -49,9 +49,10 @@ def test_explicit_q0_and_list_output_are_normalised():
 def test_from_mapping_and_from_cli():
     assert RobotSpec.from_mapping({"example_robot_data": "panda",
                                    "ee_frame": "panda_hand_tcp"}).label == "panda"
-    assert RobotSpec.from_cli(None, "panda", "panda_hand_tcp", "0,2").output == (0, 2)
-    assert RobotSpec.from_cli(None, None, None, "xy").output == "xy"
-    assert RobotSpec.from_cli(None, None, None, None) == RobotSpec()
+    spec = RobotSpec.from_cli(None, "panda", ee_frame="panda_hand_tcp", output="0,2")
+    assert spec.output == (0, 2)
+    assert RobotSpec.from_cli(None, None, output="xy").output == "xy"
+    assert RobotSpec.from_cli(None, None) == RobotSpec()
 
 
 @pytest.mark.parametrize(("make", "error", "match"), [
@@ -62,7 +63,7 @@ def test_from_mapping_and_from_cli():
     (lambda: RobotSpec(builtin="scara"), ConfigError, "unknown built-in robot 'scara'"),
     (lambda: RobotSpec.from_mapping({"urdff": "a"}), ConfigError,
      r"unknown key\(s\) \['urdff'\]; valid keys: builtin, urdf"),
-    (lambda: RobotSpec.from_cli(None, None, None, "x,y"), ConfigError,
+    (lambda: RobotSpec.from_cli(None, None, output="x,y"), ConfigError,
      "--output 'x,y': expected 'xy', 'position' or rows"),
     (lambda: RobotSpec(example_robot_data="panda", ee_frame="nope").build(), UnknownName,
      "frame 'nope' does not exist"),

@@ -65,7 +65,7 @@ class Run:
 def kinematic_result(robot: Robot, K: int = 40) -> Any:
     from overact_pin.kinematic import simulate_kinematic
 
-    return simulate_kinematic(robot, "pinv", Q0, np.array([0.8, 0.5]), K * TS)
+    return simulate_kinematic(robot, "pinv", Q0, ydot_d_fn=np.array([0.8, 0.5]), duration=K * TS)
 
 
 def open_loop_result(robot: Robot, n_directions: int = 4) -> Any:
@@ -286,7 +286,7 @@ def test_show_every_shipped_robot(robots, server):
     from overact_pin.robot_spec import default_q0
 
     q0 = Q0 if robots.n == 3 else default_q0(robots)
-    res = simulate_kinematic(robots, "pinv", q0, np.full(robots.m, 0.2), 0.1)
+    res = simulate_kinematic(robots, "pinv", q0, ydot_d_fn=np.full(robots.m, 0.2), duration=0.1)
     with warnings.catch_warnings():
         warnings.simplefilter("error", MissingGeometryWarning)
         handle = show(robots, res, zmq_url=server.zmq_url)

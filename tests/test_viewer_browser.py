@@ -188,7 +188,7 @@ def test_display_moves_the_arm(page, server, robot):
     from overact_pin.kinematic import simulate_kinematic
 
     q0 = np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3])
-    result = simulate_kinematic(robot, "pinv", q0, np.array([0.5, 0.0]), 0.2)
+    result = simulate_kinematic(robot, "pinv", q0, ydot_d_fn=np.array([0.5, 0.0]), duration=0.2)
     with show(robot, result, zmq_url=server.zmq_url) as handle:
         top_view(handle)
         load(page, handle.url)
@@ -204,7 +204,8 @@ def test_skeleton_of_a_robot_without_geometry_renders(page, server):
     bare = Robot.from_urdf(shipped_urdf("planar_3r"), "ee", "xy", load_geometry=False)
     from overact_pin.kinematic import simulate_kinematic
 
-    result = simulate_kinematic(bare, "pinv", [0.2, 0.5, -0.4], np.array([0.0, 0.3]), 0.1)
+    result = simulate_kinematic(bare, "pinv", [0.2, 0.5, -0.4], ydot_d_fn=np.array([0.0, 0.3]),
+                                duration=0.1)
     q = result.q
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -15,7 +15,8 @@ Example
 >>> from overact_pin.kinematic import simulate_kinematic
 >>> robot = Robot.planar_3r()
 >>> q0 = np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3])
->>> res = simulate_kinematic(robot, "pinv", q0, np.array([0.5, 0.0]), 0.5)
+>>> res = simulate_kinematic(robot, "pinv", q0, ydot_d_fn=np.array([0.5, 0.0]),
+...                          duration=0.5)
 >>> res.q.shape, res.y.shape, res.qdot_d.shape
 ((51, 3), (51, 2), (50, 3))
 >>> bool(np.abs(res.ydot - [0.5, 0.0]).max() < 5e-3)  # tracks, up to the 2nd-order term
@@ -144,9 +145,9 @@ def simulate_kinematic(
     robot: Robot,
     allocator: Allocator | AllocatorParams | str,
     q0: Any,
+    *,
     ydot_d_fn: Command,
     duration: float,
-    *,
     rate_limits: bool = False,
 ) -> KinematicResult:
     """Run ``allocator`` on the kinematic model ``q_{k+1} = q_k + Ts q̇_d`` for ``duration``.
@@ -189,7 +190,8 @@ def simulate_kinematic(
     >>> import numpy as np
     >>> from overact_pin import Robot
     >>> robot = Robot.planar_3r()
-    >>> res = simulate_kinematic(robot, "ekf", np.zeros(3), np.array([-1.0, 0.0]), 1.0)
+    >>> res = simulate_kinematic(robot, "ekf", np.zeros(3), ydot_d_fn=np.array([-1.0, 0.0]),
+    ...                          duration=1.0)
     >>> np.round(res.y[-1], 2).tolist()                # escapes the stretched singularity
     [0.32, 0.01]
     """

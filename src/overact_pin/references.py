@@ -251,7 +251,7 @@ class Ramp(_StraightPath):
         object.__setattr__(self, "t_start", _time(self.t_start, "t_start"))
 
     @classmethod
-    def from_angle(cls, theta: float, slope: float = 1.0, origin: ArrayLike | None = None,
+    def from_angle(cls, theta: float, slope: float = 1.0, *, origin: ArrayLike | None = None,
                    t_start: float = 0.0) -> Ramp:
         """Build a planar ramp along ``(cos θ, sin θ)``; ``theta`` [rad]."""
         th = _time(theta, "theta")

@@ -129,8 +129,8 @@ class RobotSpec:
         return cls(example_robot_data=name, fixed_base=fixed_base)
 
     @classmethod
-    def from_cli(cls, urdf: str | None, example: str | None, ee_frame: str | None,
-                 output: str | None) -> RobotSpec:
+    def from_cli(cls, urdf: str | None, example: str | None, *, ee_frame: str | None = None,
+                 output: str | None = None) -> RobotSpec:
         """Build from command-line options (``--output 0,1`` gives rows)."""
         out: str | tuple[int, ...] | None = output
         if output and output not in ("xy", "position"):

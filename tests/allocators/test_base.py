@@ -389,7 +389,8 @@ def test_every_entry_point_accepts_the_same_allocator_forms(planar, q0):
     forms = ["ekf", EKFParams(), make_allocator("ekf", planar)]
     for form in forms:
         assert resolve_allocator(planar, form).name == "ekf"
-    kin = [simulate_kinematic(planar, f, q0, np.array([0.2, 0.1]), 0.1).q for f in forms]
+    kin = [simulate_kinematic(planar, f, q0, ydot_d_fn=np.array([0.2, 0.1]), duration=0.1).q
+           for f in forms]
     cl = [simulate_closed_loop(planar, f, None, Ramp.from_angle(0.3), 0.05).q for f in forms]
     for runs in (kin, cl):
         for other in runs[1:]:

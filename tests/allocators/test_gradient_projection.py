@@ -65,7 +65,7 @@ def test_raises_manipulability_over_pinv(robots):
         q_start = np.array([-1.06, 0.3, 0.27, -0.53, 0.3, 0.71, -0.44])
         u, gain, factor = [0.05, 0.05, -0.05], 50.0, 1.8
     runs = {name: simulate_kinematic(robot, make_allocator(name, robot, **kw), q_start,
-                                     np.array(u), 1.0)
+                                     ydot_d_fn=np.array(u), duration=1.0)
             for name, kw in (("pinv", {}), ("gradient_projection", {"gain": gain}))}
     w = {name: np.array([robot.manipulability(q) for q in r.q]) for name, r in runs.items()}
     assert w["gradient_projection"][-1] > w["pinv"][-1] * factor

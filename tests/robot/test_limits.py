@@ -70,9 +70,10 @@ def test_kinematic_simulation_stops_at_the_limits_in_every_direction(slide, allo
     ts = 0.01
     for angle in DIRECTIONS:
         u = 0.8 * np.array([np.cos(angle), np.sin(angle)])
-        res = simulate_kinematic(slide, allocator, Q0, u, 3.0)
+        res = simulate_kinematic(slide, allocator, Q0, ydot_d_fn=u, duration=3.0)
         assert _inside(slide, res.q), (angle, res.q[:, 1].min(), res.q[:, 1].max())
-        limited = simulate_kinematic(slide, allocator, Q0, u, 3.0, rate_limits=True)
+        limited = simulate_kinematic(slide, allocator, Q0, ydot_d_fn=u, duration=3.0,
+                                     rate_limits=True)
         assert _inside(slide, limited.q)
         rates = np.diff(limited.q, axis=0) / ts
         assert np.all(np.abs(rates) <= slide.velocity_limits + 1e-9)
@@ -80,8 +81,8 @@ def test_kinematic_simulation_stops_at_the_limits_in_every_direction(slide, allo
 
 def test_kinematic_simulation_reaches_the_limit_and_stays(slide):
     """The slide is pushed outward: it ends exactly at +0.3 m (not beyond, not short)."""
-    res = simulate_kinematic(slide, "pinv", np.array([0.0, 0.0, 0.0]), np.array([1.0, 0.0]),
-                             2.0)
+    res = simulate_kinematic(slide, "pinv", np.array([0.0, 0.0, 0.0]),
+                             ydot_d_fn=np.array([1.0, 0.0]), duration=2.0)
     assert res.q[-1, 1] == STROKE
     assert res.qdot_d[-1, 1] > 0  # the allocator still asks for more: the limit holds it
 
@@ -102,7 +103,7 @@ def test_closed_loop_stops_at_the_limits(slide, dynamics):
 def test_a_start_outside_the_limits_is_refused(slide):
     q0 = np.array([0.0, 0.5, 0.0])
     with pytest.raises(InvalidInput, match=r"q0\[1\] = 0.5 is outside the joint limits"):
-        simulate_kinematic(slide, "pinv", q0, np.array([0.1, 0.0]), 0.1)
+        simulate_kinematic(slide, "pinv", q0, ydot_d_fn=np.array([0.1, 0.0]), duration=0.1)
     with pytest.raises(InvalidInput, match=r"q0\[1\] = 0.5 is outside the joint limits"):
         simulate_closed_loop(slide, "pinv", None, Ramp.from_angle(0.0), 0.1, q0=q0)
 
@@ -117,7 +118,8 @@ def test_qp_allocator_uses_the_position_limits_as_rate_bounds(slide):
     qdot = qp.step(q, np.array([5.0, 0.0]))  # pushes outward along the slide
     assert qdot[1] <= 0.001 / qp.ts + 1e-12  # at most 1 mm in one Ts
     assert np.all(np.abs(qdot) <= slide.velocity_limits + 1e-12)
-    res = simulate_kinematic(slide, qp, Q0, np.array([0.8, 0.3]), 3.0, rate_limits=True)
+    res = simulate_kinematic(slide, qp, Q0, ydot_d_fn=np.array([0.8, 0.3]), duration=3.0,
+                             rate_limits=True)
     assert _inside(slide, res.q)
     for k in range(len(res.qdot_d)):
         lo, hi = rate_bounds(slide.q_limits, slide.velocity_limits, res.q[k], qp.ts)
@@ -158,7 +160,7 @@ def test_examples_in_the_docstrings_run():
 def test_rate_limits_are_off_by_default(slide):
     """The paper's loop has no rate limit: by default only the position limits hold."""
     u = np.array([0.0, 3.0])
-    free = simulate_kinematic(slide, "pinv", Q0, u, 0.3)
-    limited = simulate_kinematic(slide, "pinv", Q0, u, 0.3, rate_limits=True)
+    free = simulate_kinematic(slide, "pinv", Q0, ydot_d_fn=u, duration=0.3)
+    limited = simulate_kinematic(slide, "pinv", Q0, ydot_d_fn=u, duration=0.3, rate_limits=True)
     assert np.abs(np.diff(free.q[:, 1]) / 0.01).max() > VMAX  # the slide beyond 2 m/s
     assert np.all(np.abs(np.diff(limited.q, axis=0) / 0.01) <= slide.velocity_limits + 1e-9)

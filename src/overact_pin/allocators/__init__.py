@@ -83,8 +83,8 @@ def allocator_class(name: str) -> type[Allocator]:
     return _REGISTRY[name]
 
 
-def make_allocator(name: str, robot: Robot, ts: float = DEFAULT_TS,
-                   params: AllocatorParams | None = None, *, backend: str | None = None,
+def make_allocator(name: str, robot: Robot, ts: float = DEFAULT_TS, *,
+                   params: AllocatorParams | None = None, backend: str | None = None,
                    **overrides: Any) -> Allocator:
     """Build the allocator ``name`` for ``robot``.
 

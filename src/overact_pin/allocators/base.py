@@ -255,7 +255,7 @@ class Allocator(abc.ABC):
     def loop_batch(self, size: int, params: Sequence[AllocatorParams] | None = None) -> LoopBatch:
         """Return the reference :class:`LoopBatch` with the rows of :meth:`batched` (tests)."""
         rows = [self.params] * size if params is None else [p.resolve(self.robot) for p in params]
-        batch = LoopBatch(type(self), self.robot, self.ts, rows)
+        batch = LoopBatch(type(self), self.robot, ts=self.ts, params=rows)
         batch.reset(np.broadcast_to(self.robot.neutral, (len(rows), self.n)))
         return batch
 

@@ -141,7 +141,7 @@ class LoopBatch(BatchAllocator):
     of each row's single :meth:`Allocator.monitor`.
     """
 
-    def __init__(self, allocator_type: type[Allocator], robot: Robot, ts: float,
+    def __init__(self, allocator_type: type[Allocator], robot: Robot, *, ts: float,
                  params: Sequence[AllocatorParams]) -> None:
         super().__init__(robot, ts, params)
         self._allocs = [allocator_type(robot, ts, p) for p in self.params]

@@ -23,6 +23,14 @@ def robot_options(args: argparse.Namespace) -> RobotOptions:
     return (args.urdf, args.example_robot, args.ee_frame, args.output)
 
 
+def spec_from_options(options: RobotOptions) -> Any:
+    """Return the :class:`~overact_pin.robot_spec.RobotSpec` of :func:`robot_options`."""
+    from ..robot_spec import RobotSpec
+
+    urdf, example, ee_frame, output = options
+    return RobotSpec.from_cli(urdf, example, ee_frame=ee_frame, output=output)
+
+
 def run_robot(folder: Path, saved: str | None, *, options: RobotOptions, what: str) -> Any:
     """Build the robot a saved result was computed on, checked against its recorded name.
 
@@ -41,7 +49,7 @@ def run_robot(folder: Path, saved: str | None, *, options: RobotOptions, what: s
     from ..robot_spec import RobotSpec
 
     if any(o is not None for o in options):
-        spec, origin = RobotSpec.from_cli(*options), "the command-line options"
+        spec, origin = spec_from_options(options), "the command-line options"
     elif (folder / "tuning.toml").is_file():
         spec = load_tuning_config(folder / "tuning.toml").robot
         origin = str(folder / "tuning.toml")

@@ -18,7 +18,7 @@ import dataclasses
 import sys
 from typing import Any
 
-from ._robot import add_robot_options, robot_options
+from ._robot import add_robot_options, robot_options, spec_from_options
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -72,7 +72,6 @@ def run(args: argparse.Namespace) -> int:
     from ..exceptions import InvalidInput
     from ..pipeline.compare import CHECKPOINTS, compare_allocators, prepare_folder, write_comparison
     from ..pipeline.schema import load_tuning_config
-    from ..robot_spec import RobotSpec
 
     if args.workers is not None and args.workers < 1:
         raise InvalidInput(f"--workers {args.workers}: expected an integer >= 1",
@@ -81,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     overrides = {"generations": args.generations, "population": args.population,
                  "seed": args.seed, "workers": args.workers}
     ga = dataclasses.replace(cfg.ga, **{k: v for k, v in overrides.items() if v is not None})
-    spec = RobotSpec.from_cli(*robot_options(args)) if any(
+    spec = spec_from_options(robot_options(args)) if any(
         o is not None for o in robot_options(args)) else cfg.robot
     candidates = select(args.allocators)
     robot = spec.build()

@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from ._robot import add_robot_options, robot_options
+from ._robot import add_robot_options, robot_options, spec_from_options
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -19,9 +19,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the robot summary."""
-    from ..robot_spec import RobotSpec
-
-    spec = RobotSpec.from_cli(*robot_options(args))
+    spec = spec_from_options(robot_options(args))
     robot = spec.build()
     print(robot.summary())
     q0 = spec.initial_configuration(robot)

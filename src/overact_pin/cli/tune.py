@@ -30,7 +30,7 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from ._robot import add_robot_options, robot_options
+from ._robot import add_robot_options, robot_options, spec_from_options
 
 #: File names written by the command.
 RESULT = "tuning"
@@ -74,7 +74,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 def effective_config(args: argparse.Namespace) -> Any:
     """Return the :class:`~overact_pin.pipeline.TuningConfig` of the file with CLI overrides."""
     from ..pipeline.schema import load_tuning_config
-    from ..robot_spec import RobotSpec
 
     cfg = load_tuning_config(args.config)
     ga = cfg.ga
@@ -83,7 +82,7 @@ def effective_config(args: argparse.Namespace) -> Any:
     ga = dataclasses.replace(ga, **{k: v for k, v in overrides.items() if v is not None})
     robot = cfg.robot
     if any(o is not None for o in robot_options(args)):
-        robot = RobotSpec.from_cli(*robot_options(args))
+        robot = spec_from_options(robot_options(args))
     return dataclasses.replace(cfg, ga=ga, robot=robot)
 
 

@@ -66,7 +66,7 @@ Example
 >>> from overact_pin.identification import averaged_step_response, identify
 >>> ts, V, K = 0.01, 1.0, 100
 >>> d = np.array([[1.0, 0.0], [0.0, 1.0]])
->>> a, c = averaged_step_response(9.0, 10.0, 0.3, V, ts, K)          # aligned-frame rates
+>>> a, c = averaged_step_response(9.0, 10.0, 0.3, speed=V, ts=ts, n=K)  # aligned frame
 >>> rates = np.stack([a[:, None] * u + c[:, None] * np.array([-u[1], u[0]]) for u in d])
 >>> y = np.concatenate([np.zeros((2, 1, 2)), np.cumsum(rates * ts, axis=1)], axis=1)
 >>> res = SimpleNamespace(directions=d, t=ts * np.arange(K + 1), y=y, n_steps=np.array([K, K]),

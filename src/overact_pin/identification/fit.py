@@ -112,7 +112,7 @@ def identify(open_loop_result: Any, window: float | tuple[float, float] = DEFAUL
         along = rates @ d[i]
         basis = _cross_basis(d[i])  # (m, m-1)
         cross_all = rates @ basis  # (K, m-1)
-        sel = window_mask(window, along, tk, ts)
+        sel = window_mask(window, along, tk, ts=ts)
         n_fit = int(sel.sum())
         if n_fit < MIN_FIT_SAMPLES:
             raise InvalidInput(

@@ -56,7 +56,7 @@ def coupling_matrix(c: float, m: int = 2) -> FloatArray:
     return np.eye(m) + c / (m - 1) * (np.ones((m, m)) - np.eye(m))
 
 
-def coupled_model(t1: float, t2: float, c: float = 0.0, m: int = 2) -> control.StateSpace:
+def coupled_model(t1: float, t2: float, c: float = 0.0, *, m: int = 2) -> control.StateSpace:
     """Return the identified model, a ``control.StateSpace`` from ẏ_d (m,) to ẏ (m,) [m/s].
 
     ẋ = C_c (t1 u − t2 x), y = x (spec §5 eq 10): ``A = −t2 C_c``, ``B = t1 C_c``, ``C = I``,
@@ -93,7 +93,7 @@ def coupled_model(t1: float, t2: float, c: float = 0.0, m: int = 2) -> control.S
 
 
 def averaged_step_response(
-    t1: float, t2: float, c: float, speed: float, ts: float, n: int
+    t1: float, t2: float, c: float, *, speed: float, ts: float, n: int
 ) -> tuple[FloatArray, FloatArray]:
     """Interval-averaged step response of the model in the direction-aligned frame.
 
@@ -120,7 +120,7 @@ def averaged_step_response(
 
     Example
     -------
-    >>> a, c = averaged_step_response(9.0, 10.0, 0.0, 1.0, 0.01, 1000)
+    >>> a, c = averaged_step_response(9.0, 10.0, 0.0, speed=1.0, ts=0.01, n=1000)
     >>> round(float(a[-1]), 9), float(np.abs(c).max())
     (0.9, 0.0)
     """
@@ -134,7 +134,7 @@ def averaged_step_response(
 
 
 def model_step_response(
-    t1: float, t2: float, c: float, speed: float, t: ArrayLike
+    t1: float, t2: float, c: float, *, speed: float, t: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
     """Simulate the continuous response (along, cross) [m/s] of the 2×2 model to V e_a.
 
@@ -143,7 +143,7 @@ def model_step_response(
 
     Example
     -------
-    >>> a, _ = model_step_response(9.0, 10.0, 0.3, 1.0, np.linspace(0.0, 3.0, 301))
+    >>> a, _ = model_step_response(9.0, 10.0, 0.3, speed=1.0, t=np.linspace(0.0, 3.0, 301))
     >>> round(float(a[-1]), 6)
     0.9
     """
@@ -153,7 +153,7 @@ def model_step_response(
     if t.size < 2 or np.any(np.diff(t) <= 0):
         raise InvalidInput(f"t has {t.size} points, expected at least 2 increasing times",
                            name="t", value=t)
-    sys = coupled_model(t1, t2, c, 2)
+    sys = coupled_model(t1, t2, c, m=2)
     u = np.zeros((2, t.size))
     u[0] = positive(speed, "speed")
     try:

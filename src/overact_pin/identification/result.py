@@ -215,7 +215,7 @@ class Identification:
         """
         return coupled_model(self.t1_nominal if t1 is None else t1,
                              self.t2_nominal if t2 is None else t2,
-                             self.c_max if c is None else c, self.m)
+                             self.c_max if c is None else c, m=self.m)
 
     def transfer_function(self, t1: float | None = None, t2: float | None = None,
                           c: float | None = None) -> control.TransferFunction:
@@ -238,8 +238,8 @@ class Identification:
         i = self.worst_direction
         if nominal:
             c = math.copysign(self.c_max, self.c[i]) if self.m > 1 else 0.0
-            return model_step_response(self.t1_nominal, self.t2_nominal, c, self.speed, t)
-        return model_step_response(self.t1[i], self.t2[i], self.c[i], self.speed, t)
+            return model_step_response(self.t1_nominal, self.t2_nominal, c, speed=self.speed, t=t)
+        return model_step_response(self.t1[i], self.t2[i], self.c[i], speed=self.speed, t=t)
 
     # -------------------------------------------------------------- output
     def summary(self) -> str:

@@ -8,7 +8,7 @@ t_end)`` [s] keeps the samples whose interval lies in that span
 Example
 -------
 >>> import numpy as np
->>> window_mask(0.9, np.array([0.5, 1.0, 1.0, 0.5]), 0.01 * np.arange(4), 0.01).tolist()
+>>> window_mask(0.9, np.array([0.5, 1.0, 1.0, 0.5]), 0.01 * np.arange(4), ts=0.01).tolist()
 [True, True, True, False]
 """
 
@@ -57,8 +57,8 @@ def validate_window(window: Any) -> float | tuple[float, float]:
                        "(t_start, t_end) [s]", name="window", value=window)
 
 
-def window_mask(window: float | tuple[float, float], along: FloatArray, tk: FloatArray,
-                 ts: float) -> np.ndarray:
+def window_mask(window: float | tuple[float, float], along: FloatArray, tk: FloatArray, *,
+                ts: float) -> np.ndarray:
     """Boolean (K,) mask of the samples in the fit window."""
     if isinstance(window, tuple):
         eps = 1e-9 * ts

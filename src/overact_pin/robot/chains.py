@@ -391,7 +391,7 @@ def check_frame(model: pin.Model, ee_frame: Any) -> None:
         )
 
 
-def check_chain(model: pin.Model, frame_id: int, joints: Sequence[Any],
+def check_chain(model: pin.Model, frame_id: int, *, joints: Sequence[Any],
                 joint_ids: Sequence[int], ee_frame: str | None) -> None:
     """Check that every actuated joint moves the frame ``frame_id`` and that one does.
 

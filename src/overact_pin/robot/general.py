@@ -153,7 +153,7 @@ def check_dimensions(m: int, n: int, output: Any) -> None:
             "actuated joints: allocation needs m <= n", name="output", value=(m, n))
 
 
-def check_support(model: pin.Model, output: Any, joint_ids: Sequence[int],
+def check_support(model: pin.Model, output: Any, *, joint_ids: Sequence[int],
                   names: Sequence[str]) -> None:
     """Every actuated joint must move one of the output's frames (else: lock it)."""
     support = output_support(model, output)

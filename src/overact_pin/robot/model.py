@@ -126,10 +126,12 @@ class Robot(_Kinematics, _Dynamics):
             self.rows = _output_rows(output)
             self.output_name = (output if isinstance(output, str)
                                 else "rows" + str(list(self.rows)))
-            check_chain(model, self.frame_id, self._joints, self._joint_ids, ee_frame)
+            check_chain(model, self.frame_id, joints=self._joints, joint_ids=self._joint_ids,
+                        ee_frame=ee_frame)
         else:
             self._general = GeneralOutput(obj, model, [j.idx_v for j in self._joints])
-            check_support(model, obj, self._joint_ids, [j.name for j in self._joints])
+            check_support(model, obj, joint_ids=self._joint_ids,
+                          names=[j.name for j in self._joints])
             check_dimensions(self._general.m, len(self._joints), obj)
             self.rows = tuple(range(self._general.m))
             self.output_name = (output if isinstance(output, str)

@@ -36,11 +36,11 @@ def make_evaluator(robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
     >>> ev.close()
     """
     if dask is not None:
-        return DaskEvaluator(robot, suite, space, dask)
+        return DaskEvaluator(robot, suite, space, dask=dask)
     if backend == "numba":
         return SerialEvaluator(robot, suite, space, backend="numba", workers=workers)
     if workers > 1:
-        return PoolEvaluator(robot, suite, space, workers)
+        return PoolEvaluator(robot, suite, space, workers=workers)
     return SerialEvaluator(robot, suite, space)
 
 

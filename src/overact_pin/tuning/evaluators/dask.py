@@ -22,7 +22,7 @@ def _dask_eval(args: tuple[Robot, ManeuverSuite, TuningSpace],
 class DaskEvaluator:
     """Evaluates a generation on a dask.distributed cluster (one chunk per worker thread)."""
 
-    def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace,
+    def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
                  dask: Any) -> None:
         try:
             from distributed import Client

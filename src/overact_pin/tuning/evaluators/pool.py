@@ -46,7 +46,7 @@ class PoolEvaluator:
         worker would run the script again).
     """
 
-    def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace,
+    def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
                  workers: int) -> None:
         ctx = pool_context()
         check_main_guard("tune_allocator", workers, ctx.get_start_method())
