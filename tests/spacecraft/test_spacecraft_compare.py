@@ -47,9 +47,9 @@ def test_singular_slew_pinv_stalls_ekf_and_sr_dither_complete(singular):
 
 
 def test_registry_sr_dither_is_the_scalar_law(sc):
-    """The package's SRDither allocator on Robot.cmg_pyramid and the scalar steering law give
-    the same slew (independent implementations: batched Cholesky vs cofactors), through the
-    singularity (the first 3 s)."""
+    """The package's SRDither allocator on Robot.cmg_pyramid and the steering law give the
+    same slew through the singularity (the first 3 s): one law (sr_dither_rates), fed the
+    momentum Jacobian of Pinocchio's model vs the cluster's closed form."""
     both = compare_slews(sc, ["sr_dither", "allocator:sr_dither"], singular_slew(),
                          duration=3.0)
     a, b = both.result("sr_dither"), both.result("allocator:sr_dither")

@@ -62,8 +62,8 @@ def test_sr_dither_is_sr_dither_rates_on_normalised_momentum():
         hd, t = rng.normal(size=3), float(rng.uniform(0, 10))
         ref = sr_dither_rates(cmg.momentum_jacobian(d), hd / h0, t, lambda0=0.02, mu=5.0,
                               eps0=0.01, omega=np.pi / 2, phases=np.array([0, np.pi / 2, np.pi]))
-        # scalar cofactor solve against the batched Cholesky: round-off of a system whose
-        # condition number reaches ~1e2 / λ
+        # one law (sr_dither_rates), two momentum Jacobians (the cluster's, systems.cmg's):
+        # round-off of a system whose condition number reaches ~1e2 / λ
         np.testing.assert_allclose(law(d, hd, t), ref, rtol=1e-11,
                                    atol=1e-12 * np.abs(ref).max())
 

@@ -27,14 +27,13 @@ True
 
 from __future__ import annotations
 
-import math
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from scipy.linalg import lapack
 
 from .._validation import FloatArray, positive
-from ..allocators.sr_dither import SRDitherParams, default_phases
+from ..allocators.sr_dither import SRDitherParams, default_phases, sr_dither_rates
 from ..exceptions import InvalidInput
 from ..systems import cmg
 from .cluster import momentum_and_jacobian
@@ -107,28 +106,11 @@ class SRDitherSteering:
     def __call__(self, delta: FloatArray, hdot_d: FloatArray, t: float) -> FloatArray:
         """Return δ̇_d (4,) [rad/s] (the dither's clock is ``t``).
 
-        The same numbers as :func:`~overact_pin.allocators.sr_dither.sr_dither_rates` (tested
-        to round-off), in scalar arithmetic on the 3 × 3 system (its batched form costs ~15×
-        more on one configuration, as much as the multibody integration of the sample).
+        :func:`~overact_pin.allocators.sr_dither.sr_dither_rates` (the package's one
+        implementation of the law) on the h0-normalised momentum Jacobian A / h0 and rate.
         """
         J = momentum_and_jacobian(delta, beta=self.beta, h0=1.0)[1]   # A / h0
-        (a, b, c), (_, d, e), (_, _, f) = (J @ J.T).tolist()
-        p = self._args
-        lam = p["lambda0"] * math.exp(-p["mu"] * (a * (d * f - e * e) - b * (b * f - e * c)
-                                                  + c * (b * e - d * c)))
-        phase = p["omega"] * t
-        # E(t): ε_i at the pairs (1, 2), (0, 2), (0, 1) of offdiagonal_pairs(3)
-        e12, e02, e01 = (lam * p["eps0"] * math.sin(phase + ph) for ph in self._phases)
-        a, d, f = a + lam, d + lam, f + lam
-        b, c, e = b + e01, c + e02, e + e12
-        # symmetric 3 × 3 solve by cofactors: N⁻¹ = adj(N) / det N
-        c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
-        c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
-        y0, y1, y2 = (hdot_d / self.h0).tolist()
-        inv_det = 1.0 / (a * c00 + b * c01 + c * c02)
-        x = np.array([c00 * y0 + c01 * y1 + c02 * y2, c01 * y0 + c11 * y1 + c12 * y2,
-                      c02 * y0 + c12 * y1 + c22 * y2]) * inv_det
-        return np.asarray(J.T @ x)
+        return sr_dither_rates(J, hdot_d / self.h0, t, **self._args)
 
 
 class AllocatorSteering:
