@@ -412,3 +412,28 @@ def test_resolver_rejects_with_one_message(planar, panda):
     with pytest.raises(InvalidInput, match="expected an Allocator"):
         resolve_allocator(planar, duck)
     assert resolve_allocator(planar, duck, protocol=True) is duck
+
+
+@pytest.mark.parametrize("module", ["base", "params", "batch", "linalg", "derived", "ekf",
+                                    "ekf_params", "ekf_batch", "resolve"])
+def test_module_examples_run(module):
+    import doctest
+    import importlib
+
+    mod = importlib.import_module(f"overact_pin.allocators.{module}")
+    result = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
+    assert result.failed == 0 and result.attempted >= 1
+
+
+def test_moved_names_keep_their_old_import_paths():
+    """base.py and ekf.py were split; what they exported is still importable from them."""
+    from overact_pin.allocators import base, batch, ekf, ekf_batch, ekf_params, linalg, params
+
+    for name in ("AllocatorParams", "NoParams", "make_params"):
+        assert getattr(base, name) is getattr(params, name)
+    for name in ("BatchAllocator", "LoopBatch", "Kinematics"):
+        assert getattr(base, name) is getattr(batch, name)
+    for name in ("det_small", "det_rows", "solve_spd"):
+        assert getattr(base, name) is getattr(linalg, name)
+    assert ekf.BatchEKF is ekf_batch.BatchEKF and ekf.EKFParams is ekf_params.EKFParams
+    assert ekf.DEFAULT_QD_BLOCKS == ekf_params.DEFAULT_QD_BLOCKS

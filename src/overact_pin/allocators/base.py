@@ -70,6 +70,7 @@ from ..exceptions import InvalidInput, UnknownName
 from ..kernels.backend import Backend, resolve_backend
 from ..robot import Robot
 from .batch import BatchAllocator, Kinematics, LoopBatch
+from .derived import DerivedState
 from .health import Health
 from .linalg import det_rows, det_small, solve_spd
 from .params import AllocatorParams, NoParams, make_params
@@ -83,7 +84,7 @@ __all__ = ["DEFAULT_TS", "Allocator", "AllocatorParams", "BatchAllocator", "Kine
 DEFAULT_TS = 0.01
 
 
-class Allocator(abc.ABC):
+class Allocator(DerivedState):
     """One allocator instance for one simulation.
 
     Subclasses set :attr:`name`, :attr:`Params`, and implement :meth:`_step` (and, for state,
@@ -150,19 +151,11 @@ class Allocator(abc.ABC):
         self._setup()
         self.reset(robot.neutral)
 
-    def __getstate__(self) -> dict[str, Any]:
-        """Return the pickled state: all but the attributes listed in :attr:`_derived`.
+    def _rebuild(self) -> None:
+        """Rebuild the :attr:`_derived` attributes on unpickling: :meth:`_setup`.
 
-        Views into buffers, bound methods and modules are rebuilt on unpickling; the state
-        (e.g. the EKF's v, P) survives.
+        The state (e.g. the EKF's v, P) survives (:class:`.derived.DerivedState`).
         """
-        state = self.__dict__.copy()
-        for key in self._derived:
-            state.pop(key, None)
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
         self._setup()
 
     @property

@@ -28,6 +28,7 @@ from .._validation import FloatArray, as_array
 from ..exceptions import InvalidInput
 from ..kernels.backend import Backend
 from ..robot import Robot
+from .derived import DerivedState
 from .health import Health
 from .params import AllocatorParams
 
@@ -40,7 +41,7 @@ __all__ = ["BatchAllocator", "Kinematics", "LoopBatch"]
 Kinematics = tuple[FloatArray, FloatArray, FloatArray]
 
 
-class BatchAllocator(abc.ABC):
+class BatchAllocator(DerivedState):
     """B simulations of one allocator type in lock-step (rows may have their own parameters).
 
     Attributes
@@ -66,15 +67,8 @@ class BatchAllocator(abc.ABC):
     def _build(self) -> None:  # noqa: B027 - batches without derived buffers keep this
         """(Re)build the attributes listed in :attr:`_derived`."""
 
-    def __getstate__(self) -> dict[str, Any]:
-        """Pickle without the derived buffers (views would not survive); see :attr:`_derived`."""
-        state = self.__dict__.copy()
-        for key in self._derived:
-            state.pop(key, None)
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
+    def _rebuild(self) -> None:
+        """Rebuild the :attr:`_derived` buffers on unpickling: :meth:`_build`."""
         self._build()
 
     def reset(self, Q0: Any) -> None:

@@ -10,10 +10,12 @@ Example
 >>> from overact_pin import Robot
 >>> from overact_pin.allocators import make_allocator
 >>> robot = Robot.planar_3r()
->>> batch = make_allocator("ekf", robot).batched(2)
+>>> batch = make_allocator("ekf", robot).batched(2, eigenvalues_every_step=False)
 >>> Q = np.full((2, 3), 0.5)
->>> batch.step(Q, np.tile([0.0, 0.1], (2, 1)), robot.kinematics_batch(Q)).shape
-(2, 3)
+>>> _ = batch.step(Q, np.tile([0.0, 0.1], (2, 1)), robot.kinematics_batch(Q))
+>>> rec = batch.monitor()
+>>> sorted(rec), bool(rec["finite"].all() and (rec["p_eig_min"] > 0).all())
+(['always_finite', 'finite', 'kappa', 'p_eig_max', 'p_eig_min'], True)
 """
 
 from __future__ import annotations
