@@ -23,7 +23,7 @@ from typing import Any, cast
 import numpy as np
 import pinocchio as pin
 
-from .._validation import FloatArray, as_array, as_vector, is_finite_float64_rows
+from .._validation import FloatArray, as_array, is_finite_float64_rows
 from .batch import _batch_pass
 from .coordinates import _Coordinates, _plain
 from .general import GeneralOutput
@@ -47,6 +47,8 @@ class _Kinematics(_Coordinates):
     _rsel: slice | np.ndarray
     _hshape: tuple[int, int, int]
     _general: GeneralOutput | None
+    #: A frame-position output on plain coordinates: a clean q goes to Pinocchio as is.
+    _direct: bool
     _batch_plan: Any
 
     # ------------------------------------------------------------------ kinematics
@@ -78,12 +80,10 @@ class _Kinematics(_Coordinates):
         >>> (Robot.planar_3r().jacobian(np.zeros(3)).round(12) + 0.0).tolist()
         [[0.0, 0.0, 0.0], [1.2, 0.8, 0.4]]
         """
-        if not _plain(q, self._shape):
-            q = as_vector(q, "q", self._n)
-        if not self._identity_q:
-            q = self._pin_q(q)
-        if self._general is not None:
-            return self._general.jacobian(self.data, q)
+        if not (self._direct and _plain(q, self._shape)):  # one test on the hot path
+            q = self._pin_q(self._vec(q, "q"))
+            if self._general is not None:
+                return self._general.jacobian(self.data, q)
         model, data = self.model, self.data
         _compute_joint_jacobians(model, data, q)
         return _frame_jacobian(model, data, self.frame_id, _LWA)[self._rsel]
@@ -107,12 +107,10 @@ class _Kinematics(_Coordinates):
         >>> (H[:, 2, 2].round(12) + 0.0).tolist()  # -l3 u3 (spec §0)
         [-0.4, 0.0]
         """
-        if not _plain(q, self._shape):
-            q = as_vector(q, "q", self._n)
-        if not self._identity_q:
-            q = self._pin_q(q)
-        if self._general is not None:
-            return self._general.kinematics(self.data, q)
+        if not (self._direct and _plain(q, self._shape)):  # one test on the hot path
+            q = self._pin_q(self._vec(q, "q"))
+            if self._general is not None:
+                return self._general.kinematics(self.data, q)
         model, data, fid, rows = self.model, self.data, self.frame_id, self._rsel
         _compute_joint_jacobians(model, data, q)
         _compute_joint_hessians(model, data)

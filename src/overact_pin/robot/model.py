@@ -139,6 +139,7 @@ class Robot(_Kinematics, _Dynamics):
         self._identity_q = all(j.kind != "continuous" for j in self._joints) and model.nq == len(
             self._joints
         )
+        self._direct = self._identity_q and self._general is None
         n = len(self._joints)
         self._n = n
         self._nv = model.nv
