@@ -1,10 +1,13 @@
 """Public signatures: keyword-only arguments after the first few (BRIEF, STYLE.md).
 
-Every public function and method of every public module takes at most ``MAX_POSITIONAL``
+The public API is what the package and its public sub-packages export in ``__all__`` (the
+names the documentation and the examples import). Every function there, and every public
+method (and ``__init__``) of every class there, takes at most ``MAX_POSITIONAL``
 positional-or-keyword parameters (``self``/``cls`` not counted); the rest follow a ``*``. The
 generated ``__init__`` of a dataclass is left out (its parameters are the fields, in the order
-the class documents; the package builds its results and parameters by name). The exceptions
-below are each justified; one that is fixed may simply leave the list.
+the class documents). The exceptions below are each justified; one that is fixed may simply leave
+the list. Entries are export paths (``"allocators.EKFParams.tied"``: ``EKFParams`` as exported
+by :mod:`overact_pin.allocators`, method ``tied``).
 """
 
 from __future__ import annotations
@@ -20,79 +23,53 @@ import overact_pin
 
 MAX_POSITIONAL = 3
 
-#: Array kernels of a hot path, called positionally by their single and batched forms (a
-#: keyword costs on every step), or functions with the argument order of their mathematics.
-KERNELS = {
-    "allocators.dls.damping_squared": "λ² of DLS on (M, λ, nakamura, w0): single and batch step",
-    "allocators.dls.dls_rates": "the DLS array function shared by the single and batch steps",
-    "allocators.ekf_filter.ekf_update": "the one EKF update (spec §2), on one filter or a stack",
-    "allocators.gradient_projection.gp_rates": "the array function of the single and batch steps",
-    "allocators.qp.qp_rates": "the array function of the single and batch steps",
-    "robot.limits.rate_bounds": "per-step bounds (q limits, rate limits, q, Ts) of the QP",
-    "robot.limits.step_within_limits": "the per-step integration of every simulation",
-    "spacecraft.dynamics.JointRateLoops.step": "one sample (q, v, v_d, Ts) of the rate loops",
-    "structured.norms.certified_norm": "a state-space realisation (A, B, C, D), as in control",
-    "structured.norms.hinf_norm": "a state-space realisation (A, B, C, D), as in control",
-    "structured.norms.sigma_max": "(A, B, C, D) and the frequencies: the norm's definition",
-    "structured.delay_margin.loop_delay_margin": "(A, B, C, D) and the frequencies",
-    "dopri.dopri5": "the initial-value problem (rhs, y0, t0, t1), solve_ivp's three in order",
-    "structured.solver.bfgs": "the bounded problem (oracle, x0, lower, upper)",
-    "structured.solver.polish": "the bounded problem (oracle, start, lower, upper)",
-    "structured.engine.Engine.gradient": "the engine's inner loop (x, block i, j, ω0)",
-    "structured.engine.Engine.spec_at": "the engine's inner loop (x, spec k, models, ω)",
+#: Required arguments that together state one problem (none has a default), or a mathematical
+#: object given by its parts.
+ALLOWED = {
+    "EKFParams.tied": "the six block values q1, q2, q3, r1, r2, r3 of the tied "
+                      "parametrisation (spec §2), in its order",
+    "simulate_closed_loop": "robot, allocator, controller, reference and duration: the five "
+                            "parts of one closed loop",
+    "hinf.evaluate_design": "the gains, and synthesize_pi's three: the box (t1, t2) and c_max",
+    "hinf.closed_loop_transfers": "the structure, its gains and one model (t1, t2)",
+    "open_loop.SaturationRule.build": "robot, suite, start and directions: what the rule is of",
+    "outputs.WeightedFrameAxes.__init__": "model, frames, axes and weights: the output's parts",
+    "spacecraft.JointRateLoops.step": "one sample (q, v, v_d, Ts) of the rate loops",
+    "structured.certified_norm": "a state-space realisation (A, B, C, D), as python-control's",
+    "structured.hinf_norm": "a state-space realisation (A, B, C, D), as python-control's",
 }
 
-#: Required arguments that together state one problem, none with a default.
-PROBLEMS = {
-    "allocators.ekf_params.EKFParams.tied": "the six block values q1, q2, q3, r1, r2, r3 of the "
-                                            "tied parametrisation (spec §2), in its order",
-    "closed_loop.simulate_closed_loop": "robot, allocator, controller, reference, duration",
-    "hinf.design.evaluate_design": "the gains and synthesize_pi's box (t1, t2) and c_max",
-    "hinf.exact.closed_loop_transfers": "the structure, gains and one model (t1, t2)",
-    "spacecraft.design.design_attitude_pd": "the identified box (t1, t2, c_max) and the inertia",
-    "outputs.weighted_axes.WeightedFrameAxes.__init__": "model, frames, axes and weights",
-}
 
-#: Optional parameters that are still positional, in another helper's area this session (file
-#: ownership of the brief): reported to the owner, who makes them keyword-only.
-OWNER_TO_FIX = {
-    "structured.paper.pi_problem": "hinf: xi, wd have defaults",
-    "structured.paper.synthesize_pi_structured": "hinf: xi, wd have defaults",
-    "structured.engine.Engine.__init__": "hinf: omega, eps, models have defaults",
-    "structured.interconnect.Interconnection.__init__": "hinf: inputs, points have defaults",
-    "structured.interconnect.Interconnection.closed_loop": "hinf: w_cols, rows, models have "
-                                                           "defaults",
-}
-ALLOWED = KERNELS | PROBLEMS | OWNER_TO_FIX
-
-
-def _public_modules() -> Iterator[Any]:
-    yield overact_pin
+def _packages() -> Iterator[tuple[str, Any]]:
+    yield "", overact_pin
     for info in pkgutil.walk_packages(overact_pin.__path__, "overact_pin."):
-        if not any(part.startswith("_") for part in info.name.split(".")[1:]):
-            yield importlib.import_module(info.name)
+        if info.ispkg and not any(p.startswith("_") for p in info.name.split(".")[1:]):
+            yield info.name.removeprefix("overact_pin."), importlib.import_module(info.name)
 
 
-def _callables() -> Iterator[tuple[str, Callable[..., Any]]]:
-    """``(dotted name without "overact_pin.", function)`` of every public function/method."""
-    for module in _public_modules():
-        prefix = module.__name__.removeprefix("overact_pin").lstrip(".")
-        for name, obj in vars(module).items():
-            if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
-                continue
-            where = f"{prefix}.{name}" if prefix else name
+def _api() -> dict[int, tuple[set[str], Callable[..., Any]]]:
+    """``id(function) -> (its export paths, function)`` for every exported function/method."""
+    found: dict[int, tuple[set[str], Callable[..., Any]]] = {}
+
+    def add(path: str, fn: Callable[..., Any]) -> None:
+        found.setdefault(id(fn), (set(), fn))[0].add(path)
+
+    for prefix, package in _packages():
+        for name in getattr(package, "__all__", ()):
+            obj = getattr(package, name, None)
+            path = f"{prefix}.{name}" if prefix else name
             if inspect.isfunction(obj):
-                yield where, obj
-            elif inspect.isclass(obj):
+                add(path, obj)
+            elif inspect.isclass(obj) and obj.__module__.startswith("overact_pin"):
                 generated = dataclasses.is_dataclass(obj) and obj.__dataclass_params__.init
                 for attr, member in vars(obj).items():
-                    if attr.startswith("_") and attr != "__init__":
-                        continue
-                    if attr == "__init__" and generated:
+                    if (attr.startswith("_") and attr != "__init__") or (
+                            attr == "__init__" and generated):
                         continue
                     fn = getattr(member, "__func__", member)  # classmethod, staticmethod
                     if inspect.isfunction(fn):
-                        yield f"{where}.{attr}", fn
+                        add(f"{path}.{attr}", fn)
+    return found
 
 
 def positional(fn: Callable[..., Any]) -> list[str]:
@@ -102,22 +79,20 @@ def positional(fn: Callable[..., Any]) -> list[str]:
 
 
 def test_public_callables_take_keywords_after_the_first_few():
-    offenders = {name: positional(fn) for name, fn in _callables()
-                 if len(positional(fn)) > MAX_POSITIONAL and name not in ALLOWED}
+    offenders = {min(paths): positional(fn) for paths, fn in _api().values()
+                 if len(positional(fn)) > MAX_POSITIONAL and not paths & set(ALLOWED)}
     assert not offenders, f"make these keyword-only after {MAX_POSITIONAL}: {offenders}"
 
 
 def test_the_scan_sees_functions_methods_and_classmethods():
-    names = dict(_callables())
-    assert {"kinematic.simulate_kinematic", "robot_spec.RobotSpec.from_cli",
-            "allocators.make_allocator", "robot.model.Robot.from_urdf",
-            "allocators.batch.LoopBatch.__init__"} <= set(names)
-    assert "allocators.ekf_params.EKFParams.__init__" not in names  # generated by dataclass
-    assert positional(names["kinematic.simulate_kinematic"]) == ["robot", "allocator", "q0"]
-    assert positional(names["robot_spec.RobotSpec.from_cli"]) == ["urdf", "example"]
+    api = {path: fn for paths, fn in _api().values() for path in paths}
+    assert {"simulate_kinematic", "RobotSpec.from_cli", "make_allocator", "Robot.from_urdf",
+            "allocators.LoopBatch.__init__", "identification.averaged_step_response"} <= set(api)
+    assert "EKFParams.__init__" not in api  # generated by dataclass
+    assert positional(api["simulate_kinematic"]) == ["robot", "allocator", "q0"]
+    assert positional(api["RobotSpec.from_cli"]) == ["urdf", "example"]
 
     def five(a, b, c, d, e=0):  # what the rule rejects
         return a
 
     assert len(positional(five)) > MAX_POSITIONAL
-

@@ -175,7 +175,7 @@ class EKF(Allocator):
         _, _, geom, qd, rd, kappa = self._compiled
         return self._v, self._P, qd, rd, kappa, geom
 
-    def continue_from(self, v: FloatArray, P: FloatArray, covariances: FloatArray,
+    def continue_from(self, v: FloatArray, P: FloatArray, *, covariances: FloatArray,
                       kappas: FloatArray) -> None:
         """Continue after K steps that a kernel ran with this filter's step.
 

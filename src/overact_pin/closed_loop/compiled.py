@@ -132,7 +132,7 @@ class CompiledPlant:
             TABLEAU_A, TABLEAU_B, TABLEAU_C, TABLEAU_E, v0, P0, qd, rd, kappa, Q, V, U, QD,
             TAU, PH, KAP)
         steps = done + (1 if status == EKF_NOT_FINITE else 0)
-        alloc.continue_from(v, P, PH[:steps], KAP[:steps])
+        alloc.continue_from(v, P, covariances=PH[:steps], kappas=KAP[:steps])
         if status == OK:
             return int(nfev)
         t0 = done * ts
