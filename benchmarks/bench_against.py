@@ -7,7 +7,10 @@ the redesign's budget: no hot path more than 5 % slower).
 
 Usage::
 
-    python benchmarks/bench_against.py --other /work/wt/base/src [--rounds 5]
+    python benchmarks/bench_against.py --other /work/wt/base/src [--rounds 5] [--clock cpu]
+
+``--clock cpu`` times with :func:`time.process_time` (CPU time of the benchmark process, its
+threads included), which a shared machine's load disturbs far less than wall time.
 
 Measured: the single EKF step (planar arm and Panda), the pseudo-inverse step, a batched EKF step
 (B = 1440), ``evaluate_batch`` of one genetic-algorithm generation (40 settings × 36
@@ -26,7 +29,7 @@ import sys
 from pathlib import Path
 
 WORKER = r'''
-import json, statistics, time
+import json, os, statistics, time
 import numpy as np
 import control
 from overact_pin import Robot
@@ -37,14 +40,16 @@ from overact_pin.maneuvers import ManeuverSuite
 from overact_pin.open_loop import evaluate_batch, evaluate_open_loop
 from overact_pin.references import Ramp
 
+clock = time.process_time if os.environ.get("BENCH_CLOCK") == "cpu" else time.perf_counter
+
 def med(fn, number, repeat):
     fn()
     runs = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(number):
             fn()
-        runs.append((time.perf_counter() - t0) / number)
+        runs.append((clock() - t0) / number)
     return statistics.median(runs)
 
 out = {}
@@ -79,8 +84,8 @@ print(json.dumps(out))
 '''
 
 
-def run(src: str) -> dict[str, float]:
-    env = {**os.environ, "PYTHONPATH": src}
+def run(src: str, clock: str = "wall") -> dict[str, float]:
+    env = {**os.environ, "PYTHONPATH": src, "BENCH_CLOCK": clock}
     res = subprocess.run([sys.executable, "-c", WORKER], env=env, capture_output=True,
                          text=True, check=True)
     return dict(json.loads(res.stdout.strip().splitlines()[-1]))
@@ -90,19 +95,23 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--other", required=True, help="src folder of the tree to compare to")
     parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="wall: perf_counter; cpu: process_time, the CPU time of the "
+                             "process (all its threads), steadier on a loaded machine")
     args = parser.parse_args()
     this = str(Path(__file__).resolve().parents[1] / "src")
     runs: dict[str, list[dict[str, float]]] = {"this": [], "other": []}
-    for _ in range(args.rounds):
-        runs["other"].append(run(args.other))
-        runs["this"].append(run(this))
+    for r in range(args.rounds):  # alternate which tree goes first
+        for label in ("other", "this") if r % 2 == 0 else ("this", "other"):
+            runs[label].append(run(args.other if label == "other" else this, args.clock))
     keys = list(runs["this"][0])
     print(f"{'hot path':42s} {'other':>10s} {'this':>10s} {'this/other':>11s}")
     for k in keys:
         o = statistics.median(r[k] for r in runs["other"])
         t = statistics.median(r[k] for r in runs["this"])
         print(f"{k:42s} {o:10.4g} {t:10.4g} {t / o:11.3f}")
-    print(f"({args.rounds} alternating rounds; load average {os.getloadavg()[0]:.1f})")
+    print(f"({args.rounds} alternating rounds, {args.clock} clock; load average "
+          f"{os.getloadavg()[0]:.1f})")
 
 
 if __name__ == "__main__":
