@@ -153,6 +153,7 @@ def closed_loop(repeat: int) -> None:
     pi = control.tf([6.56, 13.74], [1, 0])  # paper §5
     ramp = Ramp.from_angle(0.3, slope=1.0)
     times: dict[str, list[float]] = {"numba": [], "numpy": []}
+    cpu: dict[str, list[float]] = {"numba": [], "numpy": []}
 
     def run(backend: str) -> None:
         simulate_closed_loop(robot, make_allocator("ekf", robot, backend=backend), pi, ramp,
@@ -161,15 +162,20 @@ def closed_loop(repeat: int) -> None:
         run(backend)
     for _ in range(repeat):
         for backend in times:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             run(backend)
             times[backend].append(time.perf_counter() - t0)
+            cpu[backend].append(time.process_time() - c0)
     m = {k: statistics.median(v) for k, v in times.items()}
-    print(f"  closed loop 3 s: numba {m['numba'] * 1e3:.1f} ms ({3.0 / m['numba']:.0f}× real "
-          f"time), numpy {m['numpy'] * 1e3:.1f} ms ({3.0 / m['numpy']:.0f}×)")
+    c = {k: statistics.median(v) for k, v in cpu.items()}  # one thread: less load-sensitive
+    print(f"  closed loop 3 s: numba {m['numba'] * 1e3:.1f} ms wall ({3.0 / m['numba']:.0f}× "
+          f"real time), {c['numba'] * 1e3:.1f} ms CPU ({3.0 / c['numba']:.0f}×); numpy "
+          f"{m['numpy'] * 1e3:.1f} ms wall ({3.0 / m['numpy']:.0f}×), "
+          f"{c['numpy'] * 1e3:.1f} ms CPU ({3.0 / c['numpy']:.0f}×)")
     ROWS.append(("closed loop, planar, 3 s simulated (numba)",
-                 f"{3.0 / m['numba']:.0f}× real time ({m['numba'] * 1e3:.1f} ms; numpy "
-                 f"{3.0 / m['numpy']:.0f}×)", "≥ 200×"))
+                 f"{3.0 / m['numba']:.0f}× real time wall, {3.0 / c['numba']:.0f}× CPU "
+                 f"({m['numba'] * 1e3:.1f} / {c['numba'] * 1e3:.1f} ms; numpy "
+                 f"{3.0 / m['numpy']:.0f}× / {3.0 / c['numpy']:.0f}×)", "≥ 200×"))
 
 
 def _reproduce(env: dict[str, str], out: Path) -> tuple[float, float, dict[str, float]]:
