@@ -10,8 +10,13 @@ documented default tip; so100 / so101 with ``fixed_base=True``), the script
    (kinematic model, ``q`` integrated by the robot) and records which ones stay finite;
 2. runs the default manoeuvre suite with 6 directions (``ManeuverSuite(n_directions=6)``) for
    the pseudo-inverse and the untuned EKF (``"ekf"`` with its default parameters), and records
-   how many manoeuvres reach the saturation, the largest direction deviation [deg] and the mean
-   time to saturation [s];
+   how many manoeuvres reach the saturation, why each ended (``end_reason``: the general
+   saturation rule, :mod:`overact_pin.open_loop.saturation` — the envelope along d, a joint
+   limit, a stall), the largest direction deviation [deg], the largest deviation *away from
+   singularities* (over the steps whose two ends have ``σ_min(J) ≥`` :data:`REGULAR_FRACTION`
+   × ``σ_min(J(q0))``: the approach to the envelope, where J loses rank, left out), the
+   largest deviation of the first step (from q0, far from any singularity) and the mean time to
+   saturation [s];
 3. records n, m, the end-effector frame and the wall time [s] of loading and of each suite.
 
 A robot that fails is a row with the one-line error instead of numbers. ``--json`` writes the
@@ -51,6 +56,10 @@ STEPS = 20
 #: Directions of the survey's suite (issue 17: 6).
 N_DIRECTIONS = 6
 
+#: "Away from singularities": steps whose configurations keep at least this fraction of the
+#: smallest singular value of J at q0 (issue 17 item 5's comparison of the EKF with the pinv).
+REGULAR_FRACTION = 0.5
+
 #: The two allocators whose suites are reported.
 SUITE_ALLOCATORS: tuple[str, ...] = ("pinv", "ekf")
 
@@ -58,7 +67,10 @@ SUITE_ALLOCATORS: tuple[str, ...] = ("pinv", "ekf")
 BEGIN, END = "<!-- zoo-table:begin -->", "<!-- zoo-table:end -->"
 
 COLUMNS = ("robot", "n", "m", "end effector", "pinv sat.", "pinv dev. [°]", "EKF sat.",
-           "EKF dev. [°]", "EKF t_sat [s]", "time [s]")
+           "EKF dev. [°]", "dev. away from sing. EKF / pinv [°]", "EKF t_sat [s]", "time [s]")
+
+#: Short names of the end reasons in the table's saturation cells ("6/6 (2 lim.)").
+SHORT_REASON = {"joint_limit": "lim.", "stall": "stall", "t_max": "t_max", "failed": "failed"}
 
 
 def load(name: str) -> Any:
@@ -94,6 +106,42 @@ def step_allocators(robot: Any, q0: np.ndarray, direction: np.ndarray, *, ts: fl
     return out
 
 
+def regular_deviation(robot: Any, res: Any, fraction: float = REGULAR_FRACTION) -> float:
+    """Largest deviation [deg] of ``res`` over the steps away from singularities (0 if none).
+
+    A step ``k → k + 1`` counts when ``σ_min(J)`` at both of its configurations is at least
+    ``fraction × σ_min(J(q0))`` and the output moved (``|Δy| > MOTION_THRESHOLD``).
+    """
+    from overact_pin.open_loop import MOTION_THRESHOLD
+
+    s0 = float(np.linalg.svd(robot.jacobian(res.q[0, 0]), compute_uv=False)[-1])
+    worst = 0.0
+    for i, d in enumerate(res.directions):
+        k = int(res.n_steps[i])
+        if k == 0:
+            continue
+        _, J = robot.jacobian_batch(res.q[i, : k + 1])
+        sv = np.linalg.svd(J, compute_uv=False)[:, -1]
+        dy = np.diff(res.y[i, : k + 1], axis=0)
+        norm = np.linalg.norm(dy, axis=1)
+        ok = (sv[:-1] >= fraction * s0) & (sv[1:] >= fraction * s0) & (norm > MOTION_THRESHOLD)
+        if ok.any():
+            cos = float(np.min(dy[ok] @ d / norm[ok]))
+            worst = max(worst, float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))))
+    return worst
+
+
+def first_step_deviation(res: Any) -> float:
+    """Largest deviation [deg] of the first step of the manoeuvres of ``res`` (0 if none moved)."""
+    moved = res.n_steps >= 1
+    if not moved.any():
+        return 0.0
+    dy = res.y[moved, 1] - res.y[moved, 0]
+    norm = np.linalg.norm(dy, axis=1)
+    cos = np.einsum("ij,ij->i", dy, res.directions[moved]) / np.maximum(norm, 1e-300)
+    return float(np.degrees(np.arccos(np.clip(cos.min(), -1.0, 1.0))))
+
+
 def survey_robot(name: str) -> dict[str, Any]:
     """One row of the survey (see the module docstring); errors become ``row["error"]``."""
     from overact_pin.maneuvers import ManeuverSuite
@@ -112,13 +160,18 @@ def survey_robot(name: str) -> dict[str, Any]:
         for alloc in SUITE_ALLOCATORS:
             t1 = time.perf_counter()
             res = evaluate_open_loop(robot, alloc, suite)
+            wall = time.perf_counter() - t1
             row[alloc] = {
                 "saturated": int(np.sum(res.reached)),
+                "end_reason": res.end_reason.tolist(),
+                "rule": res.saturation_rule,
                 "directions": int(res.reached.size),
                 "max_deviation_deg": res.max_deviation_deg,
+                "regular_deviation_deg": regular_deviation(robot, res),
+                "first_step_deviation_deg": first_step_deviation(res),
                 "mean_time_to_saturation": res.mean_time_to_saturation,
                 "feasible": res.feasible,
-                "wall_s": time.perf_counter() - t1,
+                "wall_s": wall,
             }
     except Exception as e:  # noqa: BLE001 - a survey records every failure
         row["error"] = f"{type(e).__name__}: {str(e).splitlines()[0][:160]}"
@@ -128,6 +181,15 @@ def survey_robot(name: str) -> dict[str, Any]:
 
 def _cell(x: float, digits: int) -> str:
     return f"{x:.{digits}f}"
+
+
+def _sat_cell(res: dict[str, Any]) -> str:
+    """``"k/N"``, then the count of every end but the envelope: ``"6/6 (2 lim.)"``."""
+    reasons = list(res.get("end_reason", []))
+    extra = [f"{reasons.count(r)} {short}" for r, short in SHORT_REASON.items()
+             if reasons.count(r)]
+    return f"{res['saturated']}/{res['directions']}" + (f" ({', '.join(extra)})" if extra
+                                                        else "")
 
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
@@ -140,8 +202,10 @@ def format_table(rows: Sequence[dict[str, Any]]) -> str:
         else:
             p, e = r["pinv"], r["ekf"]
             cells = [r["robot"], str(r["n"]), str(r["m"]), f"`{r['ee_frame']}`",
-                     f"{p['saturated']}/{p['directions']}", _cell(p["max_deviation_deg"], 1),
-                     f"{e['saturated']}/{e['directions']}", _cell(e["max_deviation_deg"], 1),
+                     _sat_cell(p), _cell(p["max_deviation_deg"], 1),
+                     _sat_cell(e), _cell(e["max_deviation_deg"], 1),
+                     f"{_cell(e['regular_deviation_deg'], 1)} / "
+                     f"{_cell(p['regular_deviation_deg'], 1)}",
                      _cell(e["mean_time_to_saturation"], 2), _cell(r["wall_s"], 1)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -17,6 +17,9 @@ def test_defaults_are_the_paper_and_spec_values(planar):
     assert (s.n_directions, s.speed, s.ts) == (36, 1.0, 0.01)
     assert (s.saturation_fraction, s.t_max, s.penalty_time, s.reach) == (0.995, 5.0, 10.0, None)
     assert s.n_steps_max == 500
+    # the general saturation rule (README "Your own robot"): 10 % of V for 1.5 s is a stall
+    assert (s.saturation_rule, s.stall_fraction, s.stall_time, s.stall_steps) == (
+        "auto", 0.1, 1.5, 150)
     assert s.saturation_radius(planar) == pytest.approx(0.995 * 1.2, rel=1e-15)
     np.testing.assert_allclose(planar.output(q0), [0.0, 0.0], atol=1e-15)
 

@@ -221,3 +221,13 @@ def test_planar_default_suite_gives_the_pinned_numbers(untuned_planar):
     assert untuned_planar.max_deviation_deg == pinned["max_deviation_deg"]
     assert untuned_planar.mean_time_to_saturation == pinned["mean_time_to_saturation_s"]
     assert untuned_planar.worst_direction == pinned["worst_direction"]
+
+
+def test_plot_shows_the_end_reasons(panda):
+    res = evaluate_open_loop(panda, "pinv", ManeuverSuite(n_directions=6, t_max=2.0))
+    fig = res.plot()
+    labels = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    n_lim = int(np.sum(res.end_reason == "joint_limit"))
+    assert n_lim >= 1 and f"joint limit ({n_lim})" in labels
+    path_labels = [t.get_text() for t in fig.axes[2].get_legend().get_texts()]
+    assert "saturation along each d (envelope)" in path_labels

@@ -121,9 +121,11 @@ def plot_open_loop(result: Any, fig: Figure | None = None) -> Figure:
 
     ``result`` is an :class:`~overact_pin.open_loop.OpenLoopResult`. Left: the largest
     instantaneous deviation [deg] per direction (top) and the time to saturation [s] (bottom;
-    red crosses at the penalty time where the saturation is not reached). Right: the paths of
-    the end effector in the first two output coordinates with the saturation circle, the
-    worst-deviation manoeuvre in red.
+    red crosses at the penalty time where the saturation is not reached, with the count of each
+    end reason, open squares where a joint limit ended it). Right: the paths of the end effector
+    in the first two output coordinates with the saturation circle (radius rule) or the
+    saturation point along each direction (envelope rule), the worst-deviation manoeuvre in
+    red.
     """
     import numpy as np
 
@@ -144,9 +146,16 @@ def plot_open_loop(result: Any, fig: Figure | None = None) -> Figure:
     reached = np.asarray(result.reached, dtype=bool)
     ax_time.plot(x, result.time_to_saturation, "o-", ms=3, color="C2",
                  label=f"mean {result.mean_time_to_saturation:.3g} s")
+    reasons = np.asarray(result.end_reason)
+    limited = reasons == "joint_limit"
+    if limited.any():
+        ax_time.plot(x[limited], result.time_to_saturation[limited], "s", ms=7, mfc="none",
+                     color="C1", label=f"joint limit ({int(limited.sum())})")
     if not reached.all():
+        why = ", ".join(f"{int(np.sum(reasons[~reached] == r))} {r}"
+                        for r in ("stall", "t_max", "failed") if np.any(reasons[~reached] == r))
         ax_time.plot(x[~reached], result.time_to_saturation[~reached], "rx", ms=8,
-                     label=f"not reached: penalty {result.suite.penalty_time:g} s")
+                     label=f"not reached ({why}): penalty {result.suite.penalty_time:g} s")
     ax_time.set_xlabel(xlabel)
     ax_time.set_ylabel("time to saturation [s]")
     ax_time.legend(fontsize=8)
@@ -159,7 +168,13 @@ def plot_open_loop(result: Any, fig: Figure | None = None) -> Figure:
             path = np.column_stack([path[:, 0], np.zeros(k)])
         ax_path.plot(path[:, 0], path[:, 1], color="r" if i == worst else "C0",
                      lw=1.6 if i == worst else 0.8, zorder=3 if i == worst else 2)
-    if result.y.shape[2] >= 2:
+    if result.y.shape[2] >= 2 and result.saturation_rule == "envelope":
+        ends = (result.y[:, 0, :2]
+                + np.asarray(result.saturation_distance)[:, None] * result.directions[:, :2])
+        ax_path.plot(ends[:, 0], ends[:, 1], "k+", ms=7,
+                     label="saturation along each d (envelope)")
+        ax_path.set_aspect("equal", adjustable="datalim")
+    elif result.y.shape[2] >= 2:
         phi = np.linspace(0.0, 2 * np.pi, 200)
         r = result.saturation_radius
         ax_path.plot(base[0] + r * np.cos(phi), base[1] + r * np.sin(phi), "k--", lw=0.8,

@@ -118,7 +118,8 @@ def simulate_batch(
         sat = rule.saturated(Yn, idx)
         if general:
             slow = rule.slow(dY, idx) & ~sat
-            stopped = rule.stopped(cut, slow, Qn) & ~sat  # a joint limit stopped the output
+            stopped = rule.stopped(cut, slow, Qn)  # a joint limit stopped the output
+            sat &= ~stopped  # a step the limit cut is not part of the manoeuvre
             slow &= ~stopped
             start = slow & (slow_run[idx] == 0)
             cos_at_slow[idx[start]] = min_cos[idx[start]]

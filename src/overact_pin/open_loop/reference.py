@@ -84,7 +84,7 @@ def simulate_reference(
             dy = yn - y
             saturated = bool(rule.saturated(yn[None, :], row)[0])
             slow = rule.general and not saturated and bool(rule.slow(dy[None, :], row)[0])
-            if rule.general and not saturated and rule.stopped(
+            if rule.general and rule.stopped(
                     cut, np.array([slow]), qn[None, :])[0]:  # a joint limit stopped the output
                 out.reached[i], out.time[i], out.end_reason[i] = True, k * ts, "joint_limit"
                 break

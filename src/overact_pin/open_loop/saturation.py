@@ -19,13 +19,14 @@ command ``ẏ_d = V d`` from ``y0 = y(q0)``; the deviation is measured up to tha
     positions are held within their position limits at every step (clamped, no rate limit, as
     the kinematic simulation's default). At sample k + 1, in this order:
 
-    1. ``"envelope"``: the progress ``(y_{k+1} − y0)·d ≥ saturation_fraction × s_env(d)``:
-       saturated at ``t_{k+1}`` (this step included);
-    2. ``"joint_limit"``: the allocator commanded a joint past its position limit (the limit
-       moved the joint by more than :data:`LIMIT_TOLERANCE`), or a joint sits at its limit and
-       the output's progress along d over the step is below ``stall_fraction × V × Ts``:
-       saturated at ``t_k`` (the step the limit cut is not part of the manoeuvre). An
-       allocator that respects the limits (the QP) goes on along d while it can;
+    1. ``"joint_limit"``: the allocator commanded a joint past its position limit (holding it
+       within the limit moved it by more than :data:`LIMIT_TOLERANCE`): saturated at ``t_k``,
+       the step the limit cut is not part of the manoeuvre (its direction is the limit's, not
+       the allocator's). An allocator that respects the limits (the QP) goes on along d;
+    2. ``"envelope"``: the progress ``(y_{k+1} − y0)·d ≥ saturation_fraction × s_env(d)``:
+       saturated at ``t_{k+1}`` (this step included); else ``"joint_limit"`` (at ``t_k``) if a
+       joint sits at its limit and the output's progress along d over the step is below
+       ``stall_fraction × V × Ts``;
     3. ``"stall"``: the progress has stayed below ``stall_fraction × V × Ts`` for
        ``stall_steps`` consecutive steps: the manoeuvre ends at the first sample of that
        stretch, *without* saturating (time to saturation = ``penalty_time``). The allocator could
