@@ -3,10 +3,9 @@
 Slow (about half a minute per arm): the fast budget's tuning, identification, H∞ PI design and
 closed-loop validation on the UR5 and UR10 and the Kinova (continuous joints), each loaded with
 its defaults: the PI is feasible (coupling below its bound), the closed loop stays finite and
-follows the ramp better than the open loop. The so100 (floating root locked with
-``--fixed-base``) fails in the identification today (a manoeuvre's speed collapses within 4
-samples: fewer than the fit needs); it is an expected failure until the suite's general
-saturation (issue 13 item 5) lands.
+follows the ramp better than the open loop; likewise the so100 (floating root locked with
+``--fixed-base``). Under the general saturation rule (issue 13 item 5) their manoeuvres end at
+the envelope along d or at a joint limit.
 """
 
 from __future__ import annotations

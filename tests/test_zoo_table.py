@@ -48,7 +48,7 @@ def test_the_stored_run_covers_the_whole_zoo_and_every_robot_loaded():
 #: The stated factor of issue 17 item 5: away from singularities (:data:`zoo.REGULAR_FRACTION`),
 #: the untuned EKF's largest deviation is within this factor of the pseudo-inverse's (at least
 #: 1°: the pseudo-inverse's own deviation there is a discretisation error of ~1°, a ratio to it
-#: says little). Measured in the stored run: 2–9 on the arms that meet it.
+#: says little). Measured in the stored run: 1.3–8.2 on the arms that meet it.
 EKF_DEVIATION_FACTOR = 10.0
 
 #: Floor of the pseudo-inverse's deviation in the comparison [deg].
@@ -56,10 +56,10 @@ PINV_DEVIATION_FLOOR = 1.0
 
 #: The arms that miss issue 17 item 5 in the stored run. Every arm saturates in every direction
 #: for both allocators since the general saturation rule (envelope along d, joint limits); the
-#: SO-100 and SO-101 miss the deviation factor (ratios 10.2 and 12.3): with finger_edu (ratio
-#: 9.1) the smallest arms of the zoo (reach 0.34–0.45 m, σ(J(q0)) = 0.10–0.29 m/rad), on which
+#: SO-100 and SO-101 miss the deviation factor (ratios 10.6 and 12.3): with finger_edu (ratio
+#: 6.3) the smallest arms of the zoo (reach 0.34–0.45 m, σ(J(q0)) = 0.10–0.29 m/rad), on which
 #: the untuned EKF is already 11–13° off d at its FIRST step from q0 (far from any singularity;
-#: the pseudo-inverse 1.5–2.3°), against 1–3° on the UR10, Panda, Kinova and Baxter
+#: the pseudo-inverse 1.5–2.4°), against 1–3° on the UR10, Panda, Kinova and Baxter
 #: (σ 0.30–1.08 m/rad): its joint-rate pseudo-measurement weights
 #: (Rd's m2, m3) are absolute numbers [rad²/s²] while the tracking term scales with J, so on a
 #: small arm the prior pulls q̇ off the least-squares direction (issue 13 item 2 made only κ

@@ -39,21 +39,35 @@ ENVELOPE_STARTS = 11
 ENVELOPE_FEASIBILITY = 1e-9
 
 
+#: :func:`default_q0` keeps every joint with finite limits at least this fraction of its range
+#: away from both limits (a start next to a limit ends the manoeuvres towards it at once).
+Q0_LIMIT_MARGIN = 0.1
+
+
 def default_q0(robot: Robot, *, samples: int = 2000, rng: int = 0) -> FloatArray:
     """Choose a start configuration for a robot without a paper q0.
 
     Among ``samples`` configurations drawn uniformly within the joint limits (±π where
-    unbounded), the one whose output is closest to half the reach from the base with the
-    largest manipulability, so that the manoeuvres in every direction have room before
-    saturation. Deterministic for ``rng``.
+    unbounded) and at least :data:`Q0_LIMIT_MARGIN` of each limited joint's range away from its
+    limits (all of them if none is), the one whose output is closest to half the reach from the
+    base with the largest manipulability, so that the manoeuvres in every direction have room
+    before saturation. Deterministic for ``rng``.
     """
     gen = np.random.default_rng(rng)
-    lim = np.clip(robot.q_limits, -np.pi, np.pi)
+    limits = robot.q_limits
+    lim = np.clip(limits, -np.pi, np.pi)
     Q = gen.uniform(lim[:, 0], lim[:, 1], size=(samples, robot.n))
     Y, J, _ = robot.kinematics_batch(Q)
     dist = np.linalg.norm(Y - robot.base_output, axis=1) / robot.reach
     manip = np.sqrt(np.maximum(np.linalg.det(J @ np.swapaxes(J, 1, 2)), 0.0))
     score = manip / (manip.max() + 1e-300) - 4.0 * np.abs(dist - 0.5)
+    bounded = np.isfinite(limits).all(axis=1)
+    if bounded.any():
+        lo, hi = limits[bounded, 0], limits[bounded, 1]
+        room = np.minimum(Q[:, bounded] - lo, hi - Q[:, bounded]) / (hi - lo)
+        clear = room.min(axis=1) >= Q0_LIMIT_MARGIN
+        if clear.any():
+            score = np.where(clear, score, -np.inf)
     return Q[int(np.argmax(score))]
 
 
@@ -255,5 +269,6 @@ def _estimate(robot: Robot, q0: FloatArray, D: FloatArray, *, starts: int, sampl
     return out
 
 
-__all__ = ["ENVELOPE_FEASIBILITY", "ENVELOPE_SAMPLES", "ENVELOPE_STARTS", "default_q0",
+__all__ = ["ENVELOPE_FEASIBILITY", "ENVELOPE_SAMPLES", "ENVELOPE_STARTS", "Q0_LIMIT_MARGIN",
+           "default_q0",
            "envelope_distances", "envelope_is_ball", "workspace_radius"]
