@@ -1509,72 +1509,145 @@ NB07 = [
 # ----------------------------------------------------------------------------- 08
 NB08 = [
     md("""
-        # 8. A spacecraft slewing on control-moment gyros
+        # 8. The procedure on a control-moment-gyro cluster, and a spacecraft slewing on it
 
-        The paper's procedure closed in its own field (issue 14): a 100 kg bus carrying the
-        four-CMG pyramid (`spec/cmg.md`) as one free-flying Pinocchio model — bus, gimbals and
-        spinning rotors with all their gyroscopic couplings — with the paper's low-level rate
-        controller on every gimbal and rotor (paper §2, generalised to a floating base). The
-        attitude controller asks for a torque $\\tau_d$, the steering law (the allocator) turns
-        $\\dot h_d = -\\tau_d - \\omega \\times h$ into gimbal rates, and the package's own
-        Dormand–Prince integrates the whole system at a 10 ms sampling period.
+        The paper's allocator was built "to be computed in real time in space applications";
+        here is the textbook over-actuated aerospace system (`spec/cmg.md`): four
+        single-gimbal control moment gyros on the faces of a pyramid (skew angle β = 54.73°).
+        The allocator sees the four gimbal angles δ (n = 4) and the output is the rotors'
+        angular momentum h(δ) ∈ R³ (m = 3) [N·m·s], computed from Pinocchio's frame
+        placements of the URDF `urdf/cmg_pyramid.urdf`. The whole procedure of the paper runs
+        on it — genetic tuning of the EKF allocator (paper §3), identification of "allocator
+        + gimbal loops" (paper §4), a robust controller by structured H∞ (paper §5) — and the
+        closed loop is a spacecraft (a 100 kg bus carrying the cluster, one free-flying
+        multibody model with the gyroscopic couplings of the spinning rotors) slewing.
         """),
     setup_code("""
-        from overact_pin.spacecraft import SRDitherSteering, build_spacecraft, singular_slew
-        from overact_pin.spacecraft.compare import compare_slews
-        from overact_pin.spacecraft.design import design_from_identification
-        from overact_pin.spacecraft.identify import identify_steering
-        """, third_party=()),
-    md("""
-        ## Identification of "steering law + gimbal loops" (paper §4)
-
-        Steps of $\\dot h_d$ along 14 directions from two gimbal configurations, through the
-        steering law, the gimbal rate loops and the multibody dynamics; the package's
-        identification fits the coupled first-order model with $m = 3$. The gimbal loops'
-        gain $k_w = 100$/s is what comes out as $t_2$, and the coupling is small.
-        """),
-    code("""
-        sc = build_spacecraft()
-        ident = identify_steering(sc, SRDitherSteering(h0=sc.h0))
-        print(ident.summary())
-        assert 99.0 < ident.t2_bounds[0] <= ident.t2_bounds[1] < 101.0 and ident.c_max_all < 0.01
+        from overact_pin import ReproduceConfig, Robot, RobotSpec, reproduce
+        from overact_pin.kinematic import simulate_kinematic
+        from overact_pin.systems import cmg
         """),
     md("""
-        ## The attitude PD by structured H∞ (paper §5)
+        ## The cluster as a `Robot`
 
-        One PD for the three axes (gains scaled by each axis' inertia), tuned with
-        `tune_structured` over the identified box and a ±20 % inertia uncertainty: a
-        sensitivity template (the ideal PD loop's, $\\omega_d = 0.4$ rad/s, $\\zeta = 0.9$),
-        the paper's small-gain coupling constraint and 6 dB / 45° disk margins at the plant
-        input. A value below 1 meets a hard requirement; $\\gamma$ close to 1 means the
-        template is followed over the whole inertia range.
+        `Robot.cmg_pyramid()` locks the rotor joints (their angle does not change h) and
+        outputs h(δ). Its value, Jacobian and Hessian come from Pinocchio's model; Wie's closed
+        form (`overact_pin.systems.cmg`) is only the check. At δ = 0 the momentum is zero; the
+        envelope (the largest momentum in a direction) is 2 h0 (1 + cos β) along ±x, ±y and
+        4 h0 sin β along ±z.
         """),
     code("""
-        design = design_from_identification(ident, sc.total_inertia(sc.configuration()))
-        print(design.describe())
-        assert design.feasible and design.gamma < 1.05
+        robot = Robot.cmg_pyramid()
+        rng = np.random.default_rng(0)
+        Q = rng.uniform(-np.pi, np.pi, (1000, 4))
+        Y, J, H = robot.kinematics_batch(Q)
+        err = max(np.abs(Y - cmg.momentum(Q)).max(), np.abs(J - cmg.momentum_jacobian(Q)).max(),
+                  np.abs(H - cmg.momentum_hessian(Q)).max())
+        print(f"n = {robot.n}, m = {robot.m}; largest difference to the closed form at 1000 "
+              f"random angles: {err:.1e}")
+        print({k: round(v, 4) for k, v in cmg.envelope_axes().items()})
+        assert err < 1e-12
         """),
     md("""
-        ## The slew through the elliptic singularity, three allocators
+        ## An internal singularity: the pseudo-inverse is stuck, the EKF and SR dither leave
 
-        From $\\delta = (-90°, 0, 90°, 0)$, where no gimbal rate gives torque along $x$, a
-        30° slew about $-x$ (its first demand is along the singular direction). The
-        pseudo-inverse asks for unbounded rates along the symmetric path and stalls at the
-        rate limit; the SR inverse with dither and the EKF (with its singularity
-        pseudo-measurement $\\kappa$, paper §3) accept a torque error, leave the singularity and
-        complete the slew. The columns are those of the paper's Fig 12 comparison.
+        At δ = (−90°, 0, 90°, 0) every torque axis is orthogonal to x: no gimbal rate changes h
+        along x, and no null motion leaves the configuration (an *elliptic* singularity). Asked
+        for ḣ = 1 N·m along x for 1 s (kinematic model, Ts = 0.01 s), the pseudo-inverse
+        commands nothing; the singularity-robust inverse with dither (Wie, Bailey & Heiberg)
+        and the EKF (its κ pseudo-measurement, paper §3) accept a torque error and move away.
         """),
     code("""
-        cmp = compare_slews(sc, ["pinv", "sr_dither", "ekf"], singular_slew(), duration=25.0,
-                            controller=design.controller)
-        print(cmp.table())
-        rows = {r["steering"]: r for r in cmp.rows()}
+        d0 = np.deg2rad([-90.0, 0.0, 90.0, 0.0])
+        print(cmg.classify(d0).kind, "singularity, det AAᵀ =", f"{cmg.classify(d0).det:.1e}")
+        moved = {}
+        for name in ("pinv", "sr_dither", "ekf"):
+            run = simulate_kinematic(robot, name, d0, np.array([1.0, 0.0, 0.0]), 1.0)
+            moved[name] = (np.abs(run.q[-1] - d0).max(), run.y[-1, 0] - run.y[0, 0])
+            print(f"{name:9s}: largest gimbal motion {moved[name][0]:.3f} rad, "
+                  f"h_x gained {moved[name][1]:.3f} N·m·s of 1 commanded")
+        assert moved["pinv"][0] < 1e-12 and moved["sr_dither"][0] > 0.1 and moved["ekf"][0] > 0.1
+        """),
+    md("""
+        ## The whole procedure: `reproduce` on the cluster
+
+        `RobotSpec(builtin="cmg_pyramid")` (or `overact-pin reproduce --robot cmg_pyramid`)
+        runs the stages: the EKF tuned by NSGA-II on the manoeuvre suite in 3-D (directions
+        spread on the sphere), from δ = 0; the tuned allocator driving the gimbal rate loops
+        of the free-flying spacecraft, identified with the coupled first-order model
+        (m = 3); the attitude PD designed over that box; and the slews. A reduced budget here
+        (3 generations × 12 individuals, 12 directions); `reproduce.toml` of a run folder
+        records every setting.
+        """),
+    code("""
+        result = reproduce(ReproduceConfig.fast(robot=RobotSpec(builtin="cmg_pyramid")),
+                           out=None)
+        s = result.summary()
+        o = s["open_loop"]
+        print(f"chosen EKF: max deviation {o['chosen']['max_deviation_deg']:.2f}° (untuned "
+              f"default {o['untuned_default']['max_deviation_deg']:.2f}°), mean time to "
+              f"saturation {o['chosen']['mean_time_to_saturation_s']:.3f} s")
+        """),
+    code("""
+        result.tuning.plot()
+        """, figure=True),
+    md("""
+        ## Identification and the attitude design (paper §4–5)
+
+        Steps of the demanded momentum rate ḣ_d through the tuned EKF, the gimbal rate loops
+        (k_w = 100/s) and the multibody dynamics, fitted with the coupled model; then one PD
+        for the three axes (gains scaled by each axis' inertia) by `tune_structured` over the
+        identified box and a ±20 % inertia range: the ideal PD loop's sensitivity as template,
+        the paper's small-gain coupling constraint and 6 dB / 45° disk margins (hard
+        requirements: a value ≤ 1 meets them).
+        """),
+    code("""
+        print(result.identification.summary())
+        print(result.design.describe())
+        assert result.design.feasible
+        """),
+    code("""
+        result.design.plot()
+        """, figure=True),
+    md("""
+        ## The slews: EKF, pseudo-inverse and SR dither side by side (paper Fig 12)
+
+        Rest-to-rest slews of the spacecraft with the designed PD, the steering law turning
+        ḣ_d = −τ_d − ω × h into gimbal rates (limited to 2 rad/s), the package's Dormand–Prince
+        integrating bus, gimbals and rotors at Ts = 10 ms. The 30° slew from δ = 0 keeps far
+        from singularities; the second starts on the elliptic singularity above, its first
+        demand along the lost direction x: the pseudo-inverse stalls at the rate limit, the
+        laws that accept a torque error complete it.
+        """),
+    code("""
+        for name, cmp in result.slews.items():
+            print(name)
+            print(cmp.table())
+        rows = {r["steering"]: r for r in result.slews["singular_slew"].rows()}
         assert not rows["pinv"]["completed"] and rows["pinv"]["saturation_fraction"] > 0.95
         assert rows["sr_dither"]["completed"] and rows["ekf"]["completed"]
         """),
     code("""
-        cmp.plot()
+        result.slews["singular_slew"].plot()
         """, figure=True),
+    md("""
+        ### Watching it slew (Meshcat)
+
+        `overact_pin.viewer.show_cluster` plays a slew — the bus turning, the gimbals and
+        their rotors, and the rotor momentum as an arrow — in a browser page served locally.
+        The cell below runs only when `OVERACT_PIN_VIEWER` is set; from a terminal,
+        `overact-pin view RUN_DIR --result singular_slew_ekf` plays a saved slew of a
+        `reproduce --robot cmg_pyramid` folder.
+        """),
+    code("""
+        import os
+
+        if os.environ.get("OVERACT_PIN_VIEWER"):
+            from overact_pin.viewer import show_cluster
+
+            viewer = show_cluster(result.slews["singular_slew"].result("ekf"))
+            print(viewer.url)
+        """),
 ]
 
 NOTEBOOKS: dict[str, list[nbformat.NotebookNode]] = {
@@ -1585,7 +1658,7 @@ NOTEBOOKS: dict[str, list[nbformat.NotebookNode]] = {
     "05_closed_loop": NB05,
     "06_your_robot": NB06,
     "07_structured_hinf": NB07,
-    "08_spacecraft_slew": NB08,
+    "08_cmg_cluster": NB08,
 }
 
 

@@ -35,7 +35,7 @@ EXPECTED = (
     "05_closed_loop",
     "06_your_robot",
     "07_structured_hinf",
-    "08_spacecraft_slew",
+    "08_cmg_cluster",
 )
 #: Seconds allowed per cell (the slowest cell, a fast-budget pipeline on the Panda, takes ~10 s).
 CELL_TIMEOUT = 180

@@ -119,13 +119,6 @@ def test_reproduce_cluster_refuses_an_arm():
         reproduce_cluster({"robot": "cmg_pyramid"}, out=None)  # type: ignore[arg-type]
 
 
-def test_compare_on_the_cluster_is_refused_before_running(tmp_path):
-    code, _, err = _cli("reproduce", "--robot", "cmg_pyramid", "--compare", "--out",
-                        str(tmp_path / "out"), "--no-progress")
-    assert code == 2 and "--compare" in err and "slews" in err
-    assert not (tmp_path / "out").exists()
-
-
 def test_every_cluster_file_is_in_the_run_marker_list():
     assert set(CLUSTER_STAGE_FILES) | set(CLUSTER_FIGURES) <= set(RUN_FILES)
     assert len(RUN_FILES) == len(set(RUN_FILES))
@@ -210,3 +203,32 @@ def test_cluster_run_resumes_and_refuses_other_settings(cluster_run):
     with pytest.raises(OutputError, match="--restart"):
         reproduce(ReproduceConfig.fast(robot=RobotSpec(builtin="cmg_pyramid"),
                                        ga=GAConfig(generations=2, population=12)), out=out)
+
+
+@pytest.mark.slow
+def test_cluster_compare_tunes_every_allocator_and_slews_each(cluster_run):
+    """Issue 15 on the cluster: every candidate tuned with the run's budget and seed, its
+    chosen point steering the singular slew with the run's PD; the run's results and report
+    gain the comparison."""
+    from overact_pin.pipeline.compare import default_candidates
+
+    out, cfg, _, _ = cluster_run
+    code, stdout, _ = _cli("reproduce", "--config", str(cfg), "--out", str(out), "--compare",
+                           "--no-progress")
+    assert code == 0
+    labels = [c.label for c in default_candidates()]
+    comparison = _results(out)["comparison"]
+    assert comparison["slew"] == "singular_slew"
+    rows = {r["label"]: r for r in comparison["allocators"]}
+    assert list(rows) == labels
+    sing = _results(out)["closed_loop"]["slews"]["singular_slew"]["laws"]
+    for r in rows.values():
+        assert r["hypervolume_deg_s"] > 0 and r["front_size"] >= 1
+        assert r["slew_min_det_aat_h0_6"] == pytest.approx(sing["pinv"]["min_det_aat_h0_6"])
+    # the EKF candidate is the run's own tuning (same space, budget, seed): the same slew
+    assert rows["ekf"]["slew_time_s"] == sing["ekf"]["slew_time_s"]
+    report = (out / "report.md").read_text()
+    assert "## Every allocator tuned on the same suite" in report
+    for label in labels:
+        assert f"| {label} |" in report and f"| {label} |" in stdout
+    assert (out / "compare" / "pareto_fronts.png").is_file()

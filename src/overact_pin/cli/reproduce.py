@@ -53,7 +53,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress display")
     p.add_argument("--compare", action="store_true",
                    help="then tune every allocator with the same budget and seed, run each "
-                        "chosen point with the designed PI (OUT/compare, and a section of "
+                        "chosen point with the designed controller (the PI's ramp; on the CMG "
+                        "cluster, the singular slew) (OUT/compare, and a section of "
                         "results.json and report.md)")
     p.set_defaults(func=run)
 
@@ -82,11 +83,6 @@ def run(args: argparse.Namespace) -> int:
                                    population=fast.ga.population))
     if args.seed is not None:
         cfg = dataclasses.replace(cfg, ga=dataclasses.replace(cfg.ga, seed=args.seed))
-    if args.compare and cfg.robot.is_cluster:
-        raise InvalidInput("--compare tunes every allocator against the arms' closed loop (a "
-                           "ramp); on the CMG cluster reproduce already compares the EKF, the "
-                           "pseudo-inverse and the SR-dither inverse on the slews (report.md)",
-                           name="compare", value=True)
     display = _Progress(enabled=not args.no_progress)
     try:
         with warnings.catch_warnings():  # shown below, one line each
@@ -101,6 +97,12 @@ def run(args: argparse.Namespace) -> int:
 
     if not isinstance(result, ReproduceResult):  # the CMG cluster: its slews
         _print_cluster(result.summary())
+        if args.compare:
+            from ..pipeline.cluster_compare import compare_cluster
+
+            ccmp = compare_cluster(result, workers=args.workers, resume=not args.restart,
+                                   progress=None if args.no_progress else _compare_progress)
+            print(ccmp.markdown())
         print(f"wrote {args.out}/results.json, {args.out}/report.md and the figures")
         return 0
     s = result.summary()
