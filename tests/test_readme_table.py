@@ -59,3 +59,43 @@ def test_readme_table_matches_a_fresh_full_budget_run(tmp_path):
     reproduce(ReproduceConfig(), tmp_path / "full", workers=2)
     fresh = json.loads((tmp_path / "full" / "results.json").read_text(encoding="utf-8"))
     assert tool.readme_table(README) == tool.render_table(fresh)
+
+
+CMG_REFERENCE = ROOT / "tests" / "data" / "reproduce_cmg.json"
+
+
+def test_readme_cmg_table_is_generated_from_the_pinned_cluster_run():
+    """The CMG section (issue 13's benchmark: the full-budget run's wall time) is the tool's
+    rendering of tests/data/reproduce_cmg.json (written by make_reproduce_cmg.py)."""
+    ref = json.loads(CMG_REFERENCE.read_text(encoding="utf-8"))
+    table = tool.readme_table(README, tool.CMG_BEGIN, tool.CMG_END)
+    assert table == tool.render_cluster_table(ref)
+    assert f"took {ref['run']['wall_time_s']:.0f} s" in table
+    sing = ref["results"]["closed_loop"]["slews"]["singular_slew"]["laws"]
+    assert ("not completed" in table) == (not all(r["completed"] for r in sing.values()))
+
+
+def test_cmg_check_mode(tmp_path):
+    results = tmp_path / "cmg.json"
+    results.write_text(CMG_REFERENCE.read_text(encoding="utf-8"))
+    readme = tmp_path / "README.md"
+    readme.write_text(README)
+    assert tool.main([str(results), "--readme", str(readme), "--check", "--cluster"]) == 0
+    ref = json.loads(CMG_REFERENCE.read_text(encoding="utf-8"))
+    ref["run"]["wall_time_s"] += 100.0
+    results.write_text(json.dumps(ref))
+    assert tool.main([str(results), "--readme", str(readme), "--check", "--cluster"]) == 1
+
+
+@pytest.mark.slow
+def test_cmg_reference_matches_a_fresh_full_budget_run(tmp_path):
+    """The pinned cluster run is reproducible: a fresh run gives every number but the times."""
+    from overact_pin import ReproduceConfig, RobotSpec, reproduce
+
+    reproduce(ReproduceConfig(robot=RobotSpec(builtin="cmg_pyramid")), tmp_path / "cmg",
+              workers=2)
+    fresh = json.loads((tmp_path / "cmg" / "results.json").read_text(encoding="utf-8"))
+    pinned = json.loads(CMG_REFERENCE.read_text(encoding="utf-8"))["results"]
+    drop = ("timings_s", "config")  # config records the workers count
+    assert {k: v for k, v in fresh.items() if k not in drop} == \
+        {k: v for k, v in pinned.items() if k not in drop}
