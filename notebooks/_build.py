@@ -1562,7 +1562,8 @@ NB08 = [
         print(cmg.classify(d0).kind, "singularity, det AAᵀ =", f"{cmg.classify(d0).det:.1e}")
         moved = {}
         for name in ("pinv", "sr_dither", "ekf"):
-            run = simulate_kinematic(robot, name, d0, np.array([1.0, 0.0, 0.0]), 1.0)
+            run = simulate_kinematic(robot, name, d0, ydot_d_fn=np.array([1.0, 0.0, 0.0]),
+                                     duration=1.0)
             moved[name] = (np.abs(run.q[-1] - d0).max(), run.y[-1, 0] - run.y[0, 0])
             print(f"{name:9s}: largest gimbal motion {moved[name][0]:.3f} rad, "
                   f"h_x gained {moved[name][1]:.3f} N·m·s of 1 commanded")

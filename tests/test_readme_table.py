@@ -97,5 +97,22 @@ def test_cmg_reference_matches_a_fresh_full_budget_run(tmp_path):
     fresh = json.loads((tmp_path / "cmg" / "results.json").read_text(encoding="utf-8"))
     pinned = json.loads(CMG_REFERENCE.read_text(encoding="utf-8"))["results"]
     drop = ("timings_s", "config")  # config records the workers count
-    assert {k: v for k, v in fresh.items() if k not in drop} == \
-        {k: v for k, v in pinned.items() if k not in drop}
+
+    def numbers(node, path=""):
+        if isinstance(node, dict):
+            for k in sorted(node):
+                if path or k not in drop:
+                    yield from numbers(node[k], f"{path}/{k}")
+        elif isinstance(node, list):
+            for i, v in enumerate(node):
+                yield from numbers(v, f"{path}[{i}]")
+        else:
+            yield path, node
+
+    got, want = dict(numbers(fresh)), dict(numbers(pinned))
+    assert got.keys() == want.keys()
+    for key, value in want.items():  # round-off of other helpers' refactors: 1e-9 relative
+        if isinstance(value, float):
+            assert got[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+        else:
+            assert got[key] == value, key

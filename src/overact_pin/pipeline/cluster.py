@@ -179,7 +179,7 @@ def tuned_steering(robot: Robot, tuning: TuningResult) -> AllocatorSteering:
     return steer
 
 
-def run_slews(spacecraft: Spacecraft, robot: Robot, tuning: TuningResult,
+def run_slews(spacecraft: Spacecraft, robot: Robot, tuning: TuningResult, *,
               design: AttitudeDesign, cc: ClosedLoopConfig) -> dict[str, SlewComparison]:
     """Simulate every slew of :data:`SLEWS` for every law of ``LAWS`` with ``design``'s PD."""
     opts = closed_loop_settings(cc)
@@ -293,7 +293,8 @@ def reproduce_cluster(
                 res.save(p.with_name(slew_stem(s, law)))
 
     slews = stage("closed_loop",
-                  lambda: run_slews(spacecraft, robot, tuning, design, cfg.closed_loop),
+                  lambda: run_slews(spacecraft, robot, tuning, design=design,
+                                    cc=cfg.closed_loop),
                   load_slews, save_slews)
     result = ClusterReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design,
                                     slews, timings, folder, warnings=tuple(notes), robot=robot,
