@@ -9,7 +9,8 @@ Run: ``python benchmarks/bench_structured.py [--repeats N]``. Prints:
    repeat, wall and CPU time (target ratio <= 1.5);
 2. a 10-parameter MIMO problem (2x2 decoupling gain + two PIDs with a fixed derivative filter)
    on the coupled model of spec §5 over 27 models (t1, t2, c grid 3 x 3 x 3), with 2 workers
-   (target <= 10 s);
+   (target <= 10 s), today's defaults against the settings before (an active set of models
+   and BFGS restarts before the bundle polish: ``active=True, polish="full"``), alternated;
 3. the objective evaluation of one candidate of that problem (every requirement on every model:
    grid, peak refinement, stability) against a loop over the same models of python-control
    ``frequency_response`` on the same grid + ``control.norm`` per requirement, with the closed
@@ -114,16 +115,28 @@ def mimo(r: int, parts: str) -> None:
     prob = StructuredProblem(systems, reqs, **kw)
     x = prob.initial
     if "2" in parts:  # the MIMO problem over 27 models, 2 workers
-        t_m = []
+        # the settings before session 3's speed-up (an active set of models from the start,
+        # BFGS restarts before the bundle polish) against today's defaults, alternated
+        contenders = {"defaults (all 27 models, bundle polish)": {},
+                      "before (active set, BFGS restarts + bundle)": dict(active=True,
+                                                                          polish="full")}
+        times: dict[str, list[float]] = {k: [] for k in contenders}
+        out = {}
         for _ in range(r):
-            t0 = time.perf_counter()
-            res = tune_structured(systems, reqs, n_starts=4, rng=0, workers=2, **kw)
-            t_m.append(time.perf_counter() - t0)
-        print(f"MIMO, {res.x.size} parameters, {res.values.shape[1]} models, 2 workers, "
-              f"4 starts, median of {r} ({load()}): {statistics.median(t_m):.2f} s "
-              f"(target <= 10 s); feasible {res.feasible}, soft {res.soft_value:.4f}, "
-              f"hard {res.hard_value:.4f}")
-        x = res.x
+            for name, extra in contenders.items():
+                t0 = time.perf_counter()
+                out[name] = tune_structured(systems, reqs, n_starts=4, rng=0, workers=2,
+                                            **kw, **extra)
+                times[name].append(time.perf_counter() - t0)
+        print(f"MIMO, {x.size} parameters, {prob.net.n_models} models, 2 workers, 4 starts, "
+              f"median of {r} ({load()}), target <= 10 s:")
+        for name, res in out.items():
+            print(f"  {name:45s} {statistics.median(times[name]):6.2f} s  feasible "
+                  f"{res.feasible}, soft {res.soft_value:.6f}, hard {res.hard_value:.6f}, "
+                  f"certification rounds {res.rounds}")
+        first, second = (statistics.median(v) for v in times.values())
+        print(f"  ratio before / defaults: {second / first:.2f}")
+        x = next(iter(out.values())).x
     if "3" not in parts:
         return
     # 3. objective evaluation per candidate

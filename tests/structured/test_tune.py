@@ -144,6 +144,7 @@ def test_unknown_requirement_signal_names_the_item():
     (dict(omega=[1.0, -2.0]), r"omega must be"),
     (dict(starts=[[1.0, 2.0]]), r"starts\[0\] = \[1.0, 2.0\], expected 1 finite values"),
     (dict(starts=[[np.nan]]), r"starts\[0\] = \[nan\], expected 1 finite"),
+    (dict(polish="bfgs"), r"polish = 'bfgs', expected 'bundle' or 'full'"),
 ])
 def test_invalid_settings(kwargs, match):
     with pytest.raises(InvalidInput, match=match):
@@ -180,6 +181,15 @@ def test_same_seed_same_result_for_any_worker_count():
     np.testing.assert_array_equal(a.x, b.x)
     np.testing.assert_array_equal(a.values, b.values)
     assert a.feasible and len(a.history) == 4  # 3 starts + the polish of the best
+
+
+def test_both_polishes_reach_the_same_optimum():
+    """The bundle-only polish (default) and BFGS restarts + bundle agree (certified values)."""
+    systems, reqs = small_problem()
+    out = {p: tune_structured(systems, reqs, inputs=["r"], points=["y"], n_starts=2, rng=3,
+                              polish=p) for p in ("bundle", "full")}
+    assert all(r.feasible for r in out.values())
+    assert out["bundle"].soft_value == pytest.approx(out["full"].soft_value, rel=1e-6)
 
 
 def test_result_blocks_and_plot():

@@ -56,9 +56,11 @@ def pieces(prob: StructuredProblem, x: FloatArray, idx: list[int],
                 out.append((float(best[c]), e.gradient(x, i, j, float(w[c]), cached=False)))
     return out
 
-def bundle_polish(prob: StructuredProblem, x: FloatArray, f: float
-                  ) -> tuple[FloatArray, float, int]:
+def bundle_polish(prob: StructuredProblem, x: FloatArray, f: float, *,
+                  iterations: int = _BUNDLE_ITER) -> tuple[FloatArray, float, int]:
     """Proximal bundle iterations from ``x`` (value ``f``); returns (x, value, calls).
+
+    At most ``iterations`` proximal steps (serious or null).
 
     The model keeps the cuts (linearisations) of every peak near the worst value at the
     current point and at the last trial points (a rejected trial point adds its cuts: a
@@ -91,7 +93,7 @@ def bundle_polish(prob: StructuredProblem, x: FloatArray, f: float
 
     soft_cuts, hard_cuts = cuts_at(x)
     calls += 1
-    for _ in range(_BUNDLE_ITER):
+    for _ in range(iterations):
         fs = max(v for y, (v, _) in soft_cuts if y is x or np.array_equal(y, x))
         hs = [v for y, (v, _) in hard_cuts if np.array_equal(y, x)]
         soft = shifted(soft_cuts, fs)

@@ -47,7 +47,8 @@ from .interconnect import Interconnection
 from .models import ModelSet
 from .norms import certified_norm, hinf_norm
 from .requirements import GainSpec, PoleSpec, Requirement, pole_values
-from .solver import LocalResult, StartResult, bfgs, polish
+from .solver import LocalResult, StartResult, bfgs
+from .solver import polish as bfgs_polish
 
 FloatArray = NDArray[np.float64]
 
@@ -61,6 +62,10 @@ _LINE_ITER = 40
 _SCREEN_LINE_ITER = 10
 # Relative progress over 5 iterations below which a screening run stops.
 _SCREEN_FTOL = 1e-6
+# Proximal bundle iterations of the final polish per mode of run_start(polish=...): after the
+# BFGS restarts ("full"), or instead of them ("bundle": on the 10-parameter MIMO benchmark the
+# restarts cost 2/3 of the run for a 1.7e-5 relative lower soft value).
+_POLISH = {"full": 40, "bundle": 80}
 
 
 class Certified(NamedTuple):
@@ -281,12 +286,19 @@ class StructuredProblem:
 
     # ------------------------------------------------------------------ one start
     def run_start(self, index: int, x0: FloatArray, max_iter: int = 200, *,
-                  final: bool = True) -> StartResult:
+                  final: bool = True, polish: str = "full") -> StartResult:
         """Stabilise, minimise and continue the penalty from ``x0``.
 
-        With ``final`` the local search is polished (:func:`~.solver.polish`) to full
-        accuracy; without, it stops at a relative progress of 1e-6 (the screening of starts).
+        With ``final`` the local search is polished to full accuracy; without, it stops at a
+        relative progress of 1e-6 (the screening of starts). ``polish`` (with ``final``):
+        ``"full"`` restarts BFGS with a fresh Hessian while it improves
+        (:func:`~.solver.polish`), then ends with the proximal bundle
+        (:func:`~.bundle.bundle_polish`); ``"bundle"`` goes to the bundle directly, with
+        twice its iterations.
         """
+        if polish not in _POLISH:
+            raise InvalidInput(f"polish = {polish!r}, expected one of {list(_POLISH)}",
+                               name="polish", value=polish)
         lo, hi = self.lower, self.upper
         hist: list[float] = []
         calls = 0
@@ -307,8 +319,9 @@ class StructuredProblem:
                        ftol=1e-8 if final else _SCREEN_FTOL,
                        line_iter=_LINE_ITER if final else _SCREEN_LINE_ITER)
             if final:
-                res = polish(self.objective, res, lo, hi, max_iter=max_iter)
-                xb, fb, nb = bundle_polish(self, res.x, res.f)
+                if polish == "full":
+                    res = bfgs_polish(self.objective, res, lo, hi, max_iter=max_iter)
+                xb, fb, nb = bundle_polish(self, res.x, res.f, iterations=_POLISH[polish])
                 res = LocalResult(xb, fb, [*res.history, fb], res.evaluations + nb)
             hist.extend(res.history)
             calls += res.evaluations

@@ -39,6 +39,8 @@ _ROUNDS = 4
 _SOFT_TOL = 1e-4
 # Models per requirement in the initial active set (the worst at the nominal start).
 _ACTIVE_PER_REQUIREMENT = 2
+# Model counts above which the optimisation starts on an active set (tune_structured(active=)).
+_ACTIVE_ABOVE = 32
 # Iterations of the screening runs from every start (the best is then polished).
 _SCREEN_ITER = 60
 # A screened start counts as feasible up to this excess over the hard target (its short line
@@ -90,6 +92,7 @@ def tune_structured(
     raise_infeasible: bool = True,
     active: bool | None = None,
     starts: Sequence[Any] = (),
+    polish: str = "bundle",
 ) -> StructuredResult:
     """Tune the blocks of a named-signal block diagram against H-infinity requirements.
 
@@ -131,7 +134,9 @@ def tune_structured(
         Raise :class:`~overact_pin.exceptions.InfeasibleSpecification` when no stable design
         meets the hard requirements (otherwise return the result with ``feasible=False``).
     active
-        Optimise on an active set of models (default: when there are more than 8): the two
+        Optimise on an active set of models (default: when there are more than
+        ``_ACTIVE_ABOVE`` = 32; below, evaluating every model costs less than the second
+        polish that certifying an active set's design usually triggers): the two
         worst models per requirement at the nominal start; every certification model that
         violates a hard requirement or exceeds the optimised soft value then joins it and
         the design is polished again, so the result is certified on all models.
@@ -139,6 +144,10 @@ def tune_structured(
         Further start points (each (p,) in the order of the parameter names), tried after the
         blocks' initial values and before the random starts (e.g. good points of a cheaper
         screening). They count in ``n_starts`` (all are run even if more).
+    polish
+        Final polish of the best start: ``"bundle"`` (proximal bundle steps,
+        :mod:`.bundle`) or ``"full"`` (BFGS restarted while it improves, then the bundle:
+        slower, at times a slightly lower value in a flat valley).
 
     Returns
     -------
@@ -171,6 +180,9 @@ def tune_structured(
     (True, 1.42)
     """
     n_starts = positive_int(n_starts, "n_starts")
+    if polish not in ("bundle", "full"):
+        raise InvalidInput(f"polish = {polish!r}, expected 'bundle' or 'full'",
+                           name="polish", value=polish)
     workers = positive_int(workers, "workers")
     max_iter = positive_int(max_iter, "max_iter")
     try:
@@ -188,7 +200,7 @@ def tune_structured(
     n_starts = len(x_starts)
     n_models = prob.net.n_models
     if active is None:
-        active = n_models > 8
+        active = n_models > _ACTIVE_ABOVE
     if active and n_models > 2:
         prob.restrict(_active_set(prob, x_starts[0]))
     tasks = [(i, x, min(max_iter, _SCREEN_ITER)) for i, x in enumerate(x_starts)]
@@ -212,7 +224,7 @@ def tune_structured(
     if best.stable:  # polish the best start to full accuracy
         if len(prob.engines[0].models) < n_models:
             prob.restrict(_near_active(prob, best.x, prob.engines[0].models))
-        best = prob.run_start(best.index, best.x, max_iter, final=True)
+        best = prob.run_start(best.index, best.x, max_iter, final=True, polish=polish)
         history.append(tuple(best.history))
     if not best.stable:
         raise InfeasibleSpecification(
@@ -238,7 +250,7 @@ def tune_structured(
         extra_w = [float(cert.peaks[i, j]) for i in prob.hard_idx for j in bad_models
                    if np.isfinite(cert.peaks[i, j]) and cert.peaks[i, j] > 0]
         prob.add_models(sorted(bad_models), extra_w)
-        r = prob.run_start(best.index, x, max_iter)
+        r = prob.run_start(best.index, x, max_iter, polish=polish)
         history.append(tuple(r.history))
         if r.stable:
             x = r.x
