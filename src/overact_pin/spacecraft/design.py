@@ -307,8 +307,10 @@ def design_attitude_pd(t1_bounds: ArrayLike, t2_bounds: ArrayLike, c_max: float,
                                hard=True, name="margins")]
     if c > 0.0:
         reqs.append(WeightedGain("w", "z", bound=1.0 / c, hard=True, name="coupling"))
+    # the tuner settings that tests/data/reproduce_cmg.json (the cluster reference) was made with
     res = tune_structured([plants, err, K], reqs, inputs=["r", "w"], points=["y", "u"],
-                          n_starts=n_starts, rng=rng)
+                          n_starts=n_starts, rng=rng, polish="full",
+                          active=len(plants) > 8)
     kp, kd = res.parameters["K[0,0]"], res.parameters["K[0,1]"]
     return AttitudeDesign(
         controller=AttitudePD(kp=tuple(J * kp), kd=tuple(J * kd)), kp_hat=float(kp),
