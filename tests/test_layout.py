@@ -49,12 +49,11 @@ def _imports(path: Path) -> list[tuple[str, bool]]:
 MAX_LINES = 500
 REASON = re.compile(r"(?i)\bwhy\b[^.]*\b\d+ lines\b|\b\d+ lines\b[^.]*\bbecause\b")
 
-#: Files over the limit in another helper's area this session (file ownership of the brief): they
-#: split them (closed_loop; open_loop and systems/cmg are packages now) or state the reason
-#: (engine.py grew to 504 lines); an entry that is now short is simply satisfied. Nothing else
-#: may be over the limit silently.
+#: Files over the limit in another helper's area this session (file ownership of the brief),
+#: left to their owner (open_loop, closed_loop and systems/cmg are packages now; engine.py grew
+#: past the limit); an entry that is now short is simply satisfied. Nothing else may be over the
+#: limit silently.
 SPLIT_BY_OWNER = {
-    "closed_loop.py": "fast",
     "structured/engine.py": "hinf",
 }
 ALL_SRC = sorted(SRC.rglob("*.py"))
