@@ -145,6 +145,7 @@ def test_unknown_requirement_signal_names_the_item():
     (dict(starts=[[1.0, 2.0]]), r"starts\[0\] = \[1.0, 2.0\], expected 1 finite values"),
     (dict(starts=[[np.nan]]), r"starts\[0\] = \[nan\], expected 1 finite"),
     (dict(polish="bfgs"), r"polish = 'bfgs', expected 'bundle' or 'full'"),
+    (dict(points_per_decade=0), r"points_per_decade = 0"),
 ])
 def test_invalid_settings(kwargs, match):
     with pytest.raises(InvalidInput, match=match):

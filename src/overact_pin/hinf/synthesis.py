@@ -242,7 +242,7 @@ def synthesize_pi(
         [_model_set(t1b, t2b, shape, vshape), err, K], reqs,
         inputs=["r", "w"], points=["y"], n_starts=max(n_starts, len(X0)), rng=gen,
         starts=list(X0[1:]), margin=1.0 - target / accept if c > 0.0 else 1e-4,
-        raise_infeasible=False, polish="full",
+        raise_infeasible=False, polish="full", points_per_decade=20,
         active=int(np.prod(shape)) > 8)  # the active-set rule its pinned results were made with
     if not res.feasible:
         best = res.hard_value * accept if np.isfinite(res.hard_value) else math.inf

@@ -309,7 +309,7 @@ def design_attitude_pd(t1_bounds: ArrayLike, t2_bounds: ArrayLike, c_max: float,
         reqs.append(WeightedGain("w", "z", bound=1.0 / c, hard=True, name="coupling"))
     # the tuner settings that tests/data/reproduce_cmg.json (the cluster reference) was made with
     res = tune_structured([plants, err, K], reqs, inputs=["r", "w"], points=["y", "u"],
-                          n_starts=n_starts, rng=rng, polish="full",
+                          n_starts=n_starts, rng=rng, polish="full", points_per_decade=20,
                           active=len(plants) > 8)
     kp, kd = res.parameters["K[0,0]"], res.parameters["K[0,1]"]
     return AttitudeDesign(

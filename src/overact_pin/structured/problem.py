@@ -37,12 +37,13 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from .._validation import positive_int
 from ..exceptions import InvalidInput, SolverError
 from .blocks import TunableBlock
 from .bundle import bundle_polish
 from .delay_margin import loop_delay_margin
 from .delay_requirement import DelaySpec
-from .engine import Engine, Spec, default_omega
+from .engine import POINTS_PER_DECADE, Engine, Spec, default_omega
 from .interconnect import Interconnection
 from .models import ModelSet
 from .norms import certified_norm, hinf_norm
@@ -116,17 +117,20 @@ class StructuredProblem:
     points
         Analysis points (signal names).
     omega
-        Frequency grid [rad/s] of the optimisation (default: 20 points per decade over three
+        Frequency grid [rad/s] of the optimisation (default: ``points_per_decade`` over three
         decades beyond the fixed dynamics, searched 4 times denser around the peaks).
     eps
         Stability margin: spectral abscissa <= -eps [rad/s].
     margin
         The optimiser aims at hard values <= 1 - margin.
+    points_per_decade
+        Density of the default grid (:func:`~.engine.default_omega`).
     """
 
     def __init__(self, systems: Sequence[Any], requirements: Sequence[Requirement], *,
                  inputs: Sequence[str] = (), points: Sequence[str] = (),
-                 omega: Any = None, eps: float = 1e-7, margin: float = 1e-4) -> None:
+                 omega: Any = None, eps: float = 1e-7, margin: float = 1e-4,
+                 points_per_decade: int = POINTS_PER_DECADE) -> None:
         systems = list(systems)
         blocks = [s for s in systems if isinstance(s, TunableBlock)]
         fixed = [s for s in systems if not isinstance(s, TunableBlock)]
@@ -158,7 +162,9 @@ class StructuredProblem:
                                value=margin)
         self.eps, self.target = float(eps), 1.0 - float(margin)
         if omega is None:
-            self.omega = default_omega(self.net, self.specs)
+            self.omega = default_omega(self.net, self.specs,
+                                       points_per_decade=positive_int(points_per_decade,
+                                                                      "points_per_decade"))
         else:
             w = np.asarray(omega, dtype=float)
             if w.ndim != 1 or w.size < 2 or not np.all(np.isfinite(w)) or np.any(w <= 0):
