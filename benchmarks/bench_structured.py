@@ -9,8 +9,9 @@ Run: ``python benchmarks/bench_structured.py [--repeats N]``. Prints:
    repeat, wall and CPU time (target ratio <= 1.5);
 2. a 10-parameter MIMO problem (2x2 decoupling gain + two PIDs with a fixed derivative filter)
    on the coupled model of spec §5 over 27 models (t1, t2, c grid 3 x 3 x 3), with 2 workers
-   (target <= 10 s), today's defaults against the settings before (an active set of models
-   and BFGS restarts before the bundle polish: ``active=True, polish="full"``), alternated;
+   (target <= 10 s), today's defaults against the settings before (an active set of models,
+   BFGS restarts before the bundle polish, 20 points per decade: ``active=True,
+   polish="full", points_per_decade=20``), alternated;
 3. the objective evaluation of one candidate of that problem (every requirement on every model:
    grid, peak refinement, stability) against a loop over the same models of python-control
    ``frequency_response`` on the same grid + ``control.norm`` per requirement, with the closed
@@ -116,10 +117,11 @@ def mimo(r: int, parts: str) -> None:
     x = prob.initial
     if "2" in parts:  # the MIMO problem over 27 models, 2 workers
         # the settings before session 3's speed-up (an active set of models from the start,
-        # BFGS restarts before the bundle polish) against today's defaults, alternated
-        contenders = {"defaults (all 27 models, bundle polish)": {},
-                      "before (active set, BFGS restarts + bundle)": dict(active=True,
-                                                                          polish="full")}
+        # BFGS restarts before the bundle polish, a grid of 20 points per decade) against
+        # today's defaults, alternated
+        contenders = {"defaults (27 models, bundle, 10 per decade)": {},
+                      "before (active set, BFGS + bundle, 20/dec)": dict(
+                          active=True, polish="full", points_per_decade=20)}
         times: dict[str, list[float]] = {k: [] for k in contenders}
         out = {}
         for _ in range(r):
