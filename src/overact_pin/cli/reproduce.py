@@ -50,6 +50,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--restart", action="store_true",
                    help="replace the run in --out (another command's, or other settings'), "
                         "starting afresh; a folder of files of no run is never written into")
+    p.add_argument("--design-method", default=None, metavar="METHOD",
+                   help="'small_gain' (the paper's design, default), 'both' (also a PI per axis "
+                        "tuned on the coupled 2x2 model, compared side by side) or 'mimo' (as "
+                        "'both', and that design drives the closed loop); overrides [design] "
+                        "method")
     p.add_argument("--no-progress", action="store_true", help="no progress display")
     p.add_argument("--compare", action="store_true",
                    help="then tune every allocator with the same budget and seed, run each "
@@ -83,6 +88,13 @@ def run(args: argparse.Namespace) -> int:
                                    population=fast.ga.population))
     if args.seed is not None:
         cfg = dataclasses.replace(cfg, ga=dataclasses.replace(cfg.ga, seed=args.seed))
+    if args.design_method is not None:
+        if cfg.robot.is_cluster:
+            raise InvalidInput("--design-method chooses the arms' PI design; the CMG cluster's "
+                               "attitude PD has its own", name="design_method",
+                               value=args.design_method)
+        cfg = dataclasses.replace(cfg, design=dataclasses.replace(cfg.design,
+                                                                  method=args.design_method))
     display = _Progress(enabled=not args.no_progress)
     try:
         with warnings.catch_warnings():  # shown below, one line each
@@ -166,7 +178,7 @@ class _Progress:
             return
         event = info.get("event")
         label = f"[{STAGES.index(stage) + 1}/{len(STAGES)}] {stage}" if stage in STAGES \
-            else stage
+            else stage  # the MIMO design's two stages go unnumbered
         if event == "generation":
             if self.bar is None:
                 from tqdm import tqdm

@@ -59,6 +59,8 @@ _STAGE_STEMS = {
     "identification": ("identification",),
     "design": ("design",),
     "closed_loop": ("closed_loop", "closed_loop_open"),
+    "design_mimo": ("design_mimo",),  # [design] method = "both" | "mimo" only
+    "closed_loop_other": ("closed_loop_other",),
 }
 
 #: Everything ``reproduce`` may write into its folder (recorded in the run marker).

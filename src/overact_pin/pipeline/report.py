@@ -15,8 +15,10 @@ import numpy as np
 from .. import paper as _paper
 from .._io import atomic_write_json, atomic_write_text
 from .._version import __version__
+from ..closed_loop import ClosedLoopResult
 from ..kernels.backend import default_backend
 from ..open_loop import OpenLoopResult
+from .design_mimo import MimoDesign, comparison_table, conservatism_sentence, mimo_summary
 from .result import ReproduceResult
 
 #: The paper's published values (Evain et al. 2017) written beside ours (see
@@ -130,9 +132,23 @@ def summarize(result: ReproduceResult) -> dict[str, Any]:
             "final_tracking_error_open_m": float(np.linalg.norm(clo.y[-1] - clo.y_d[-1])),
             "kw_rad_per_s": cl.kw,
         },
+        **({} if result.design_mimo is None or result.closed_loop_other is None else
+           {"design_mimo": _design_mimo_section(result, result.design_mimo,
+                                                result.closed_loop_other)}),
         "paper": PAPER,
         "timings_s": result.timings,
     }
+
+
+def _design_mimo_section(result: ReproduceResult, m: MimoDesign,
+                         other: ClosedLoopResult) -> dict[str, Any]:
+    """``design_mimo`` of ``results.json``: the two designs side by side (method both, mimo)."""
+    drives = result.config.design.method
+    sg_run, mimo_run = ((result.closed_loop, other) if drives == "both"
+                        else (other, result.closed_loop))
+    return mimo_summary(m, closed=mimo_run, small_gain_closed=sg_run,
+                        drives="mimo" if drives == "mimo" else "small_gain",
+                        small_gain_gamma_per_axis=result.design.gamma_perf)
 
 
 def _ol_summary(ol: OpenLoopResult) -> dict[str, Any]:
@@ -213,6 +229,7 @@ def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
         f" | {c['max_path_deviation_closed_m']:.4g} (open loop: "
         f"{c['max_path_deviation_open_m']:.4g}) |",
         "",
+        *_mimo_lines(s),
         "## Why the numbers differ",
         "",
         f"- **Allocator tuning.** {tuning_sentence(result, s)}",
@@ -229,6 +246,18 @@ def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
     lines += [f"| {k} | {v:.2f} |" for k, v in s["timings_s"].items()]
     lines.append("")
     return "\n".join(lines)
+
+
+def _mimo_lines(s: dict[str, Any]) -> list[str]:
+    """Return the report's section on the two designs (method both or mimo), or none."""
+    dm = s.get("design_mimo")
+    if dm is None:
+        return []
+    drives = ("the MIMO design" if dm["drives_closed_loop"] == "mimo"
+              else "the small-gain design")
+    return ["## Small-gain design vs design on the coupled model", "",
+            *comparison_table(dm), "", conservatism_sentence(dm) + f" The closed loop of the "
+            f"table above and of Fig 12 is {drives}'s.", ""]
 
 
 def tuning_sentence(result: ReproduceResult, s: dict[str, Any]) -> str:

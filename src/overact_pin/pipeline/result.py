@@ -12,6 +12,7 @@ from ..identification import Identification
 from ..open_loop import OpenLoopResult
 from ..robot import Robot
 from ..tuning import TuningResult
+from .design_mimo import MimoDesign
 from .schema import ReproduceConfig
 
 
@@ -41,6 +42,11 @@ class ReproduceResult:
     warnings
         What the run found suspicious (e.g. a chosen allocator that never reaches
         saturation); also in ``results.json`` and at the top of ``report.md``.
+    design_mimo, closed_loop_other
+        With ``[design] method = "both"`` or ``"mimo"``: the PI per axis tuned on the coupled
+        model (:class:`~overact_pin.pipeline.design_mimo.MimoDesign`) and the controlled ramp
+        of the design that does not drive ``closed_loop`` (the MIMO one for ``"both"``, the
+        small-gain one for ``"mimo"``); else ``None``.
     robot
         The robot the run was computed on (``None``: rebuilt from ``config.robot`` when
         needed).
@@ -57,6 +63,8 @@ class ReproduceResult:
     timings: dict[str, float]
     out: Path | None
     warnings: tuple[str, ...] = ()
+    design_mimo: MimoDesign | None = None
+    closed_loop_other: ClosedLoopResult | None = None
     robot: Robot | None = dataclasses.field(default=None, compare=False, repr=False)
 
     def summary(self) -> dict[str, Any]:

@@ -11,12 +11,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..closed_loop import ClosedLoopResult
-from ..exceptions import CheckpointError, InvalidInput, RunWarning
+from ..exceptions import CheckpointError, ConfigError, InvalidInput, RunWarning
 from ..hinf import PIDesign
 from ..identification import Identification, identify
 from ..open_loop import OpenLoopResult
 from ..tuning import TuningResult, tune_allocator
 from . import stages
+from .design_mimo import MimoDesign, design_mimo
 from .folder import TUNING_CHECKPOINT, is_done, mark_done, prepare
 from .report import write_outputs
 from .result import ReproduceResult
@@ -27,6 +28,8 @@ if TYPE_CHECKING:
 
 #: The stages, in order; each is saved in the output folder under its name.
 STAGES = ("tuning", "open_loop", "identification", "design", "closed_loop")
+#: The stages of ``[design] method = "both" | "mimo"`` only (after ``design``, ``closed_loop``).
+MIMO_STAGES = ("design_mimo", "closed_loop_other")
 
 #: ``progress(stage, info)`` when a stage starts/ends and after each generation of the tuning.
 ProgressCallback = Callable[[str, dict[str, Any]], None]
@@ -89,6 +92,10 @@ def reproduce(
     if progress is not None and not callable(progress):
         raise InvalidInput(f"progress = {progress!r}, expected a callable or None",
                            name="progress", value=progress)
+    if cfg.robot.is_cluster and cfg.design.method != "small_gain":
+        raise ConfigError(f"design.method = {cfg.design.method!r} tunes the arms' PI per axis; "
+                          "the CMG cluster's attitude PD has its own design, expected "
+                          "'small_gain'", key="design.method", value=cfg.design.method)
     if cfg.robot.is_cluster:
         from .cluster import reproduce_cluster
 
@@ -159,11 +166,16 @@ def reproduce(
                   Identification.load, lambda v, p: v.save(p))
     design = stage("design", lambda: stages.design(cfg.design, ident), PIDesign.load,
                    lambda v, p: v.save(p))
+    method = cfg.design.method
+    mimo = None if method == "small_gain" else stage(
+        "design_mimo", lambda: design_mimo(design, xi=cfg.design.xi, wd=cfg.design.wd),
+        MimoDesign.load, lambda v, p: v.save(p))
+    drives = mimo if method == "mimo" and mimo is not None else design
 
     def run_closed_loop() -> tuple[ClosedLoopResult, ClosedLoopResult]:
         return stages.closed_loop(robot, cfg.closed_loop, suite,
                                   allocator=tuning.space.allocator, params=tuning.chosen,
-                                  open_loop=open_loop, design=design)
+                                  open_loop=open_loop, design=drives)
 
     closed, closed_open = stage(
         "closed_loop", run_closed_loop,
@@ -172,9 +184,16 @@ def reproduce(
         lambda v, p: (v[0].save(p.with_name("closed_loop")),
                       v[1].save(p.with_name("closed_loop_open"))),
     )
+    other = None
+    if mimo is not None:  # the controlled ramp of the design that does not drive closed_loop
+        controller = design.controller if drives is mimo else mimo.controller
+        other = stage("closed_loop_other", lambda: stages.ramp_run(
+            robot, cfg.closed_loop, suite, allocator=tuning.space.allocator,
+            params=tuning.chosen, open_loop=open_loop, controller=controller),
+            ClosedLoopResult.load, lambda v, p: v.save(p))
     result = ReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design, closed,
                              closed_open, timings, folder, warnings=tuple(notes),
-                             robot=robot)
+                             design_mimo=mimo, closed_loop_other=other, robot=robot)
     if folder is not None:
         report("report", {"event": "start"})
         write_outputs(result, folder)

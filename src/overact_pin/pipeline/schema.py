@@ -178,8 +178,21 @@ class DesignConfig:
     structure: str = "pi"  # paper §5: one PI per axis ("pid" also available)
     gamma_max: float | None = None  # optional hard performance level
     c_max: str = "fit"  # "fit": c of the worst manoeuvre's fit; "peak": its peak cross-track ratio
+    # "small_gain": the paper's design only; "both": also a PI per axis tuned on the coupled
+    # 2×2 model (pipeline.design_mimo), compared side by side; "mimo": as "both", and that
+    # design drives the headline closed loop
+    method: str = "small_gain"
 
     def __post_init__(self) -> None:
+        methods = ("small_gain", "both", "mimo")
+        if self.method not in methods:
+            raise ConfigError(f"design.method = {self.method!r}, expected one of "
+                              f"{', '.join(repr(m) for m in methods)}", key="design.method",
+                              value=self.method)
+        if self.method != "small_gain" and self.structure != "pi":
+            raise ConfigError(f"design.method = {self.method!r} tunes a PI per axis, expected "
+                              f"design.structure = 'pi' (got {self.structure!r})",
+                              key="design.method", value=self.method)
         if self.c_max not in ("fit", "peak"):
             raise ConfigError(f"design.c_max = {self.c_max!r}, expected 'fit' or 'peak'",
                               key="design.c_max", value=self.c_max)

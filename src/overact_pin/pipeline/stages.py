@@ -6,6 +6,8 @@ Each takes the configuration tables it needs and the previous stages' results; t
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..allocators import AllocatorParams, make_allocator
@@ -17,6 +19,7 @@ from ..open_loop import OpenLoopResult, evaluate_open_loop
 from ..references import Ramp
 from ..robot import Robot
 from ..tuning import SearchSpace, TuningResult
+from .design_mimo import MimoDesign
 from .schema import ClosedLoopConfig, DesignConfig, SearchConfig
 
 
@@ -64,13 +67,23 @@ def design(dc: DesignConfig, ident: Identification) -> PIDesign:
 
 def closed_loop(
     robot: Robot, cc: ClosedLoopConfig, suite: ManeuverSuite, *, allocator: str,
-    params: AllocatorParams, open_loop: OpenLoopResult, design: PIDesign,
+    params: AllocatorParams, open_loop: OpenLoopResult, design: PIDesign | MimoDesign,
 ) -> tuple[ClosedLoopResult, ClosedLoopResult]:
     """Run the paper's Fig 12 test: a ramp of slope V along the worst open-loop direction.
 
     Returns the run with ``design``'s controller and the run without (feed-forward only), both
     with the allocator ``allocator`` of parameters ``params``.
     """
+    runs = [ramp_run(robot, cc, suite, allocator=allocator, params=params, open_loop=open_loop,
+                     controller=controller) for controller in (design.controller, None)]
+    return runs[0], runs[1]
+
+
+def ramp_run(
+    robot: Robot, cc: ClosedLoopConfig, suite: ManeuverSuite, *, allocator: str,
+    params: AllocatorParams, open_loop: OpenLoopResult, controller: Any,
+) -> ClosedLoopResult:
+    """Return one run of :func:`closed_loop`'s ramp with ``controller`` (``None``: open loop)."""
     k = open_loop.worst_direction
     direction = open_loop.directions[k]
     slope = cc.slope if cc.slope is not None else suite.speed
@@ -78,15 +91,12 @@ def closed_loop(
     duration = cc.duration if cc.duration is not None else ramp_duration(
         robot, suite, direction, slope=slope, radius=radius)
     reference = Ramp(tuple(direction), slope=slope, origin=None)
-    runs = []
-    q0 = suite.initial_configuration(robot)
-    for controller in (design.controller, None):
-        alloc = make_allocator(allocator, robot, ts=suite.ts, params=params)
-        runs.append(simulate_closed_loop(
-            robot, alloc, controller, reference, duration, kw=cc.kw,
-            model_error=cc.model_error, integrator=cc.integrator, q0=q0,
-        ))
-    return runs[0], runs[1]
+    alloc = make_allocator(allocator, robot, ts=suite.ts, params=params)
+    return simulate_closed_loop(
+        robot, alloc, controller, reference, duration, kw=cc.kw,
+        model_error=cc.model_error, integrator=cc.integrator,
+        q0=suite.initial_configuration(robot),
+    )
 
 
 def ramp_duration(robot: Robot, suite: ManeuverSuite, direction: np.ndarray, *, slope: float,
@@ -101,4 +111,4 @@ def ramp_duration(robot: Robot, suite: ManeuverSuite, direction: np.ndarray, *, 
 
 
 __all__ = ["closed_loop", "design", "open_loop", "open_loop_warnings", "ramp_duration",
-           "search_space"]
+           "ramp_run", "search_space"]
