@@ -505,7 +505,7 @@ NB03 = [
 
         `tune_allocator` does this with NSGA-II (pymoo, the open counterpart of MOGA-II), over
         the log10 of the diagonals within ±2 decades of the untuned default (spec §4). Here a
-        small budget (4 generations of 16 on 12 directions) keeps the notebook under a minute;
+        small budget (4 generations of 16 on 12 directions) keeps the notebook quick to run;
         the paper's budget is the default (`generations=10, population=40`).
         """),
     setup_code("""
