@@ -153,7 +153,8 @@ def tune_structured(
         Density of the default optimisation grid (searched 4 times denser around every
         near-worst peak, then refined by a parabolic step; the certification is exact in any
         case and adds the peaks the grid missed). 10 instead of the engine's 20: on the MIMO
-        benchmark the run is 1.5x faster for the same certified optimum.
+        benchmark the run is 1.5x faster for the same certified optimum (to 1e-5; with 8 the
+        two-parameter brute-force test misses its optimum by 1.7e-3).
 
     Returns
     -------
