@@ -43,7 +43,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -63,8 +62,9 @@ from ..spacecraft.steering import AllocatorSteering
 from ..tuning import TuningResult, tune_allocator
 from . import stages
 from .cluster_layout import LAWS, SLEW_NAMES, slew_stem
-from .folder import TUNING_CHECKPOINT, is_done, mark_done, prepare
+from .folder import TUNING_CHECKPOINT, prepare
 from .schema import ClosedLoopConfig, DesignConfig, ReproduceConfig
+from .stage_runner import StageRunner
 
 #: The slews of the closed-loop stage (issue 14 §3): a 30° rest-to-rest slew about the bus x
 #: axis from δ = 0, and the 30° slew about −x from the elliptic singularity δ = (−90°, 0, 90°, 0)
@@ -234,24 +234,8 @@ def reproduce_cluster(
     suite.check_robot(robot)
     spacecraft = build_spacecraft()
     folder = prepare(out, cfg, resume=resume) if out is not None else None
-    timings: dict[str, float] = {}
-
-    def stage(name: str, compute: Callable[[], Any], load: Callable[[Path], Any],
-              save: Callable[[Any, Path], Any]) -> Any:
-        path = folder / name if folder is not None else None
-        if path is not None and is_done(folder, name):
-            report(name, {"event": "loaded"})
-            timings[name] = 0.0
-            return load(path)
-        report(name, {"event": "start"})
-        start = time.perf_counter()
-        value = compute()
-        timings[name] = time.perf_counter() - start
-        if folder is not None and path is not None:
-            save(value, path)
-            mark_done(folder, name, cfg)
-        report(name, {"event": "done", "seconds": timings[name]})
-        return value
+    stage = StageRunner(folder, cfg, report)
+    timings = stage.timings
 
     def run_tuning() -> TuningResult:
         ckpt = folder / TUNING_CHECKPOINT if folder is not None else None

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -18,10 +17,11 @@ from ..open_loop import OpenLoopResult
 from ..tuning import TuningResult, tune_allocator
 from . import stages
 from .design_mimo import MimoDesign, design_mimo
-from .folder import TUNING_CHECKPOINT, is_done, mark_done, prepare
+from .folder import TUNING_CHECKPOINT, prepare
 from .report import write_outputs
 from .result import ReproduceResult
 from .schema import ReproduceConfig
+from .stage_runner import StageRunner
 
 if TYPE_CHECKING:
     from .cluster import ClusterReproduceResult
@@ -110,24 +110,8 @@ def reproduce(
     suite.check_robot(robot)
     n_workers = cfg.ga.workers
     folder = prepare(out, cfg, resume=resume) if out is not None else None
-    timings: dict[str, float] = {}
-
-    def stage(name: str, compute: Callable[[], Any], load: Callable[[Path], Any],
-              save: Callable[[Any, Path], Any]) -> Any:
-        path = folder / name if folder is not None else None
-        if path is not None and is_done(folder, name):
-            report(name, {"event": "loaded"})
-            timings[name] = 0.0
-            return load(path)
-        report(name, {"event": "start"})
-        start = time.perf_counter()
-        value = compute()
-        timings[name] = time.perf_counter() - start
-        if folder is not None and path is not None:
-            save(value, path)
-            mark_done(folder, name, cfg)
-        report(name, {"event": "done", "seconds": timings[name]})
-        return value
+    stage = StageRunner(folder, cfg, report)
+    timings = stage.timings
 
     def run_tuning() -> TuningResult:
         ckpt = folder / TUNING_CHECKPOINT if folder is not None else None
