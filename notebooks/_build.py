@@ -1378,13 +1378,14 @@ NB07 = [
 
         This notebook states four problems with it: the paper's PI, a PID with a derivative
         filter on the same problem, a design on the coupled 2×2 model itself (no small-gain
-        bound), and the delay margin of the designs.
+        bound), and the delay margin of the designs, analysed and then required.
         """),
     setup_code("""
         from overact_pin.hinf.reference import synthesize_pi_reference
         from overact_pin.structured import (
             PI,
             PID,
+            DelayMargin,
             ModelSet,
             Sensitivity,
             delay_margin,
@@ -1503,6 +1504,35 @@ NB07 = [
             print(f"{label}: delay margin {dm.delay[j] * 1e3:.1f} ms at t1 = {t1:g}, t2 = {t2:g} "
                   f"(crossover {dm.crossover[j]:.3f} rad/s, phase margin "
                   f"{dm.phase_margin[j]:.1f} deg)")
+        """),
+    md("""
+        ## A delay-margin requirement
+
+        The margin can also be demanded. `DelayMargin("y", min_delay=D, hard=True)` is a hard
+        requirement, frequency-exact like the analysis above: its value is $D/DM$ on every
+        model, so it holds when it is at most 1. Here the paper's PI problem is tuned again
+        with $D$ a quarter above the margin the PI design has on its worst model; the cell
+        asserts that the requirement binds (the tuned margin is $D$ to $10^{-3}$), checks the
+        worst model against python-control's `stability_margins`, and prints what the margin
+        costs in $\gamma$.
+        """),
+    code("""
+        D = 1.25 * float(delay_margin(general, "y").delay.min())
+        systems, reqs, kw = pi_problem(*BOX, C_MAX)
+        slow = tune_structured(list(systems), [*reqs, DelayMargin("y", min_delay=D, hard=True)],
+                               n_starts=2, **kw)
+        dm = delay_margin(slow, "y")
+        j = dm.worst_model
+        t1, t2 = slow.model_labels[j]["t1"], slow.model_labels[j]["t2"]
+        K = control.tf(slow.blocks["K"])
+        _, pm, _, _, wgc, _ = control.stability_margins(control.tf([t1], [1.0, t2, 0.0]) * K)
+        assert slow.feasible and dm.delay.min() >= D * (1 - 1e-9)
+        assert abs(dm.delay.min() / D - 1) < 1e-3  # it binds
+        assert abs(dm.delay[j] - np.radians(pm) / wgc) < 1e-8 * dm.delay[j]
+        assert slow.soft_value > general.soft_value  # the margin has a price
+        print(f"required delay margin {D * 1e3:.1f} ms: K = {slow.parameters['K.kp']:.4f} + "
+              f"{slow.parameters['K.ki']:.4f}/s, worst delay margin {dm.delay.min() * 1e3:.1f} ms, "
+              f"gamma {slow.soft_value:.4f} (without the requirement {general.soft_value:.4f})")
         """),
 ]
 
