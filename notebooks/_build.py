@@ -1514,7 +1514,7 @@ NB07 = [
         with $D$ a quarter above the margin the PI design has on its worst model; the cell
         asserts that the requirement binds (the tuned margin is $D$ to $10^{-3}$), checks the
         worst model against python-control's `stability_margins`, and prints what the margin
-        costs in $\gamma$.
+        costs in $\\gamma$.
         """),
     code("""
         D = 1.25 * float(delay_margin(general, "y").delay.min())
