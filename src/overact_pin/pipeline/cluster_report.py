@@ -18,9 +18,9 @@ from .._io import atomic_write_json, atomic_write_text
 from .._version import __version__
 from ..kernels.backend import default_backend
 from ..spacecraft.compare import SlewComparison
+from . import report_parts as parts
 from .cluster import ClusterReproduceResult, closed_loop_settings
 from .cluster_layout import CLUSTER_FIGURES, LAWS
-from .report import _ol_summary
 
 #: The names of the laws in the report.
 LAW_LABELS = {"ekf": "EKF (tuned)", "pinv": "pseudo-inverse", "sr_dither": "SR inverse + dither"}
@@ -69,8 +69,6 @@ def summarize_cluster(result: ClusterReproduceResult) -> dict[str, Any]:
     """Every headline number of a cluster run, units in the key names."""
     ol, old, ident, d = result.open_loop, result.open_loop_default, result.identification, \
         result.design
-    tr = result.tuning
-    chosen_genes = tr.individuals.genes[tr.chosen_index]
     opts = closed_loop_settings(result.config.closed_loop)
     slews = {}
     for name, cmp in result.slews.items():
@@ -88,27 +86,13 @@ def summarize_cluster(result: ClusterReproduceResult) -> dict[str, Any]:
         "settings_hash": result.config.settings_hash(),
         "warnings": list(result.warnings),
         "config": dataclasses.asdict(result.config),
-        "tuning": {
-            "generations": tr.generations,
-            "population": tr.population,
-            "evaluated_individuals": int(len(tr.individuals.criteria)),
-            "front_size": int(len(tr.front_index)),
-            "feasible_individuals": int(np.sum(tr.individuals.feasible)),
-            "chosen_index": int(tr.chosen_index),
-            "chosen_genes_log10": dict(zip(tr.space.names, chosen_genes.tolist(), strict=True)),
-            "chosen_params": tr.chosen.to_dict(),
-        },
-        "open_loop": {"chosen": _ol_summary(ol), "untuned_default": _ol_summary(old),
+        "tuning": parts.tuning_summary(result.tuning),
+        "open_loop": {"chosen": parts.open_loop_summary(ol),
+                      "untuned_default": parts.open_loop_summary(old),
                       "saturation_radius_Nms": float(ol.saturation_radius)},
         "identification": {
             "block": "tuned allocator + gimbal rate loops, free-flying multibody spacecraft",
-            "t1_nominal_per_s": ident.t1_nominal,
-            "t2_nominal_per_s": ident.t2_nominal,
-            "t1_bounds_per_s": list(ident.t1_bounds),
-            "t2_bounds_per_s": list(ident.t2_bounds),
-            "static_gain_t1_over_t2": ident.static_gain,
-            "c_max": ident.c_max,
-            "c_max_all_directions": ident.c_max_all,
+            **parts.identified_box(ident),
             "steps": int(len(ident.t1)),
             "step_amplitude_Nm": ident.speed,
             "max_residual_rel": float(np.max(ident.residual_rel)),
@@ -180,11 +164,7 @@ def render_cluster_report(s: dict[str, Any]) -> str:
         s["closed_loop"]
     oc, od = o["chosen"], o["untuned_default"]
     lines = [
-        f"# overact_pin reproduce: {s['robot']}",
-        "",
-        f"overact_pin {s['overact_pin_version']}, settings {s['settings_hash']}. Every number "
-        "below is in `results.json`.",
-        "",
+        *parts.header_lines(s),
         "The four-CMG pyramid (q = the gimbal angles δ, y = the rotor momentum h(δ) [N m s]) "
         "through the paper's procedure: the EKF allocator tuned by NSGA-II on the manoeuvre "
         "suite in 3-D, the block \"allocator + gimbal rate loops\" identified on the "
@@ -193,8 +173,7 @@ def render_cluster_report(s: dict[str, Any]) -> str:
         "dither side by side.",
         "",
     ]
-    if s.get("warnings"):
-        lines += ["## Warnings", ""] + [f"- **Warning.** {w}" for w in s["warnings"]] + [""]
+    lines += parts.warning_lines(s)
     lines += [
         "## Allocation, tuning and identification",
         "",
@@ -240,12 +219,7 @@ def render_cluster_report(s: dict[str, Any]) -> str:
         lines += [f"### {caption}: {sl['slew']}, {sl['duration_s']:g} s", "",
                   *slew_table(s, name), ""]
     lines += [f"On the singular slew, {singular_sentence(s)}", ""]
-    lines += ["## Figures", ""]
-    for name, caption in CLUSTER_FIGURES.items():
-        lines += [f"### {caption}", "", f"![{caption}]({name})", ""]
-    lines += ["## Timings", "", "| stage | wall time [s] |", "|---|---|"]
-    lines += [f"| {k} | {v:.2f} |" for k, v in s["timings_s"].items()]
-    lines.append("")
+    lines += parts.figures_and_timings_lines(CLUSTER_FIGURES, s["timings_s"])
     return "\n".join(lines)
 
 __all__ = ["LAW_LABELS", "render_cluster_report", "singular_sentence",

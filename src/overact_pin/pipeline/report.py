@@ -17,7 +17,7 @@ from .._io import atomic_write_json, atomic_write_text
 from .._version import __version__
 from ..closed_loop import ClosedLoopResult
 from ..kernels.backend import default_backend
-from ..open_loop import OpenLoopResult
+from . import report_parts as parts
 from .design_mimo import MimoDesign, comparison_table, conservatism_sentence, mimo_summary
 from .result import ReproduceResult
 
@@ -67,7 +67,6 @@ def summarize(result: ReproduceResult) -> dict[str, Any]:
     ol, old, ident, d = result.open_loop, result.open_loop_default, result.identification, \
         result.design
     cl, clo = result.closed_loop, result.closed_loop_open
-    chosen_genes = result.tuning.individuals.genes[result.tuning.chosen_index]
     return {
         "overact_pin_version": __version__,
         "backend": default_backend(),
@@ -77,29 +76,13 @@ def summarize(result: ReproduceResult) -> dict[str, Any]:
         "settings_hash": result.config.settings_hash(),
         "warnings": list(result.warnings),
         "config": dataclasses.asdict(result.config),
-        "tuning": {
-            "generations": result.tuning.generations,
-            "population": result.tuning.population,
-            "evaluated_individuals": int(len(result.tuning.individuals.criteria)),
-            "front_size": int(len(result.tuning.front_index)),
-            "feasible_individuals": int(np.sum(result.tuning.individuals.feasible)),
-            "chosen_index": int(result.tuning.chosen_index),
-            "chosen_genes_log10": dict(zip(result.tuning.space.names, chosen_genes.tolist(),
-                                           strict=True)),
-            "chosen_params": result.tuning.chosen.to_dict(),
-        },
+        "tuning": parts.tuning_summary(result.tuning),
         "open_loop": {
-            "chosen": _ol_summary(ol),
-            "untuned_default": _ol_summary(old),
+            "chosen": parts.open_loop_summary(ol),
+            "untuned_default": parts.open_loop_summary(old),
         },
         "identification": {
-            "t1_nominal_per_s": ident.t1_nominal,
-            "t2_nominal_per_s": ident.t2_nominal,
-            "t1_bounds_per_s": list(ident.t1_bounds),
-            "t2_bounds_per_s": list(ident.t2_bounds),
-            "static_gain_t1_over_t2": ident.static_gain,
-            "c_max": ident.c_max,
-            "c_max_all_directions": ident.c_max_all,
+            **parts.identified_box(ident),
             "worst_cross_peak_ratio": ident.worst_cross_peak,
             "worst_direction": int(ident.worst_direction),
             "max_residual_rel": float(np.max(ident.residual_rel)),
@@ -151,22 +134,6 @@ def _design_mimo_section(result: ReproduceResult, m: MimoDesign,
                         small_gain_gamma_per_axis=result.design.gamma_perf)
 
 
-def _ol_summary(ol: OpenLoopResult) -> dict[str, Any]:
-    return {
-        "max_deviation_deg": ol.max_deviation_deg,
-        "mean_time_to_saturation_s": ol.mean_time_to_saturation,
-        "directions_reaching_saturation": int(np.sum(ol.reached)),
-        "directions": int(len(ol.reached)),
-        "worst_direction": int(ol.worst_direction),
-        "worst_direction_angle_deg": float(np.degrees(np.arctan2(
-            ol.directions[ol.worst_direction][1], ol.directions[ol.worst_direction][0])))
-        if ol.directions.shape[1] == 2 else None,
-        # a point that reaches saturation in no direction is not feasible (its time criterion
-        # is the penalty everywhere): see stages.open_loop_warnings
-        "feasible": bool(ol.feasible) and bool(np.any(ol.reached)),
-    }
-
-
 def robot_facts(robot: Any) -> dict[str, Any]:
     """Return the robot model's facts the report states: sizes, reach and the body masses [kg].
 
@@ -191,15 +158,7 @@ def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
         s["closed_loop"]
     oc, od = o["chosen"], o["untuned_default"]
     paper_gamma = _paper_controller_norms(result)
-    lines = [
-        f"# overact_pin reproduce: {s['robot']}",
-        "",
-        f"overact_pin {s['overact_pin_version']}, settings {s['settings_hash']}. Every number "
-        "below is in `results.json`.",
-        "",
-    ]
-    if s.get("warnings"):
-        lines += ["## Warnings", ""] + [f"- **Warning.** {w}" for w in s["warnings"]] + [""]
+    lines = [*parts.header_lines(s), *parts.warning_lines(s)]
     lines += [
         "## Paper vs this run",
         "",
@@ -237,14 +196,8 @@ def render_report(result: ReproduceResult, s: dict[str, Any]) -> str:
         f"- **H∞ synthesis.** {synthesis_sentence(s)}{paper_gamma[2]}",
         f"- **Closed loop.** {closed_loop_sentence(result, s)}",
         "",
-        "## Figures",
-        "",
+        *parts.figures_and_timings_lines(FIGURES, s["timings_s"]),
     ]
-    for name, caption in FIGURES.items():
-        lines += [f"### {caption}", "", f"![{caption}]({name})", ""]
-    lines += ["## Timings", "", "| stage | wall time [s] |", "|---|---|"]
-    lines += [f"| {k} | {v:.2f} |" for k, v in s["timings_s"].items()]
-    lines.append("")
     return "\n".join(lines)
 
 
