@@ -27,6 +27,19 @@ def gimbal_angles(delta: ArrayLike) -> FloatArray:
     return d
 
 
+def _terms(delta: ArrayLike, beta: float,
+           h0: float) -> tuple[FloatArray, float, float, float, FloatArray, FloatArray]:
+    """Return the checked δ, h0 and the trigonometric terms every closed form is written in.
+
+    Returns ``(δ, h0, cos β, sin β, sin δ, cos δ)``, the last two with the CMG axis first
+    (shape (4, ...)) so that they unpack into the four CMGs' terms.
+    """
+    d = gimbal_angles(delta)
+    b, h = skew_angle(beta), positive(h0, "h0")
+    return (d, h, math.cos(b), math.sin(b), np.moveaxis(np.sin(d), -1, 0),
+            np.moveaxis(np.cos(d), -1, 0))
+
+
 def momentum(delta: ArrayLike, *, beta: float = DEFAULT_BETA, h0: float = 1.0) -> FloatArray:
     """Wie's closed form h(δ) (..., 3) [N·m·s] for gimbal angles δ (..., 4) [rad].
 
@@ -35,12 +48,7 @@ def momentum(delta: ArrayLike, *, beta: float = DEFAULT_BETA, h0: float = 1.0) -
     >>> (momentum(np.zeros(4)).round(12) + 0.0).tolist()
     [0.0, 0.0, 0.0]
     """
-    d = gimbal_angles(delta)
-    b, h = skew_angle(beta), positive(h0, "h0")
-    cb, sb = math.cos(b), math.sin(b)
-    s, c = np.sin(d), np.cos(d)
-    s1, s2, s3, s4 = np.moveaxis(s, -1, 0)
-    c1, c2, c3, c4 = np.moveaxis(c, -1, 0)
+    d, h, cb, sb, (s1, s2, s3, s4), (c1, c2, c3, c4) = _terms(delta, beta, h0)
     return h * np.stack([-cb * s1 - c2 + cb * s3 + c4,
                          c1 - cb * s2 - c3 + cb * s4,
                          sb * (s1 + s2 + s3 + s4)], axis=-1)
@@ -49,12 +57,7 @@ def momentum(delta: ArrayLike, *, beta: float = DEFAULT_BETA, h0: float = 1.0) -
 def momentum_jacobian(delta: ArrayLike, *, beta: float = DEFAULT_BETA,
                       h0: float = 1.0) -> FloatArray:
     """Return A = ∂h/∂δ (..., 3, 4) [N·m·s/rad]; column i is CMG i's torque axis g_i × h_i."""
-    d = gimbal_angles(delta)
-    b, h = skew_angle(beta), positive(h0, "h0")
-    cb, sb = math.cos(b), math.sin(b)
-    s, c = np.sin(d), np.cos(d)
-    s1, s2, s3, s4 = np.moveaxis(s, -1, 0)
-    c1, c2, c3, c4 = np.moveaxis(c, -1, 0)
+    d, h, cb, sb, (s1, s2, s3, s4), (c1, c2, c3, c4) = _terms(delta, beta, h0)
     rows = [np.stack([-cb * c1, s2, cb * c3, -s4], axis=-1),
             np.stack([-s1, -cb * c2, s3, cb * c4], axis=-1),
             np.stack([sb * c1, sb * c2, sb * c3, sb * c4], axis=-1)]
@@ -64,12 +67,7 @@ def momentum_jacobian(delta: ArrayLike, *, beta: float = DEFAULT_BETA,
 def momentum_hessian(delta: ArrayLike, *, beta: float = DEFAULT_BETA,
                      h0: float = 1.0) -> FloatArray:
     """Return H[..., i, j, k] = ∂²h_i/∂δ_j∂δ_k (..., 3, 4, 4), diagonal in (j, k)."""
-    d = gimbal_angles(delta)
-    b, h = skew_angle(beta), positive(h0, "h0")
-    cb, sb = math.cos(b), math.sin(b)
-    s, c = np.sin(d), np.cos(d)
-    s1, s2, s3, s4 = np.moveaxis(s, -1, 0)
-    c1, c2, c3, c4 = np.moveaxis(c, -1, 0)
+    d, h, cb, sb, (s1, s2, s3, s4), (c1, c2, c3, c4) = _terms(delta, beta, h0)
     diag = h * np.stack([np.stack([cb * s1, c2, -cb * s3, -c4], axis=-1),
                          np.stack([-c1, cb * s2, c3, -cb * s4], axis=-1),
                          np.stack([-sb * s1, -sb * s2, -sb * s3, -sb * s4], axis=-1)], axis=-2)
