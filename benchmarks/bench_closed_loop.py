@@ -27,38 +27,18 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import time
 from collections.abc import Callable
 
-import control
 import numpy as np
 import pinocchio as pin
+from benchtools import PAPER_PI, alternate, per_call_medians, planar_ramp
 
-from overact_pin import Robot
 from overact_pin.allocators import make_allocator
 from overact_pin.closed_loop import simulate_closed_loop
 from overact_pin.closed_loop.plant import RigidBody, integrate
-from overact_pin.maneuvers import PAPER_Q0, ManeuverSuite
-from overact_pin.open_loop import evaluate_open_loop
-from overact_pin.references import Ramp
+from overact_pin.maneuvers import PAPER_Q0
 
-PAPER_PI = control.tf([6.56, 13.74], [1, 0])  # paper §5
 TARGET_SPEEDUP = 60.0  # the issue's target: 3 s simulated in <= 50 ms
-
-
-def timed(fn: Callable[[], object]) -> tuple[float, float, object]:
-    """Wall and CPU seconds of one call, and its result."""
-    w0, c0 = time.perf_counter(), time.process_time()
-    out = fn()
-    return time.perf_counter() - w0, time.process_time() - c0, out
-
-
-def per_call(fn: Callable[[], object], number: int) -> float:
-    """Mean µs per call over ``number`` back-to-back calls."""
-    t0 = time.perf_counter()
-    for _ in range(number):
-        fn()
-    return (time.perf_counter() - t0) / number * 1e6
 
 
 def main() -> None:
@@ -67,12 +47,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=3.0)
     args = parser.parse_args()
 
-    robot = Robot.planar_3r()
-    suite = ManeuverSuite()
-    ol = evaluate_open_loop(robot, "ekf", suite)
-    direction = ol.directions[ol.worst_direction]
-    ramp = Ramp(direction=tuple(direction), slope=0.3)
-    alloc = make_allocator("ekf", robot)
+    robot, alloc, ramp, direction = planar_ramp(0.3)
     T = args.duration
 
     variants: dict[str, dict[str, object]] = {
@@ -85,18 +60,14 @@ def main() -> None:
         "kinematic (q+ = q + Ts qd)": {"dynamics": "kinematic"},
     }
     base = "lag (exact ZOH of the ideal loop)"
-    wall: dict[str, list[float]] = {k: [] for k in variants}
-    cpu: dict[str, list[float]] = {k: [] for k in variants}
-    evals: dict[str, float] = {}
     for kw in variants.values():  # warm up
         simulate_closed_loop(robot, alloc, PAPER_PI, ramp, 0.1, **kw)  # type: ignore[arg-type]
-    for _ in range(args.repeat):
-        for name, kw in variants.items():
-            w, c, res = timed(lambda kw=kw: simulate_closed_loop(robot, alloc, PAPER_PI, ramp, T,
-                                                                **kw))  # type: ignore[arg-type]
-            wall[name].append(w)
-            cpu[name].append(c)
-            evals[name] = res.rhs_evaluations / res.n_steps  # type: ignore[attr-defined]
+    wall, cpu, last = alternate(
+        {name: lambda kw=kw: simulate_closed_loop(robot, alloc, PAPER_PI, ramp, T,
+                                                  **kw)  # type: ignore[arg-type]
+         for name, kw in variants.items()}, args.repeat)
+    evals = {name: res.rhs_evaluations / res.n_steps  # type: ignore[attr-defined]
+             for name, res in last.items()}
 
     print(f"planar arm, EKF, K = 6.56 + 13.74/s, ramp 0.3 m/s along {np.round(direction, 3)}, "
           f"{T:g} s simulated, {args.repeat} repeats, load average "
@@ -138,14 +109,12 @@ def main() -> None:
         "pinv allocator step": lambda: pinv.step(q, np.array([0.3, 0.1])),
     }
     alloc.reset(q)
-    times: dict[str, list[float]] = {k: [] for k in pieces}
-    for _ in range(args.repeat):
-        for name, fn in pieces.items():
-            times[name].append(per_call(fn, 200 if "interval" in name else 2000))
+    medians = per_call_medians(pieces, args.repeat,
+                               lambda name: 200 if "interval" in name else 2000)
     print()
     print(f"{'per call':44s} {'[µs]':>8s}")
-    for name in pieces:
-        print(f"{name:44s} {statistics.median(times[name]):8.2f}")
+    for name, us in medians.items():
+        print(f"{name:44s} {us:8.2f}")
     nfev = integrate(plant, x, 0.0, 0.01, "RK45", 1e-4, 1e-7)[1]
     print(f"(one interval here takes {nfev} right-hand-side evaluations)")
 

@@ -24,18 +24,12 @@ import argparse
 import math
 import os
 import statistics
-import time
 from collections.abc import Callable
 
-import control
 import numpy as np
+from benchtools import PAPER_PI, alternate, per_call_medians, planar_ramp
 
-from overact_pin import Robot
-from overact_pin.allocators import make_allocator
 from overact_pin.closed_loop import simulate_closed_loop
-from overact_pin.maneuvers import ManeuverSuite
-from overact_pin.open_loop import evaluate_open_loop
-from overact_pin.references import Ramp
 from overact_pin.spacecraft import (
     JointRateLoops,
     PseudoInverse,
@@ -47,21 +41,7 @@ from overact_pin.spacecraft import (
 )
 from overact_pin.spacecraft.compare import steering_law
 
-PAPER_PI = control.tf([6.56, 13.74], [1, 0])  # paper §5
 TARGET_SPEEDUP = 20.0  # issue 14: a 60 s slew >= 20x faster than real time
-
-
-def timed(fn: Callable[[], object]) -> tuple[float, float, object]:
-    w0, c0 = time.perf_counter(), time.process_time()
-    out = fn()
-    return time.perf_counter() - w0, time.process_time() - c0, out
-
-
-def per_call(fn: Callable[[], object], number: int) -> float:
-    t0 = time.perf_counter()
-    for _ in range(number):
-        fn()
-    return (time.perf_counter() - t0) / number * 1e6
 
 
 def main() -> None:
@@ -86,24 +66,14 @@ def main() -> None:
         "singular slew, EKF": (lambda: simulate_slew(sc, steering_law("ekf", sc), singular,
                                                      duration=T), T),
     }
-    robot = Robot.planar_3r()
-    ol = evaluate_open_loop(robot, "ekf", ManeuverSuite())
-    ramp = Ramp(direction=tuple(ol.directions[ol.worst_direction]), slope=0.3)
-    alloc = make_allocator("ekf", robot)
+    robot, alloc, ramp, _ = planar_ramp(0.3)
     base = "planar arm 3 s closed loop (baseline)"
     contenders[base] = (lambda: simulate_closed_loop(robot, alloc, PAPER_PI, ramp, 3.0), 3.0)
 
     for fn, _ in contenders.values():  # warm up
         fn()
-    wall: dict[str, list[float]] = {k: [] for k in contenders}
-    cpu: dict[str, list[float]] = {k: [] for k in contenders}
-    info: dict[str, object] = {}
-    for _ in range(args.repeat):
-        for name, (fn, _sim) in contenders.items():
-            w, c, res = timed(fn)
-            wall[name].append(w)
-            cpu[name].append(c)
-            info[name] = res
+    wall, cpu, info = alternate({name: fn for name, (fn, _sim) in contenders.items()},
+                                args.repeat)
     load1 = os.getloadavg()
     print(f"spacecraft (100 kg bus diag(10, 11, 9) kg m^2, 4 CMGs of h0 = {sc.h0:g} N m s), "
           f"{T:g} s simulated, Ts = 10 ms, default integrator dopri5; {args.repeat} repeats; load "
@@ -146,14 +116,11 @@ def main() -> None:
         "pinv steering law": lambda: pinv(d, hd, 1.0),
         "SR-dither steering law": lambda: sr(d, hd, 1.0),
     }
-    times: dict[str, list[float]] = {k: [] for k in pieces}
-    for _ in range(5):
-        for name, fn in pieces.items():
-            times[name].append(per_call(fn, 300 if "interval" in name else 3000))
+    medians = per_call_medians(pieces, 5, lambda name: 300 if "interval" in name else 3000)
     print()
     print(f"{'per call':44s} {'[µs]':>8s}")
-    for name in pieces:
-        print(f"{name:44s} {statistics.median(times[name]):8.1f}")
+    for name, us in medians.items():
+        print(f"{name:44s} {us:8.1f}")
 
 
 if __name__ == "__main__":
