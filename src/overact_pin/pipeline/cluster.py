@@ -43,13 +43,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ..allocators import make_allocator
-from ..exceptions import ConfigError, InvalidInput, RunWarning
+from ..exceptions import ConfigError, InvalidInput
 from ..identification import Identification
 from ..open_loop import OpenLoopResult
 from ..robot import Robot
@@ -59,11 +58,11 @@ from ..spacecraft.compare import SlewComparison, compare_slews
 from ..spacecraft.design import AttitudeDesign, design_from_identification
 from ..spacecraft.identify import identify_steering
 from ..spacecraft.steering import AllocatorSteering
-from ..tuning import TuningResult, tune_allocator
-from . import stages
+from ..tuning import TuningResult
 from .cluster_layout import LAWS, SLEW_NAMES, slew_stem
-from .folder import TUNING_CHECKPOINT, prepare
+from .folder import prepare
 from .schema import ClosedLoopConfig, DesignConfig, ReproduceConfig
+from .shared_stages import build_problem, open_loop_stage, tuning_stage, write_run_outputs
 from .stage_runner import StageRunner
 
 #: The slews of the closed-loop stage (issue 14 §3): a 30° rest-to-rest slew about the bus x
@@ -226,38 +225,13 @@ def reproduce_cluster(
         cfg = dataclasses.replace(cfg, ga=dataclasses.replace(cfg.ga, workers=workers))
     check_cluster_config(cfg)
     report = progress or (lambda stage, info: None)
-    robot = cfg.robot.build()
-    q0 = cfg.robot.initial_configuration(robot)
-    suite = cfg.suite.build(robot, q0)
-    space = stages.search_space(cfg.search, robot)
-    space.check_robot(robot)
-    suite.check_robot(robot)
+    robot, suite, space = build_problem(cfg)
     spacecraft = build_spacecraft()
     folder = prepare(out, cfg, resume=resume) if out is not None else None
     stage = StageRunner(folder, cfg, report)
     timings = stage.timings
-
-    def run_tuning() -> TuningResult:
-        ckpt = folder / TUNING_CHECKPOINT if folder is not None else None
-        return tune_allocator(
-            robot, suite, space, generations=cfg.ga.generations, population=cfg.ga.population,
-            rng=cfg.ga.seed, workers=cfg.ga.workers, dask=cfg.ga.dask, checkpoint=ckpt,
-            resume=ckpt is not None and ckpt.exists(),
-            progress=lambda g, G, info: report("tuning", {"event": "generation", "generation": g,
-                                                          "generations": G, **info}),
-        )
-
-    tuning = stage("tuning", run_tuning, TuningResult.load, lambda v, p: v.save(p))
-    open_loop, open_loop_default = stage(
-        "open_loop", lambda: stages.open_loop(robot, tuning, suite),
-        lambda p: (OpenLoopResult.load(p.with_name("open_loop")),
-                   OpenLoopResult.load(p.with_name("open_loop_default"))),
-        lambda v, p: (v[0].save(p.with_name("open_loop")),
-                      v[1].save(p.with_name("open_loop_default"))),
-    )
-    notes = stages.open_loop_warnings(open_loop)
-    for note in notes:
-        warnings.warn(note, RunWarning, stacklevel=2)
+    tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
+    open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
     opts = closed_loop_settings(cfg.closed_loop)
     ident = stage("identification",
                   lambda: identify_steering(spacecraft, tuned_steering(robot, tuning),
@@ -283,12 +257,9 @@ def reproduce_cluster(
     result = ClusterReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design,
                                     slews, timings, folder, warnings=tuple(notes), robot=robot,
                                     spacecraft=spacecraft)
-    if folder is not None:
-        from .cluster_report import write_cluster_outputs
+    from .cluster_report import write_cluster_outputs
 
-        report("report", {"event": "start"})
-        write_cluster_outputs(result, folder)
-        report("report", {"event": "done"})
+    write_run_outputs(stage, lambda f: write_cluster_outputs(result, f))
     return result
 
 

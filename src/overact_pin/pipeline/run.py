@@ -4,23 +4,20 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import warnings
 from collections.abc import Callable
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..closed_loop import ClosedLoopResult
-from ..exceptions import CheckpointError, ConfigError, InvalidInput, RunWarning
+from ..exceptions import ConfigError, InvalidInput
 from ..hinf import PIDesign
 from ..identification import Identification, identify
-from ..open_loop import OpenLoopResult
-from ..tuning import TuningResult, tune_allocator
 from . import stages
 from .design_mimo import MimoDesign, design_mimo
-from .folder import TUNING_CHECKPOINT, prepare
+from .folder import prepare
 from .report import write_outputs
 from .result import ReproduceResult
 from .schema import ReproduceConfig
+from .shared_stages import build_problem, open_loop_stage, tuning_stage, write_run_outputs
 from .stage_runner import StageRunner
 
 if TYPE_CHECKING:
@@ -101,51 +98,12 @@ def reproduce(
 
         return reproduce_cluster(cfg, out, workers=workers, resume=resume, progress=progress)
     report = progress or (lambda stage, info: None)
-    # everything that can be checked is checked before the folder is touched
-    robot = cfg.robot.build()
-    q0 = cfg.robot.initial_configuration(robot)
-    suite = cfg.suite.build(robot, q0)
-    space = stages.search_space(cfg.search, robot)
-    space.check_robot(robot)
-    suite.check_robot(robot)
-    n_workers = cfg.ga.workers
+    robot, suite, space = build_problem(cfg)  # checked before the folder is touched
     folder = prepare(out, cfg, resume=resume) if out is not None else None
     stage = StageRunner(folder, cfg, report)
     timings = stage.timings
-
-    def run_tuning() -> TuningResult:
-        ckpt = folder / TUNING_CHECKPOINT if folder is not None else None
-        try:
-            return _tune(ckpt)
-        except CheckpointError as e:  # reproduce's way to start afresh is --restart
-            message = e.message.replace("delete it or run without resume",
-                                        "use --restart (resume=False) to start afresh")
-            raise CheckpointError(message, **e.data) from e
-
-    def _tune(ckpt: Path | None) -> TuningResult:
-        return tune_allocator(
-            robot, suite, space, generations=cfg.ga.generations, population=cfg.ga.population,
-            rng=cfg.ga.seed, workers=n_workers, dask=cfg.ga.dask, checkpoint=ckpt,
-            resume=ckpt is not None and ckpt.exists(),
-            progress=lambda g, G, info: report("tuning", {"event": "generation", "generation": g,
-                                                          "generations": G, **info}),
-        )
-
-    tuning = stage("tuning", run_tuning, TuningResult.load, lambda v, p: v.save(p))
-
-    def run_open_loop() -> tuple[OpenLoopResult, OpenLoopResult]:
-        return stages.open_loop(robot, tuning, suite)
-
-    open_loop, open_loop_default = stage(
-        "open_loop", run_open_loop,
-        lambda p: (OpenLoopResult.load(p.with_name("open_loop")),
-                   OpenLoopResult.load(p.with_name("open_loop_default"))),
-        lambda v, p: (v[0].save(p.with_name("open_loop")),
-                      v[1].save(p.with_name("open_loop_default"))),
-    )
-    notes = stages.open_loop_warnings(open_loop)
-    for note in notes:
-        warnings.warn(note, RunWarning, stacklevel=2)
+    tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
+    open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
     ident = stage("identification", lambda: identify(open_loop, window=cfg.identification.window),
                   Identification.load, lambda v, p: v.save(p))
     design = stage("design", lambda: stages.design(cfg.design, ident), PIDesign.load,
@@ -178,10 +136,7 @@ def reproduce(
     result = ReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design, closed,
                              closed_open, timings, folder, warnings=tuple(notes),
                              design_mimo=mimo, closed_loop_other=other, robot=robot)
-    if folder is not None:
-        report("report", {"event": "start"})
-        write_outputs(result, folder)
-        report("report", {"event": "done"})
+    write_run_outputs(stage, lambda f: write_outputs(result, f))
     return result
 
 
