@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple, cast
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -180,9 +180,13 @@ class Engine:
         self._delay = {i: Engine(net, [cast(DelaySpec, s).sensitivity], self.omega, eps,
                                  self.models)
                        for i, s in enumerate(self.specs) if isinstance(s, DelaySpec)}
-        # where evaluate() found each (spec, model) value: (kind, ...) for gradient()
+        # where evaluate() found each (spec, model) value, for gradient(): the grid index
+        # per gain spec (row of _gridj) unless _src holds a refined (kind, ...) entry
         self._src_key: bytes = b""
         self._src: dict[tuple[int, int], tuple[object, ...]] = {}
+        self._gridj: dict[int, NDArray[np.intp]] = {}
+        # the last evaluation (the solver and the bundle ask for the same point twice)
+        self._last: tuple[object, ...] | None = None
         # (spec, local model, value, omega) of every refined peak of the last evaluate()
         self.pieces: tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray] = (
             np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros(0))
@@ -201,6 +205,8 @@ class Engine:
         fdata = self._data(np.repeat(np.arange(M), Ff), np.tile(self.fine, M))
         self._fgrid = [_reshape(d, M, Ff) for d in fdata[0]]
         self._fEu = fdata[1].reshape(M, Ff, *fdata[1].shape[1:])
+        self._logfine = np.log(self.fine)
+        self._eye_e = np.eye(self._Eu.shape[-2])
 
     # ------------------------------------------------------------------ fixed data
     def _data(self, models: NDArray[np.intp], omega: FloatArray, ks: Sequence[int] | None = None
@@ -217,19 +223,29 @@ class Engine:
 
     def _spec_data(self, k: int, models: NDArray[np.intp], omega: FloatArray,
                    Qw: ComplexArray, Qu: ComplexArray, Ew: ComplexArray) -> SpecData:
+        # an identity weight or a unit scale is skipped: for finite data X @ I and X * 1.0
+        # are X bit for bit, so the values do not depend on how a weight-free spec is written
         s = cast(GainSpec, self.specs[self.gain_idx[k]])
         cols = list(s.w_cols)
-        Wo = weight_frequency(s.w_out, omega, s.rows.shape[0])
-        Wi = weight_frequency(s.w_in, omega, len(cols))
-        Zw = Wo @ (s.rows @ Qw[:, :, cols]) @ Wi * s.scale
-        Zu = Wo @ (s.rows @ Qu) * s.scale
-        Yw = Ew[:, :, cols] @ Wi
+        Wo = None if s.w_out is None else weight_frequency(s.w_out, omega, s.rows.shape[0])
+        Wi = None if s.w_in is None else weight_frequency(s.w_in, omega, len(cols))
+
+        def weigh(a: ComplexArray, right: bool) -> ComplexArray:
+            if Wo is not None:
+                a = Wo @ a
+            if right and Wi is not None:
+                a = a @ Wi
+            return a * s.scale if s.scale != 1.0 else a
+
+        Zw = weigh(s.rows @ Qw[:, :, cols], True)
+        Zu = weigh(s.rows @ Qu, False)
+        Yw = Ew[:, :, cols] if Wi is None else Ew[:, :, cols] @ Wi
         lam = self._lam[k]
         if lam is None:
             return Zw, Zu, Yw, None, None
-        Zl = Wo @ lam[0] * s.scale
-        D0 = lam[1][self.models[models]][:, :, cols]
-        Z0 = Wo @ D0 @ Wi * s.scale
+        Zl = weigh(lam[0] if Wo is not None else
+                   np.repeat(lam[0][None].astype(complex), omega.size, axis=0), False)
+        Z0 = weigh(lam[1][self.models[models]][:, :, cols].astype(complex), True)
         return Zw, Zu, Yw, Zl, Z0
 
     # ------------------------------------------------------------------ evaluation
@@ -243,10 +259,21 @@ class Engine:
         """Values of every requirement on every model at ``x``.
 
         Unstable closed loops get ``inf`` values unless ``force_values`` (then the
-        frequency-domain values are the L-infinity values on the grid).
+        frequency-domain values are the L-infinity values on the grid). The same point asked
+        for again (the line search and the bundle do) is answered from the last evaluation.
         """
+        key = (x.tobytes(), refine, force_values)
+        if self._last is not None and self._last[0] == key:
+            ev = cast(Evaluation, self._last[1])
+            self._src_key, self._src, self._gridj, self.pieces = cast(Any, self._last[2:])
+            return Evaluation(ev.values.copy(), ev.alpha.copy(), ev.stable, ev.peaks.copy())
+        ev = self._evaluate(x, refine, force_values)
+        self._last = (key, ev, self._src_key, self._src, self._gridj, self.pieces)
+        return Evaluation(ev.values.copy(), ev.alpha.copy(), ev.stable, ev.peaks.copy())
+
+    def _evaluate(self, x: FloatArray, refine: bool, force_values: bool) -> Evaluation:
         net, R, M = self.net, len(self.specs), self.models.size
-        self._src_key, self._src = x.tobytes(), {}
+        self._src_key, self._src, self._gridj = x.tobytes(), {}, {}
         e = np.zeros(0)
         self.pieces = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), e, e)
         ev = self.poles(x)
@@ -265,19 +292,17 @@ class Engine:
         if not self.gain_idx:
             return Evaluation(values, alpha, stable, peaks)
         K = net.k_frequency(x, self.omega)  # (F, nu, ne)
-        Eu = self._Eu
-        ne = Eu.shape[-2]
         cands = []
+        rows = np.arange(M)
         with np.errstate(all="ignore"):
-            Minv = inv_small(np.eye(ne) - Eu @ K)  # (M, F, ne, ne)
+            Minv = inv_small(self._eye_e - self._Eu @ K)  # (M, F, ne, ne)
             for k, i in enumerate(self.gain_idx):
                 sv = _smax(lft(self._grid[k], K, Minv))  # (M, F)
                 sv = np.where(np.isfinite(sv), sv, np.inf)
                 j = np.argmax(sv, axis=1)
-                values[i] = sv[np.arange(M), j]
+                values[i] = sv[rows, j]
                 peaks[i] = self.omega[j]
-                for m in range(M):
-                    self._src[i, m] = ("grid", k, m, int(j[m]))
+                self._gridj[i] = j
                 if refine:
                     cands.append(self._candidates(k, sv, values[i]))
             if refine:
@@ -289,28 +314,29 @@ class Engine:
         K = self.net.k_frequency(x, self.omega)
         Eu = self._Eu
         with np.errstate(all="ignore"):
-            return lft(self._grid[k], K, inv_small(np.eye(Eu.shape[-2]) - Eu @ K))
+            return lft(self._grid[k], K, inv_small(self._eye_e - Eu @ K))
 
     def _pairs_sigma(self, x: FloatArray, ks: NDArray[np.intp], mods: NDArray[np.intp],
                      omega: FloatArray
-                     ) -> tuple[FloatArray, list[tuple[ComplexArray | None, ...]]]:
+                     ) -> tuple[FloatArray, list[tuple[SpecData, ComplexArray, int]]]:
         """sigma_max of gain spec ``ks[c]`` on local model ``mods[c]`` at ``omega[c]``.
 
-        Also returns every pair's fixed data (SpecData then Eu), reused by :meth:`gradient`.
+        Also returns where every pair's fixed data is, reused by :meth:`gradient`: the batch
+        (SpecData, Eu) of its spec and its row in it (:func:`_pair_data` takes it out).
         """
         Qw, Qu, Ew, Eu = self.net.frequency(self.models[mods], omega)
         K = self.net.k_frequency(x, omega)
-        Minv = inv_small(np.eye(Eu.shape[-2]) - Eu @ K)
+        Minv = inv_small(self._eye_e - Eu @ K)
         out = np.empty(omega.size)
-        data: list[tuple[ComplexArray | None, ...]] = [()] * omega.size
-        for k in np.unique(ks):
+        where: list[tuple[SpecData, ComplexArray, int]] = [None] * omega.size  # type: ignore
+        for k in np.unique(ks).tolist():
             sel = ks == k
-            d = self._spec_data(int(k), mods[sel], omega[sel], Qw[sel], Qu[sel], Ew[sel])
+            d = self._spec_data(k, mods[sel], omega[sel], Qw[sel], Qu[sel], Ew[sel])
             out[sel] = _smax(lft(d, K[sel], Minv[sel]))
             Eus = Eu[sel]
-            for n, c in enumerate(np.flatnonzero(sel)):
-                data[c] = (*_take(d, n), Eus[n])
-        return np.where(np.isfinite(out), out, -np.inf), data
+            for n, c in enumerate(np.flatnonzero(sel).tolist()):
+                where[c] = (d, Eus, n)
+        return np.where(np.isfinite(out), out, -np.inf), where
 
     def spec_at(self, x: FloatArray, k: int, models: NDArray[np.intp],
                 omega: FloatArray) -> tuple[ComplexArray, ...]:
@@ -353,11 +379,11 @@ class Engine:
         sample and its neighbours is evaluated exactly; the best value seen is kept (a sampled
         value is a lower bound of the norm).
         """
-        if not cands:
+        sizes = [c[1].size for c in cands]
+        if not sum(sizes):
             return
-        ks = np.concatenate([np.full(c[1].size, c[0], dtype=np.intp) for c in cands])
-        if ks.size == 0:
-            return
+        ks = np.concatenate([np.full(n, c[0], dtype=np.intp) for c, n in zip(cands, sizes,
+                                                                            strict=True)])
         mods = np.concatenate([c[1] for c in cands])
         kk = np.concatenate([c[2] for c in cands])
         best = np.concatenate([c[3] for c in cands])
@@ -365,26 +391,33 @@ class Engine:
         offs = np.arange(-_FINE, _FINE + 1)
         idx = np.clip(_FINE * kk[:, None] + offs[None, :], 0, Ff - 1)  # (c, S)
         S = offs.size
-        uniq, inv = np.unique(idx, return_inverse=True)
-        Kf = self.net.k_frequency(x, self.fine[uniq])[inv.reshape(idx.shape)]  # (c, S, nu, ne)
+        # K at the fine frequencies used (sorted, each once: the same values as one call each)
+        mark = np.zeros(Ff, dtype=bool)
+        mark[idx.ravel()] = True
+        uniq = np.flatnonzero(mark)
+        Kf = self.net.k_frequency(x, self.fine[uniq])[(np.cumsum(mark) - 1)[idx]]
         f = np.empty(idx.shape)
-        for k in np.unique(ks):
-            sel = np.flatnonzero(ks == k)
+        start = 0
+        for c, n in zip(cands, sizes, strict=True):  # the candidates of one spec at a time
+            if not n:
+                continue
+            sel = slice(start, start + n)
+            start += n
             m, ii = mods[sel][:, None], idx[sel]
-            d = _take(self._fgrid[int(k)], m, ii)
+            d = _take(self._fgrid[c[0]], m, ii)
             Eu = self._fEu[m, ii]
             Kc = Kf[sel]
-            f[sel] = _smax(lft(d, Kc, inv_small(np.eye(Eu.shape[-2]) - Eu @ Kc)))
+            f[sel] = _smax(lft(d, Kc, inv_small(self._eye_e - Eu @ Kc)))
         f = np.where(np.isfinite(f), f, -np.inf)
         rows = np.arange(ks.size)
         jb = np.argmax(f, axis=1)
-        lf = np.log(self.fine)
+        lf = self._logfine
         better = f[rows, jb] > best
         best = np.where(better, f[rows, jb], best)
         bestw = np.where(better, lf[idx[rows, jb]], np.log(self.omega[kk]))
         # where each best value was computed: -1 the coarse grid, else the fine index
         fsrc = np.where(better, idx[rows, jb], -1)
-        psrc: dict[int, tuple[ComplexArray | None, ...]] = {}
+        psrc: dict[int, tuple[SpecData, ComplexArray, int]] = {}
         jc = np.clip(jb, 1, S - 2)
         y0, y1, y2 = f[rows, jc - 1], f[rows, jc], f[rows, jc + 1]
         l0, l1, l2 = lf[idx[rows, jc - 1]], lf[idx[rows, jc]], lf[idx[rows, jc + 1]]
@@ -402,17 +435,22 @@ class Engine:
             better = fp > best
             best = np.where(better, fp, best)
             bestw = np.where(better, up, bestw)
-            psrc = {int(c): pdata[n] for n, c in enumerate(okc) if better[c]}
+            psrc = {c: pdata[n] for n, c in enumerate(okc.tolist()) if better[c]}
         gi = np.array(self.gain_idx)[ks]
         # every refined peak (a spec and model may have several): the pieces of the max
         self.pieces = (gi, mods.copy(), best.copy(), np.exp(bestw))
-        for c in range(ks.size):
-            i, j = int(gi[c]), int(mods[c])
-            if best[c] > values[i, j]:
-                values[i, j] = best[c]
-                peaks[i, j] = float(np.exp(bestw[c]))
-                self._src[i, j] = (("pair", *psrc[c]) if c in psrc else
-                                   ("fine", int(ks[c]), j, int(fsrc[c])))
+        # per (spec, model) the first candidate of the largest value above the grid's
+        top: dict[tuple[int, int], tuple[float, int]] = {}
+        for c, (i, j, v) in enumerate(zip(gi.tolist(), mods.tolist(), best.tolist(),
+                                          strict=True)):
+            t = top.get((i, j))
+            if v > (float(values[i, j]) if t is None else t[0]):
+                top[i, j] = (v, c)
+        for (i, j), (v, c) in top.items():
+            values[i, j] = v
+            peaks[i, j] = float(np.exp(bestw[c]))
+            self._src[i, j] = (("pair", *psrc[c]) if c in psrc else
+                               ("fine", int(ks[c]), j, int(fsrc[c])))
 
     # ------------------------------------------------------------------ subgradients
     def gradient(self, x: FloatArray, i: int, j: int, omega0: float, *,
@@ -430,14 +468,19 @@ class Engine:
             return self._fd(lambda z: float(sampled_delay_values(sub, z, spec.min_delay)[0][j]),
                             x)
         k = self.gain_idx.index(i)
-        src = self._src.get((i, j)) if cached and self._src_key == x.tobytes() else None
+        src: tuple[object, ...] | None = None
+        if cached and self._src_key == x.tobytes():
+            src = self._src.get((i, j))
+            if src is None and i in self._gridj:
+                src = ("grid", k, j, int(self._gridj[i][j]))
         if src is None:
             T, Zu, Yw, Eu, K = (a[0] for a in self.spec_at(x, k, np.array([j]),
                                                            np.array([omega0])))
         else:  # the fixed data where evaluate() found this peak
             if src[0] == "pair":
-                d = cast(SpecData, src[1:6])
-                Eu = cast(ComplexArray, src[6])
+                batch, Eus, n = cast(tuple[SpecData, ComplexArray, int], src[1:])
+                d = _take(batch, n)
+                Eu = Eus[n]
             else:
                 kk, mm, ii = cast(tuple[int, int, int], src[1:])
                 grid, gEu = ((self._grid, self._Eu) if src[0] == "grid" else
@@ -447,7 +490,7 @@ class Engine:
             Zu, Yw = d[1], d[2]
             K = self.net.k_frequency(x, np.array([omega0]))[0]
             with np.errstate(all="ignore"):
-                T = lft(d, K, inv_small(np.eye(Eu.shape[-2]) - Eu @ K))
+                T = lft(d, K, inv_small(self._eye_e - Eu @ K))
         U, _, Vh = np.linalg.svd(T)
         uu, vv = U[:, 0], Vh[0].conj()
         nu = K.shape[0]

@@ -182,6 +182,8 @@ class Interconnection:
         self.n_k_states = int(sum(b.n_states for b in self.blocks))
         self._jac_key = b""
         self._jac: list[tuple[Any, ...]] = []
+        # (A, Bu, Ce, Deu) of a subset of models, gathered once per subset (closed_loop)
+        self._loop_parts: dict[bytes, tuple[FloatArray, ...]] = {}
 
     # ------------------------------------------------------------------ signal rows
     def row(self, signal: str, what: str) -> FloatArray:
@@ -330,6 +332,9 @@ class Interconnection:
                                                  FloatArray]:
         """Block-diagonal (Ak, Bk, Ck, Dk) of the tunable blocks at ``x`` (p,)."""
         mats = [b.matrices(x[sl]) for b, sl in zip(self.blocks, self.param_slices, strict=True)]
+        if len(mats) == 1:  # one block: its own matrices (the block diagonal of one)
+            return cast(tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+                        tuple(np.array(m, dtype=float) for m in mats[0]))
         nk, ne, nu = self.n_k_states, self._ne, self._nu
         return (_blockdiag([m[0] for m in mats], nk, nk), _blockdiag([m[1] for m in mats], nk,
                                                                       ne),
@@ -350,6 +355,8 @@ class Interconnection:
                 else:
                     g = g + c @ np.linalg.solve(s[:, None, None] * np.eye(a.shape[0]) - a,
                                                 np.broadcast_to(bb, (omega.size, *bb.shape)))
+            if len(self.blocks) == 1:
+                return np.asarray(g, dtype=complex)
             out[:, us, es] = g
         return out
 
@@ -391,7 +398,13 @@ class Interconnection:
         """
         Ak, Bk, Ck, Dk = self.k_matrices(x)
         idx = np.arange(self.n_models) if models is None else models
-        A, Bu, Ce, Deu = self.A[idx], self.Bu[idx], self.Ce[idx], self.Deu[idx]
+        key = np.asarray(idx, dtype=np.intp).tobytes()
+        parts = self._loop_parts.get(key)
+        if parts is None:
+            parts = (self.A[idx], self.Bu[idx], self.Ce[idx], self.Deu[idx])
+            if len(self._loop_parts) < 16:
+                self._loop_parts[key] = parts
+        A, Bu, Ce, Deu = parts
         nu = self._nu
         W = np.eye(nu) - Dk @ Deu  # (m, nu, nu)
         R = np.linalg.inv(W)
