@@ -230,12 +230,12 @@ class Engine:
         Wo = None if s.w_out is None else weight_frequency(s.w_out, omega, s.rows.shape[0])
         Wi = None if s.w_in is None else weight_frequency(s.w_in, omega, len(cols))
 
-        def weigh(a: ComplexArray, right: bool) -> ComplexArray:
+        def weigh(a: NDArray[Any], right: bool) -> ComplexArray:
             if Wo is not None:
                 a = Wo @ a
             if right and Wi is not None:
                 a = a @ Wi
-            return a * s.scale if s.scale != 1.0 else a
+            return cast(ComplexArray, a * s.scale if s.scale != 1.0 else a)
 
         Zw = weigh(s.rows @ Qw[:, :, cols], True)
         Zu = weigh(s.rows @ Qu, False)
@@ -398,13 +398,13 @@ class Engine:
         Kf = self.net.k_frequency(x, self.fine[uniq])[(np.cumsum(mark) - 1)[idx]]
         f = np.empty(idx.shape)
         start = 0
-        for c, n in zip(cands, sizes, strict=True):  # the candidates of one spec at a time
+        for cand, n in zip(cands, sizes, strict=True):  # the candidates of one spec at a time
             if not n:
                 continue
             sel = slice(start, start + n)
             start += n
             m, ii = mods[sel][:, None], idx[sel]
-            d = _take(self._fgrid[c[0]], m, ii)
+            d = _take(self._fgrid[cand[0]], m, ii)
             Eu = self._fEu[m, ii]
             Kc = Kf[sel]
             f[sel] = _smax(lft(d, Kc, inv_small(self._eye_e - Eu @ Kc)))
@@ -453,12 +453,18 @@ class Engine:
                                ("fine", int(ks[c]), j, int(fsrc[c])))
 
     # ------------------------------------------------------------------ subgradients
+    def state(self) -> tuple[bytes, dict[tuple[int, int], tuple[object, ...]],
+                             dict[int, NDArray[np.intp]]]:
+        """Where the last :meth:`evaluate` found every peak, for :meth:`gradient` ``(state=)``."""
+        return self._src_key, self._src, self._gridj
+
     def gradient(self, x: FloatArray, i: int, j: int, omega0: float, *,
-                 cached: bool = True) -> FloatArray:
+                 cached: bool = True, state: tuple[Any, ...] | None = None) -> FloatArray:
         """D value / dx (p,) of spec ``i`` on (local) model ``j`` at its peak ``omega0``.
 
         With ``cached`` the fixed data where :meth:`evaluate` found the largest peak of
         (i, j) is reused (``omega0`` must be that peak); else it is recomputed at ``omega0``.
+        ``state`` (from :meth:`state`) is the evaluation at ``x`` to use, if not the last.
         """
         spec = self.specs[i]
         if isinstance(spec, PoleSpec):
@@ -469,10 +475,11 @@ class Engine:
                             x)
         k = self.gain_idx.index(i)
         src: tuple[object, ...] | None = None
-        if cached and self._src_key == x.tobytes():
-            src = self._src.get((i, j))
-            if src is None and i in self._gridj:
-                src = ("grid", k, j, int(self._gridj[i][j]))
+        key, srcs, gridj = self.state() if state is None else state
+        if cached and key == x.tobytes():
+            src = srcs.get((i, j))
+            if src is None and i in gridj:
+                src = ("grid", k, j, int(gridj[i][j]))
         if src is None:
             T, Zu, Yw, Eu, K = (a[0] for a in self.spec_at(x, k, np.array([j]),
                                                            np.array([omega0])))

@@ -65,7 +65,8 @@ def sigma_max(A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray,
     w = np.atleast_1d(np.asarray(omega, dtype=float))
     out = np.empty(w.size)
     fin = np.isfinite(w)
-    out[~fin] = np.linalg.norm(D, 2) if D.size else 0.0
+    if not fin.all():
+        out[~fin] = np.linalg.norm(D, 2) if D.size else 0.0
     if fin.any():
         n = A.shape[0]
         s = 1j * w[fin]
@@ -80,13 +81,17 @@ def sigma_max(A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray,
 def _crossings(A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray,
                gamma: float) -> FloatArray:
     """Frequencies >= 0 where sigma_max(G(j w)) = gamma (imaginary eigenvalues of H)."""
-    m, p = B.shape[1], C.shape[0]
+    m, p, n = B.shape[1], C.shape[0], A.shape[0]
     R = D.T @ D - gamma**2 * np.eye(m)
     S = D @ D.T - gamma**2 * np.eye(p)
-    Ri = np.linalg.inv(R)
-    Si = np.linalg.inv(S)
-    H = np.block([[A - B @ Ri @ D.T @ C, -gamma * B @ Ri @ B.T],
-                  [gamma * C.T @ Si @ C, -A.T + C.T @ D @ Ri @ B.T]])
+    # a 1 x 1 inverse is the reciprocal (LAPACK's, bit for bit)
+    Ri = 1.0 / R if m == 1 else np.linalg.inv(R)
+    Si = 1.0 / S if p == 1 else np.linalg.inv(S)
+    H = np.empty((2 * n, 2 * n))
+    H[:n, :n] = A - B @ Ri @ D.T @ C
+    H[:n, n:] = -gamma * B @ Ri @ B.T
+    H[n:, :n] = gamma * C.T @ Si @ C
+    H[n:, n:] = -A.T + C.T @ D @ Ri @ B.T
     ev = np.linalg.eigvals(H)
     scale = max(1.0, float(np.max(np.abs(ev)))) if ev.size else 1.0
     imag = ev[np.abs(ev.real) <= 1e-8 * scale + 1e-7 * np.abs(ev)]
@@ -199,6 +204,28 @@ class CertifiedNorm(NamedTuple):
     slycot: float
 
 
+def _slycot_norm(A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray) -> float:
+    """``ab13dd``'s L-infinity norm of a stable continuous-time system (tolerance 1e-10).
+
+    The call :func:`control.norm` (``method="slycot"``) makes for a stable system (scaling
+    ``equil="S"``, ``E = I``), without building a ``StateSpace`` object per model: the same
+    value, bit for bit. No states: python-control's answer (``ab13dd`` takes none).
+    """
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (A, B, C, D))
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if n == 0:
+            return float(control.norm(control.ss(A, B, C, D), "inf", tol=1e-10,
+                                      method="slycot", print_warning=False))
+        from slycot import ab13dd
+
+        jobd = "Z" if not np.any(D) else "D"
+        gpeak, _ = ab13dd("C", "I", "S", jobd, n, m, p, A.copy(), np.eye(n), B.copy(),
+                          C.copy(), D.copy(), 1e-10)
+    return float(gpeak)
+
+
 def certified_norm(A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray, *,
                    tol: float = 1e-10, guess: float | None = None,
                    guess_omega: float | None = None) -> CertifiedNorm:
@@ -218,10 +245,7 @@ def certified_norm(A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray, *
     """
     own = hinf_norm(A, B, C, D, tol=tol, guess=guess, guess_omega=guess_omega)
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            sly = float(control.norm(control.ss(A, B, C, D), "inf", tol=1e-10, method="slycot",
-                                     print_warning=False))
+        sly = _slycot_norm(A, B, C, D)
     except ImportError:  # pragma: no cover - slycot is a dependency
         sly = math.nan
     except Exception:  # noqa: BLE001 - a slycot failure only loses the cross-check

@@ -29,8 +29,9 @@ Example
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple, cast
 
 import control
@@ -48,7 +49,7 @@ from .interconnect import Interconnection
 from .models import ModelSet
 from .norms import certified_norm, hinf_norm
 from .requirements import GainSpec, PoleSpec, Requirement, pole_values
-from .solver import LocalResult, StartResult, bfgs
+from .solver import Gradient, LocalResult, StartResult, bfgs
 from .solver import polish as bfgs_polish
 
 FloatArray = NDArray[np.float64]
@@ -237,7 +238,12 @@ class StructuredProblem:
         return soft, hard, stable, float(alpha.max()) if alpha.size else -math.inf
 
     def _grad(self, x: FloatArray, vals: FloatArray, peaks: FloatArray,
-              idx: list[int]) -> tuple[float, FloatArray]:
+              idx: list[int]) -> tuple[float, Callable[[], FloatArray]]:
+        """Worst value of the requirements ``idx`` and a function giving its gradient.
+
+        The function holds what the engine's evaluation at ``x`` found (the peak's fixed
+        data), so it gives the same gradient when called after other evaluations.
+        """
         sub = vals[idx]
         r, j = np.unravel_index(int(np.argmax(sub)), sub.shape)
         i = idx[int(r)]
@@ -246,18 +252,25 @@ class StructuredProblem:
         for e in self.engines:
             m = e.models.size
             if jj < m:
-                return value, e.gradient(x, i, jj, float(peaks[i, off + jj]))
+                return value, functools.partial(e.gradient, x, i, jj, float(peaks[i, off + jj]),
+                                                state=e.state())
             jj, off = jj - m, off + m
         raise SolverError("internal: model index out of range")  # pragma: no cover
 
-    def objective(self, x: FloatArray) -> tuple[float, FloatArray | None]:
-        """Exact-penalty value and gradient at ``x`` (``(inf, None)`` if unstable)."""
+    def objective(self, x: FloatArray) -> tuple[float, Gradient | None]:
+        """Exact-penalty value and gradient at ``x`` (``(inf, None)`` if unstable).
+
+        The gradient is a function of no argument (:data:`~.solver.Gradient`): the line
+        search computes it only at the points it keeps.
+        """
         vals, peaks, _, stable = self.evaluate(x)
         if not stable or not np.all(np.isfinite(vals)):
             return math.inf, None
-        phi, grad = 0.0, np.zeros(x.size)
+        phi = 0.0
+        soft: Callable[[], FloatArray] | None = None
+        hard: Callable[[], FloatArray] | None = None
         if self.soft_idx:
-            phi, grad = self._grad(x, vals, peaks, self.soft_idx)
+            phi, soft = self._grad(x, vals, peaks, self.soft_idx)
         if self.hard_idx:
             h = float(vals[self.hard_idx].max())
             if not self.soft_idx:
@@ -266,7 +279,13 @@ class StructuredProblem:
                 self._feasible = (phi, x.copy())
             if h > self.target:  # the hard gradient only where the penalty is active
                 phi += self.mu * (h - self.target)
-                grad = grad + self.mu * self._grad(x, vals, peaks, self.hard_idx)[1]
+                hard = self._grad(x, vals, peaks, self.hard_idx)[1]
+        mu = self.mu
+
+        def grad() -> FloatArray:
+            g = np.zeros(x.size) if soft is None else soft()
+            return g if hard is None else g + mu * hard()
+
         return phi, grad
 
     def value(self, x: FloatArray) -> float:

@@ -43,7 +43,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
-Oracle = Callable[[FloatArray], tuple[float, FloatArray | None]]
+#: A gradient, or a function that computes it when the solver needs it (a line search
+#: rejects most trial points on their value alone).
+Gradient = FloatArray | Callable[[], FloatArray]
+Oracle = Callable[[FloatArray], tuple[float, Gradient | None]]
+
+
+def _grad(g: Gradient | None) -> FloatArray | None:
+    return g() if callable(g) else g
 
 
 class LocalResult(NamedTuple):
@@ -76,24 +83,28 @@ def _line_search(oracle: Oracle, x: FloatArray, f: float, g: FloatArray, d: Floa
     """
     lo, hi, t = 0.0, math.inf, 1.0
     gd = float(g @ d)
-    best: tuple[float, FloatArray, float, FloatArray | None] = (0.0, x, f, g)
+    # the best point so far; its gradient is computed if it is returned
+    lazy: tuple[float, FloatArray, float, Gradient | None] = (0.0, x, f, g)
     calls = 0
     for _ in range(max_iter):
         xt = np.clip(x + t * d, lo_b, hi_b)
-        ft, gt = oracle(xt)
+        ft, g_or_fn = oracle(xt)
         calls += 1
-        if np.isfinite(ft) and ft < best[2]:
-            best = (t, xt, ft, gt)
-        if not np.isfinite(ft) or gt is None or ft > f + c1 * t * gd:
+        if np.isfinite(ft) and ft < lazy[2]:
+            lazy = (t, xt, ft, g_or_fn)
+        gt = None if not np.isfinite(ft) or ft > f + c1 * t * gd else _grad(g_or_fn)
+        if gt is None:
             hi = t
         elif float(gt @ d) < c2 * gd:
             lo = t
+            if lazy[1] is xt:
+                lazy = (t, xt, ft, gt)
         else:
             return t, xt, ft, gt, calls
         t = 0.5 * (lo + hi) if np.isfinite(hi) else 2.0 * lo
         if hi - lo < 1e-14 * max(1.0, lo):
             break
-    return (*best, calls)
+    return lazy[0], lazy[1], lazy[2], _grad(lazy[3]), calls
 
 
 def bfgs(oracle: Oracle, x0: FloatArray, lower: FloatArray, upper: FloatArray, *,
@@ -104,7 +115,8 @@ def bfgs(oracle: Oracle, x0: FloatArray, lower: FloatArray, upper: FloatArray, *
     Parameters
     ----------
     oracle
-        ``x -> (f, grad)``; ``f = inf`` (grad ``None``) outside the domain.
+        ``x -> (f, grad)``; ``f = inf`` (grad ``None``) outside the domain. ``grad`` may be
+        a function of no argument that returns it (called only where it is needed).
     x0
         (p,) start, with a finite value.
     lower, upper
@@ -124,7 +136,8 @@ def bfgs(oracle: Oracle, x0: FloatArray, lower: FloatArray, upper: FloatArray, *
     LocalResult
     """
     x = np.clip(np.asarray(x0, dtype=float), lower, upper)
-    f, g = oracle(x)
+    f, g0 = oracle(x)
+    g = _grad(g0)
     calls = 1
     hist = [f]
     if not np.isfinite(f) or g is None:
