@@ -128,6 +128,27 @@ def default_omega(net: Interconnection, specs: Sequence[Spec],
     return np.r_[lo * np.array([1e-3, 1e-2, 1e-1]), np.geomspace(lo, hi, n)]
 
 
+def _numba_backend() -> bool:
+    from ..kernels.backend import resolve_backend
+
+    return resolve_backend(None) == "numba"
+
+
+def _kernels() -> Any:
+    """Return the compiled kernels of :mod:`.siso` (imported on first use: it imports numba)."""
+    from . import siso
+
+    return siso
+
+
+def _flat(d: SpecData, shape: tuple[int, ...]) -> tuple[tuple[ComplexArray, ...], bool]:
+    """Return a scalar spec's fixed data as arrays of ``shape`` for :mod:`.siso`, and has_l."""
+    has_l = d[3] is not None and d[4] is not None
+    z = np.zeros(shape, dtype=complex)
+    return tuple(z if a is None else np.ascontiguousarray(a).reshape(shape)
+                 for a in d), has_l
+
+
 def _smax(T: ComplexArray) -> FloatArray:
     if T.shape[-1] == 1 and T.shape[-2] == 1:
         return np.asarray(np.abs(T[..., 0, 0]), dtype=float)
@@ -207,6 +228,12 @@ class Engine:
         self._fEu = fdata[1].reshape(M, Ff, *fdata[1].shape[1:])
         self._logfine = np.log(self.fine)
         self._eye_e = np.eye(self._Eu.shape[-2])
+        # scalar loops with the numba backend: the compiled closed loop of .siso
+        self._siso = bool(self.gain_idx) and self._Eu.shape[-2:] == (1, 1) and all(
+            g[0].shape[-2:] == (1, 1) for g in self._grid) and _numba_backend()
+        if self._siso:  # the fixed data as (M, F) arrays, once
+            self._grid2 = [_flat(g, (M, F)) for g in self._grid]
+            self._fgrid2 = [_flat(g, (M, Ff)) for g in self._fgrid]
 
     # ------------------------------------------------------------------ fixed data
     def _data(self, models: NDArray[np.intp], omega: FloatArray, ks: Sequence[int] | None = None
@@ -295,9 +322,18 @@ class Engine:
         cands = []
         rows = np.arange(M)
         with np.errstate(all="ignore"):
-            Minv = inv_small(self._eye_e - self._Eu @ K)  # (M, F, ne, ne)
+            if self._siso:
+                siso = _kernels()
+                Kv = K.reshape(-1)
+                Eu2 = self._Eu.reshape(M, -1)
+            else:
+                Minv = inv_small(self._eye_e - self._Eu @ K)  # (M, F, ne, ne)
             for k, i in enumerate(self.gain_idx):
-                sv = _smax(lft(self._grid[k], K, Minv))  # (M, F)
+                if self._siso:
+                    d2, has_l = self._grid2[k]
+                    sv = np.abs(siso.lft_grid(Kv, Eu2, *d2, has_l))
+                else:
+                    sv = _smax(lft(self._grid[k], K, Minv))  # (M, F)
                 sv = np.where(np.isfinite(sv), sv, np.inf)
                 j = np.argmax(sv, axis=1)
                 values[i] = sv[rows, j]
@@ -326,14 +362,22 @@ class Engine:
         """
         Qw, Qu, Ew, Eu = self.net.frequency(self.models[mods], omega)
         K = self.net.k_frequency(x, omega)
-        Minv = inv_small(self._eye_e - Eu @ K)
+        if self._siso:
+            siso = _kernels()
+        else:
+            Minv = inv_small(self._eye_e - Eu @ K)
         out = np.empty(omega.size)
         where: list[tuple[SpecData, ComplexArray, int]] = [None] * omega.size  # type: ignore
         for k in np.unique(ks).tolist():
             sel = ks == k
             d = self._spec_data(k, mods[sel], omega[sel], Qw[sel], Qu[sel], Ew[sel])
-            out[sel] = _smax(lft(d, K[sel], Minv[sel]))
             Eus = Eu[sel]
+            if self._siso:
+                n = int(np.count_nonzero(sel))
+                d1, has_l = _flat(d, (n,))
+                out[sel] = np.abs(siso.lft_flat(K[sel].reshape(n), Eus.reshape(n), *d1, has_l))
+            else:
+                out[sel] = _smax(lft(d, K[sel], Minv[sel]))
             for n, c in enumerate(np.flatnonzero(sel).tolist()):
                 where[c] = (d, Eus, n)
         return np.where(np.isfinite(out), out, -np.inf), where
@@ -404,9 +448,16 @@ class Engine:
             sel = slice(start, start + n)
             start += n
             m, ii = mods[sel][:, None], idx[sel]
+            Kc = Kf[sel]
+            if self._siso:
+                siso = _kernels()
+                fEu = self._fEu.reshape(self._fEu.shape[0], -1)
+                d2, has_l = self._fgrid2[cand[0]]
+                f[sel] = np.abs(siso.lft_gather(Kc.reshape(ii.shape), mods[sel], ii, fEu, *d2,
+                                                has_l))
+                continue
             d = _take(self._fgrid[cand[0]], m, ii)
             Eu = self._fEu[m, ii]
-            Kc = Kf[sel]
             f[sel] = _smax(lft(d, Kc, inv_small(self._eye_e - Eu @ Kc)))
         f = np.where(np.isfinite(f), f, -np.inf)
         rows = np.arange(ks.size)
