@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 from ._robot import add_robot_options, robot_options, spec_from_options
 
 
@@ -19,6 +17,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the robot summary."""
+    import numpy as np
+
     spec = spec_from_options(robot_options(args))
     robot = spec.build()
     print(robot.summary())

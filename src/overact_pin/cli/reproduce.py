@@ -15,8 +15,6 @@ import sys
 import warnings
 from typing import Any
 
-from ..pipeline import STAGES
-
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``reproduce`` sub-command."""
@@ -170,14 +168,18 @@ class _Progress:
     """Stage lines on stderr and a progress bar over the genetic generations."""
 
     def __init__(self, *, enabled: bool) -> None:
+        from ..pipeline.run import STAGES  # not at import: `overact-pin --help` stays fast
+
         self.enabled = enabled
+        self.stages = STAGES
         self.bar: Any = None
 
     def __call__(self, stage: str, info: dict[str, Any]) -> None:
         if not self.enabled:
             return
         event = info.get("event")
-        label = f"[{STAGES.index(stage) + 1}/{len(STAGES)}] {stage}" if stage in STAGES \
+        stages = self.stages
+        label = f"[{stages.index(stage) + 1}/{len(stages)}] {stage}" if stage in stages \
             else stage  # the MIMO design's two stages go unnumbered
         if event == "generation":
             if self.bar is None:

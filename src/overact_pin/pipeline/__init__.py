@@ -36,22 +36,67 @@ True
 
 from __future__ import annotations
 
-from .cluster import ClusterReproduceResult, reproduce_cluster
-from .folder import TUNING_CHECKPOINT
-from .report import FIGURES, PAPER, render_report, summarize, write_outputs
-from .result import ReproduceResult
-from .run import STAGES, ProgressCallback, reproduce
-from .schema import (
-    ClosedLoopConfig,
-    DesignConfig,
-    GAConfig,
-    IdentificationConfig,
-    ReproduceConfig,
-    SearchConfig,
-    SuiteConfig,
-    TuningConfig,
-    load_tuning_config,
-)
+import importlib
+from typing import TYPE_CHECKING, Any
+
+#: Public names imported on first use (PEP 562): the planar ``reproduce`` does not pay for the
+#: CMG cluster's modules (spacecraft dynamics, its PD design), ``overact-pin --help`` for none.
+_LAZY: dict[str, str] = {
+    "FIGURES": "report",
+    "PAPER": "report",
+    "STAGES": "run",
+    "TUNING_CHECKPOINT": "folder",
+    "ClosedLoopConfig": "schema",
+    "ClusterReproduceResult": "cluster",
+    "DesignConfig": "schema",
+    "GAConfig": "schema",
+    "IdentificationConfig": "schema",
+    "ProgressCallback": "run",
+    "ReproduceConfig": "schema",
+    "ReproduceResult": "result",
+    "SearchConfig": "schema",
+    "SuiteConfig": "schema",
+    "TuningConfig": "schema",
+    "load_tuning_config": "schema",
+    "render_report": "report",
+    "reproduce": "run",
+    "reproduce_cluster": "cluster",
+    "summarize": "report",
+    "write_outputs": "report",
+}
+
+if TYPE_CHECKING:  # static analysers see the real imports
+    from .cluster import ClusterReproduceResult, reproduce_cluster
+    from .folder import TUNING_CHECKPOINT
+    from .report import FIGURES, PAPER, render_report, summarize, write_outputs
+    from .result import ReproduceResult
+    from .run import STAGES, ProgressCallback, reproduce
+    from .schema import (
+        ClosedLoopConfig,
+        DesignConfig,
+        GAConfig,
+        IdentificationConfig,
+        ReproduceConfig,
+        SearchConfig,
+        SuiteConfig,
+        TuningConfig,
+        load_tuning_config,
+    )
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name from its module on first access (PEP 562)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "FIGURES",
