@@ -107,3 +107,43 @@ def test_figure_given_is_drawn_into_and_saved_atomically(run, tmp_path):
     out = plots.save_figure(fig, tmp_path / "f.png")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not plt.fignum_exists(fig.number)  # saving closes it
+
+
+#: The figures of ``reproduce`` (fixed margins, no layout engine: see the plots module).
+RUN_FIGURES = {
+    "pareto": lambda run: run.tuning.plot(),
+    "open_loop": lambda run: run.open_loop.plot(),
+    "identification_params": lambda run: run.identification.plot("params"),
+    "identification_worst": lambda run: run.identification.plot("worst"),
+    "hinf_design": lambda run: run.design.plot(),
+    "closed_loop": lambda run: run.closed_loop.plot(open_loop=run.closed_loop_open),
+}
+
+
+@pytest.mark.parametrize("name", sorted(RUN_FIGURES))
+def test_run_figure_fits_its_fixed_margins(run, name):
+    fig = RUN_FIGURES[name](run)
+    assert fig.get_layout_engine() is None  # savefig draws it once
+    fig.draw_without_rendering()
+    renderer = fig.canvas.get_renderer()
+    boxes = [ax.get_tightbbox(renderer) for ax in fig.axes]  # ticks, labels, titles, legends
+    boxes += [text.get_window_extent(renderer) for text in fig.texts]  # the suptitle
+    width, height = fig.bbox.width, fig.bbox.height
+    for box in boxes:  # nothing clipped at the figure's edge
+        assert box.x0 >= 0 and box.y0 >= 0 and box.x1 <= width and box.y1 <= height, (name, box)
+    for i, a in enumerate(boxes):  # no label runs into another axes or the title
+        for b in boxes[i + 1:]:
+            assert not a.overlaps(b), (name, a, b)
+
+
+def test_fixed_margins_place_the_grid_in_inches():
+    fig = plots.Margins(left=1.0, right=0.5, bottom=0.4, top=0.6, wgap=0.8,
+                        hgap=0.2).figure((8.0, 5.0), 2, 3)
+    axes = fig.subplots(2, 3)
+    pos = [[ax.get_position() for ax in row] for row in axes]
+    np.testing.assert_allclose([pos[1][0].x0 * 8, pos[1][2].x1 * 8], [1.0, 8.0 - 0.5])
+    np.testing.assert_allclose([pos[1][0].y0 * 5, pos[0][0].y1 * 5], [0.4, 5.0 - 0.6])
+    np.testing.assert_allclose([(pos[0][1].x0 - pos[0][0].x1) * 8,
+                                (pos[0][0].y0 - pos[1][0].y1) * 5], [0.8, 0.2])
+    widths = [p.width * 8 for p in pos[0]]
+    np.testing.assert_allclose(widths, (8.0 - 1.5 - 2 * 0.8) / 3)

@@ -3,11 +3,19 @@
 Result objects' ``.plot()`` methods delegate here. Each function takes the result (and an
 optional matplotlib ``Axes`` or ``Figure``), draws, and returns the ``Figure``; nothing is shown
 or saved here (the CLI and pipeline save figures with :func:`save_figure`).
+
+The figures of ``overact-pin reproduce`` (paper Fig 5, 6, 8, 9, 11, 12) have fixed margins
+(:class:`Margins`, in inches, measured on the paper run's constrained layout with room to
+spare) instead of a layout engine: a layout engine makes ``savefig`` draw the figure twice and
+measure every tick label twice more, which was half the cost of writing the run's figures.
+``tests/test_plots.py`` checks that every label, title and legend still fits in its figure and
+overlaps no other axes.
 """
 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -39,10 +47,59 @@ def _pyplot() -> Any:
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, **kwargs: Any) -> tuple[Figure, Any]:
-    """Return ``(fig, axes)`` from :func:`matplotlib.pyplot.subplots` with tight layout."""
+    """Return ``(fig, axes)`` from :func:`matplotlib.pyplot.subplots` with constrained layout."""
     plt = _pyplot()
     kwargs.setdefault("layout", "constrained")
     return plt.subplots(nrows, ncols, **kwargs)
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Fixed margins of a figure (for tick labels, axis labels, titles) and gaps of its grid [in].
+
+    ``wgap``/``hgap`` separate the columns/rows of the figure's grid.
+    """
+
+    left: float
+    right: float
+    bottom: float
+    top: float
+    wgap: float = 0.0
+    hgap: float = 0.0
+
+    def figure(self, figsize: tuple[float, float], nrows: int = 1, ncols: int = 1) -> Figure:
+        """Return an empty pyplot figure of ``figsize`` [in] with these margins.
+
+        ``fig.subplots`` and ``fig.add_gridspec`` of an ``nrows`` × ``ncols`` grid then place
+        the axes; no layout engine runs when it is drawn.
+
+        Example
+        -------
+        >>> fig = Margins(0.5, 0.5, 0.5, 0.5, wgap=1.0).figure((5.0, 3.0), ncols=2)
+        >>> [round(float(a.get_position().width) * 5.0, 6) for a in fig.subplots(1, 2)]
+        [1.5, 1.5]
+        >>> _pyplot().close(fig)
+        """
+        width, height = figsize
+        fig = _pyplot().figure(figsize=figsize)
+        # matplotlib's wspace/hspace: the gap as a fraction of the mean cell width/height
+        cell_w = (width - self.left - self.right - (ncols - 1) * self.wgap) / ncols
+        cell_h = (height - self.bottom - self.top - (nrows - 1) * self.hgap) / nrows
+        fig.subplots_adjust(left=self.left / width, right=1.0 - self.right / width,
+                            bottom=self.bottom / height, top=1.0 - self.top / height,
+                            wspace=self.wgap / cell_w, hspace=self.hgap / cell_h)
+        return fig
+
+
+#: The fixed margins of the run's figures (see the module docstring).
+MARGINS: dict[str, Margins] = {
+    "pareto": Margins(left=0.65, right=0.2, bottom=0.55, top=0.35),
+    "open_loop": Margins(left=0.8, right=0.1, bottom=0.55, top=0.35, wgap=0.8, hgap=0.35),
+    "identification_params": Margins(left=0.75, right=0.1, bottom=0.55, top=0.35, wgap=0.75),
+    "identification_worst": Margins(left=0.85, right=0.1, bottom=0.55, top=0.35, hgap=0.2),
+    "hinf_design": Margins(left=1.0, right=0.1, bottom=0.55, top=0.55, hgap=0.4),
+    "closed_loop": Margins(left=0.75, right=0.1, bottom=0.55, top=0.55, wgap=0.8, hgap=0.35),
+}
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) -> Path:
@@ -56,8 +113,6 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) ->
     _pyplot().close(fig)
     return atomic_write_bytes(path, buf.getvalue())
 
-
-# --- Stage 1: robot ---------------------------------------------------------------------------
 
 # --- Stage 2: allocators / kinematic simulation -----------------------------------------------
 def plot_kinematic(result: Any, fig: Figure | None = None) -> Figure:
@@ -106,7 +161,7 @@ def plot_kinematic(result: Any, fig: Figure | None = None) -> Figure:
 
 
 # --- Stage 3: open loop and tuning (paper Fig 5, 6) -------------------------------------------
-def _open_loop_direction_axis(directions: Any) -> tuple[Any, str]:
+def _direction_axis(directions: Any) -> tuple[Any, str]:
     """Abscissa of per-direction plots: θ [deg] in the plane, else the direction index."""
     import numpy as np
 
@@ -130,12 +185,12 @@ def plot_open_loop(result: Any, fig: Figure | None = None) -> Figure:
     import numpy as np
 
     if fig is None:
-        fig = _pyplot().figure(figsize=(11, 5.5), layout="constrained")
+        fig = MARGINS["open_loop"].figure((11, 5.5), 2, 2)
     grid = fig.add_gridspec(2, 2, width_ratios=(1.3, 1.0))
     ax_dev = fig.add_subplot(grid[0, 0])
     ax_time = fig.add_subplot(grid[1, 0], sharex=ax_dev)
     ax_path = fig.add_subplot(grid[:, 1])
-    x, xlabel = _open_loop_direction_axis(result.directions)
+    x, xlabel = _direction_axis(result.directions)
     worst = result.worst_direction
     ax_dev.plot(x, result.deviation_deg, "o-", ms=3)
     ax_dev.plot([x[worst]], [result.deviation_deg[worst]], "r*", ms=12,
@@ -200,9 +255,8 @@ def plot_pareto(result: Any, fig: Figure | None = None) -> Figure:
     import numpy as np
 
     if fig is None:
-        fig, ax = new_figure(figsize=(7, 5))
-    else:
-        ax = fig.subplots()
+        fig = MARGINS["pareto"].figure((7, 5))
+    ax = fig.subplots()
     ind = result.individuals
     ok = np.asarray(ind.feasible, dtype=bool)
     crit = np.asarray(ind.criteria)
@@ -232,18 +286,7 @@ def plot_pareto(result: Any, fig: Figure | None = None) -> Figure:
     return fig
 
 
-
 # --- Stage 4: identification and H-infinity (paper Fig 8, 9, 11) ------------------------------
-def _identification_direction_axis(directions: Any) -> tuple[Any, str]:
-    """Return x values and label of per-direction plots: θ [deg] (m = 2), else the index."""
-    import numpy as np
-
-    d = np.asarray(directions)
-    if d.shape[1] == 2:
-        return np.degrees(np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * np.pi)), "direction θ [deg]"
-    return np.arange(d.shape[0]), "direction index"
-
-
 def plot_identification_params(ident: Any, fig: Figure | None = None) -> Figure:
     """Paper Fig 8: identified t1 and t2 (and ``|c|``) per direction, with nominal and bounds.
 
@@ -252,10 +295,9 @@ def plot_identification_params(ident: Any, fig: Figure | None = None) -> Figure:
     import numpy as np
 
     if fig is None:
-        fig, axes = new_figure(1, 3, figsize=(12, 3.6))
-    else:
-        axes = fig.subplots(1, 3)
-    x, xlabel = _identification_direction_axis(ident.directions)
+        fig = MARGINS["identification_params"].figure((12, 3.6), 1, 3)
+    axes = fig.subplots(1, 3)
+    x, xlabel = _direction_axis(ident.directions)
     rows = (
         ("t1", ident.t1, ident.t1_nominal, ident.t1_bounds, "t1 [1/s]"),
         ("t2", ident.t2, ident.t2_nominal, ident.t2_bounds, "t2 [1/s]"),
@@ -293,9 +335,8 @@ def plot_identification_worst(ident: Any, fig: Figure | None = None) -> Figure:
     import numpy as np
 
     if fig is None:
-        fig, axes = new_figure(2, 1, figsize=(7, 5.5), sharex=True)
-    else:
-        axes = fig.subplots(2, 1, sharex=True)
+        fig = MARGINS["identification_worst"].figure((7, 5.5), 2, 1)
+    axes = fig.subplots(2, 1, sharex=True)
     w = ident.worst_direction
     t_meas = ident.worst_t
     t_end = float(t_meas[-1] + ident.ts)
@@ -335,9 +376,8 @@ def plot_hinf_design(design: Any, fig: Figure | None = None, *, omega: Any = Non
     import numpy as np
 
     if fig is None:
-        fig, axes = new_figure(2, 1, figsize=(7, 6), sharex=True)
-    else:
-        axes = fig.subplots(2, 1, sharex=True)
+        fig = MARGINS["hinf_design"].figure((7, 6), 2, 1)
+    axes = fig.subplots(2, 1, sharex=True)
     w, mods, perf, coupling = design.frequency_response(omega, models)
     worst = (design.worst_perf_model, design.worst_coupling_model)
     panels = (
@@ -384,7 +424,7 @@ def plot_closed_loop(result: Any, open_loop: Any = None, fig: Figure | None = No
     import numpy as np
 
     if fig is None:
-        fig = _pyplot().figure(figsize=(11, 5.5), layout="constrained")
+        fig = MARGINS["closed_loop"].figure((11, 5.5), 2, 2)
     grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.3))
     ax_path = fig.add_subplot(grid[:, 0])
     ax_dist = fig.add_subplot(grid[0, 1])
