@@ -48,26 +48,19 @@ def test_the_stored_run_covers_the_whole_zoo_and_every_robot_loaded():
 #: The stated factor of issue 17 item 5: away from singularities (:data:`zoo.REGULAR_FRACTION`),
 #: the untuned EKF's largest deviation is within this factor of the pseudo-inverse's (at least
 #: 1°: the pseudo-inverse's own deviation there is a discretisation error of ~1°, a ratio to it
-#: says little). Measured in the stored run: 1.3–8.2 on the arms that meet it.
+#: says little). Measured in the stored run: 1.0–6.7 on every arm (the SO-100 and SO-101 were
+#: 10.6 and 12.3 before the EKF's output covariances were scaled by the output's own scale).
 EKF_DEVIATION_FACTOR = 10.0
 
 #: Floor of the pseudo-inverse's deviation in the comparison [deg].
 PINV_DEVIATION_FLOOR = 1.0
 
-#: The arms that miss issue 17 item 5 in the stored run. Every arm saturates in every direction
-#: for both allocators since the general saturation rule (envelope along d, joint limits); the
-#: SO-100 and SO-101 miss the deviation factor (ratios 10.6 and 12.3): with finger_edu (ratio
-#: 6.3) the smallest arms of the zoo (reach 0.34–0.45 m, σ(J(q0)) = 0.10–0.29 m/rad), on which
-#: the untuned EKF is already 11–13° off d at its FIRST step from q0 (far from any singularity;
-#: the pseudo-inverse 1.5–2.4°), against 1–3° on the UR10, Panda, Kinova and Baxter
-#: (σ 0.30–1.08 m/rad): its joint-rate pseudo-measurement weights
-#: (Rd's m2, m3) are absolute numbers [rad²/s²] while the tracking term scales with J, so on a
-#: small arm the prior pulls q̇ off the least-squares direction (issue 13 item 2 made only κ
-#: scale-free). ``test_the_shortfall_is_the_ekf_s_first_step`` checks that evidence.
-SHORT_OF_ITEM_5 = frozenset({"so100", "so101"})
-
-#: The first-step deviation [deg] that separates the two groups above.
-FIRST_STEP_SMALL, FIRST_STEP_LARGE = 3.0, 10.0
+#: Largest first-step deviation of the untuned EKF from q0 [deg] (far from any singularity).
+#: The SO-100 and SO-101 were 13.0 and 13.1° with the paper's absolute covariances, whose
+#: damping λ ≈ 0.1 m/rad equals their smallest singular value of J; with the output blocks
+#: scaled (:attr:`overact_pin.Robot.output_scale`, 0.29 on them) every arm is at 0.9–3.0°
+#: (measured; the pseudo-inverse 0.5–2.4°).
+FIRST_STEP_MAX = 4.0
 
 
 def _meets_item_5(row: dict) -> bool:
@@ -79,18 +72,15 @@ def _meets_item_5(row: dict) -> bool:
 
 
 def test_item_5_criterion_on_the_stored_run():
-    assert {r["robot"] for r in ROWS if not _meets_item_5(r)} == SHORT_OF_ITEM_5
+    assert [r["robot"] for r in ROWS if not _meets_item_5(r)] == []
     for r in ROWS:  # saturation in every direction holds everywhere
         for alloc in zoo.SUITE_ALLOCATORS:
             assert r[alloc]["saturated"] == r[alloc]["directions"], (r["robot"], alloc)
 
 
-def test_the_shortfall_is_the_ekf_s_first_step():
-    for name in SHORT_OF_ITEM_5:
-        assert BY_NAME[name]["ekf"]["first_step_deviation_deg"] > FIRST_STEP_LARGE
-        assert BY_NAME[name]["pinv"]["first_step_deviation_deg"] < 2.0
-    for name in ("ur10", "panda", "kinova", "baxter"):
-        assert BY_NAME[name]["ekf"]["first_step_deviation_deg"] < FIRST_STEP_SMALL
+def test_the_untuned_ekf_s_first_step_follows_the_command_on_every_arm():
+    for r in ROWS:
+        assert r["ekf"]["first_step_deviation_deg"] < FIRST_STEP_MAX, r["robot"]
 
 
 def test_the_stored_run_used_the_general_rule():
@@ -140,8 +130,5 @@ def test_zoo_robot_matches_the_stored_run(name):
     row = _check_row(name)
     for alloc in zoo.SUITE_ALLOCATORS:
         assert row[alloc]["saturated"] == row[alloc]["directions"], (alloc, row[alloc])
-    if name in SHORT_OF_ITEM_5:  # see SHORT_OF_ITEM_5: the untuned EKF's first step
-        assert not _meets_item_5(row)
-        assert row["ekf"]["first_step_deviation_deg"] > FIRST_STEP_LARGE
-    else:
-        assert _meets_item_5(row), (row["pinv"], row["ekf"])
+    assert _meets_item_5(row), (row["pinv"], row["ekf"])
+    assert row["ekf"]["first_step_deviation_deg"] < FIRST_STEP_MAX

@@ -216,7 +216,12 @@ def test_params_default_tied_resolve(planar, panda):
     assert EKFParams().resolve(planar) == EKFParams.default(3, 2)
     p = EKFParams.default(7, 3)
     assert len(p.qd) == 17 and len(p.rd) == 17 and p.p0 is None
-    assert EKFParams().resolve(panda).p0_diagonal == p.qd  # P0 = Q (spec §2)
+    resolved = EKFParams().resolve(panda)
+    assert resolved.p0_diagonal == resolved.qd  # P0 = Q (spec §2)
+    s2 = panda.output_scale[0] ** 2  # the output blocks are scaled (issue 17)
+    assert resolved.qd[:14] == p.qd[:14] and resolved.rd[3:] == p.rd[3:]
+    np.testing.assert_allclose(resolved.qd[14:], np.array(p.qd[14:]) * s2, rtol=1e-15)
+    np.testing.assert_allclose(resolved.rd[:3], np.array(p.rd[:3]) * s2, rtol=1e-15)
     # P0 = Q follows a variant's Q
     assert EKFParams().resolve(panda).replace(qd=[2e-4] * 17).p0_diagonal == (2e-4,) * 17
     with pytest.raises(InvalidInput, match=r"p0 has 3 entries, expected 2n\+m = 8"):

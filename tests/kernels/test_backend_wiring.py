@@ -2,12 +2,13 @@
 
 numba and numpy trajectories, step by step with the configuration fed back (200 steps), from a
 stretched (singular) start and from a generic one, on the planar arm and the Panda: the EKF to
-1e-12 (relative to max(1, |q̇|∞)). Every allocator on the planar arm, the Panda and the CMG
-cluster: 200 single steps on the numpy backend's trajectory, each backend with its own
-internal state, to 1e-12 (the classical allocators: 1e-13 cond(J), their round-off amplified
-by the conditioning of J; their fed-back trajectories through the singular boundary are not a
-meaningful 1e-12 test). On the planar arm the compiled single step and the compiled manoeuvre
-kernel are one step function: replay and batch agree bit for bit.
+1e-12 (relative to max(1, |q̇|∞); the Panda's 5e-12: see :data:`EKF_FED_BACK`). Every
+allocator on the planar arm, the Panda and the CMG cluster: 200 single steps on the numpy
+backend's trajectory, each backend with its own internal state, to 1e-12 (the classical
+allocators: 1e-13 cond(J), their round-off amplified by the conditioning of J; their fed-back
+trajectories through the singular boundary are not a meaningful 1e-12 test). On the planar arm
+the compiled single step and the compiled manoeuvre kernel are one step function: replay and
+batch agree bit for bit.
 """
 
 from __future__ import annotations
@@ -29,6 +30,13 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.abs(a - b).max() / max(1.0, float(np.abs(b).max())))
 
 
+#: Bound of the fed-back EKF trajectories. The Panda's from its stretched (singular) start
+#: amplifies round-off about 5000-fold: on the numpy backend alone, one ulp on q after the
+#: first step moves the rates by 1.1e-12 at step 143 (measured with the output-scaled default
+#: covariances of issue 17; 1.1e-12 between the backends then, 6.4e-13 before by luck).
+EKF_FED_BACK = {"planar": 1e-12, "panda": 5e-12}
+
+
 @pytest.mark.parametrize("start", list(STARTS))
 @pytest.mark.parametrize("rname", ["planar", "panda"])
 def test_ekf_trajectories_agree(rname: str, start: str, request: pytest.FixtureRequest) -> None:
@@ -48,11 +56,11 @@ def test_ekf_trajectories_agree(rname: str, start: str, request: pytest.FixtureR
     U = np.tile(u, (3, 1)) * np.array([[1.0], [0.5], [-0.3]])
     for _ in range(200):
         da, db = a.step(qa, u), b.step(qb, u)
-        assert _rel(db, da) <= 1e-12
+        assert _rel(db, da) <= EKF_FED_BACK[rname]
         qa, qb = qa + 0.01 * da, qb + 0.01 * db
         Da = ba.step(Qa, U, robot.kinematics_batch(Qa))
         Db = bb.step(Qb, U, robot.kinematics_batch(Qb))
-        assert _rel(Db, Da) <= 1e-12
+        assert _rel(Db, Da) <= EKF_FED_BACK[rname]
         Qa, Qb = Qa + 0.01 * Da, Qb + 0.01 * Db
     np.testing.assert_allclose(b.covariance, a.covariance, rtol=0,
                                atol=1e-12 * np.abs(a.covariance).max())

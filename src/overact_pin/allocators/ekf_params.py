@@ -5,6 +5,19 @@ robot, resolved by :meth:`EKFParams.resolve`) and the singularity-escape term
 κ = (1 + g det(J Jᵀ)/d_ref)^(−e) (paper eq 9); :meth:`EKFParams.tunable` names the genetic
 tuner's genes.
 
+Units and scale of the defaults. The state is v = (v1 = Δq [rad], v2 = Δq∘Δq [rad²],
+v3 = Δy [output unit]); the measurements are m1 = the second-order model's residual
+Δy − J Δq − … [output unit], m2 = the constraint v2 − v1∘v1 [rad²] and m3 = the κ
+pseudo-measurement on v1 [rad]. So Qd = [v1 [rad²], v2 [rad⁴], v3 [output²]] and
+Rd = [m1 [output²], m2 [rad⁴], m3 [rad²]]. The paper's untuned numbers (spec §2) are in metres
+for its planar arm: the output blocks' defaults (Q's v3, R's m1) are those numbers times s_i²,
+s = :attr:`~overact_pin.robot.Robot.output_scale` (the output row's own scale against the
+system the numbers were calibrated on: 1 exactly on the planar arm and on the CMG pyramid; a
+length ratio on any other arm, :mod:`overact_pin.robot.characteristic`); the blocks in radians
+keep the paper's numbers. Their ratio (Q_v3 + R_m1) / Q_v1, a squared Jacobian gain, is the
+damping of the filter's step: absolute numbers damped a 0.45 m arm as much as its smallest
+singular value (issue 17).
+
 Example
 -------
 >>> EKFParams.default(3, 2).qd[:3]
@@ -27,11 +40,12 @@ from .params import AllocatorParams
 from .tunable import TunableParameter
 
 __all__ = ["DEFAULT_KAPPA_EXPONENT", "DEFAULT_KAPPA_GAIN", "DEFAULT_QD_BLOCKS",
-           "DEFAULT_RD_BLOCKS", "EKFParams"]
+           "DEFAULT_RD_BLOCKS", "EKFParams", "default_qd", "default_rd"]
 
-# Untuned default covariances, one value per block (spec §2 [resolved]).
+# Untuned default covariances, one value per block (spec §2 [resolved]), for the planar arm:
+# the output blocks (v3, m1) are multiplied by the robot's output_scale² per row (resolve).
 DEFAULT_QD_BLOCKS = (1e-4, 1e-6, 1e-6)  # process: v1 = Δq [rad²], v2 = Δq∘Δq [rad⁴], v3 = Δy [m²]
-DEFAULT_RD_BLOCKS = (1e-8, 1e-8, 2.5e-3)  # measurement: m1 (m), m2 (n), m3 (n)
+DEFAULT_RD_BLOCKS = (1e-8, 1e-8, 2.5e-3)  # measurement: m1 [m²] (m), m2 [rad⁴] (n), m3 [rad²] (n)
 # Singularity-escape term κ = (1 + gain·det(J Jᵀ))^(−exponent) (paper eq 9).
 DEFAULT_KAPPA_GAIN = 1000.0  # [m⁻⁴ for the planar arm: det(J Jᵀ) has units m^(2m)]
 DEFAULT_KAPPA_EXPONENT = 5.0
@@ -59,6 +73,31 @@ def _blocks(values: Sequence[float], sizes: Sequence[int]) -> tuple[float, ...]:
     return tuple(float(v) for v, k in zip(values, sizes, strict=True) for _ in range(k))
 
 
+def _output_factors(robot: Robot) -> tuple[float, ...]:
+    """Return s² per output row (m,), s = ``robot.output_scale``: the output blocks' factor."""
+    return tuple(s * s for s in robot.output_scale)
+
+
+def default_qd(robot: Robot) -> tuple[float, ...]:
+    """Return the untuned Q diagonal (2n+m,) for ``robot``: spec §2's, v3 times s².
+
+    s = ``robot.output_scale`` (m,).
+    """
+    q1, q2, q3 = DEFAULT_QD_BLOCKS
+    n = robot.n
+    return (*_blocks((q1, q2), (n, n)), *(q3 * f for f in _output_factors(robot)))
+
+
+def default_rd(robot: Robot) -> tuple[float, ...]:
+    """Return the untuned R diagonal (m+2n,) for ``robot``: spec §2's, m1 times s².
+
+    s = ``robot.output_scale`` (m,).
+    """
+    r1, r2, r3 = DEFAULT_RD_BLOCKS
+    n = robot.n
+    return (*(r1 * f for f in _output_factors(robot)), *_blocks((r2, r3), (n, n)))
+
+
 @dataclasses.dataclass(frozen=True)
 class EKFParams(AllocatorParams):
     """Parameters of the EKF allocator (spec §2). Frozen and validated.
@@ -71,10 +110,13 @@ class EKFParams(AllocatorParams):
     ----------
     qd
         Diagonal of the process covariance Q (2n+m,), ordered [v1 (n) [rad²], v2 (n) [rad⁴],
-        v3 (m) [m²]]; every entry > 0. Default (spec §2): [1e-4, 1e-6, 1e-6] per block.
+        v3 (m) [output unit²]]; every entry > 0. Default (spec §2): [1e-4, 1e-6, 1e-6 s_i²]
+        per block, with s = ``robot.output_scale`` (1 on the planar arm; see the module
+        docstring).
     rd
-        Diagonal of the measurement covariance R (m+2n,), ordered [m1 (m) [m²], m2 (n) [rad⁴],
-        m3 (n) [rad²]]; every entry > 0. Default (spec §2): [1e-8, 1e-8, 2.5e-3] per block.
+        Diagonal of the measurement covariance R (m+2n,), ordered [m1 (m) [output unit²],
+        m2 (n) [rad⁴], m3 (n) [rad²]]; every entry > 0. Default (spec §2):
+        [1e-8 s_i², 1e-8, 2.5e-3] per block.
     p0
         Diagonal of the initial covariance P0 (2n+m,); ``None`` (default, spec §2): P0 = Q,
         i.e. ``qd`` — kept ``None`` by :meth:`resolve` so that a variant with another ``qd``
@@ -137,13 +179,19 @@ class EKFParams(AllocatorParams):
 
     @classmethod
     def default(cls, n: int, m: int, **others: Any) -> EKFParams:
-        """Return the untuned default of spec §2 with explicit diagonals (n joints, m outputs)."""
+        """Return spec §2's untuned numbers as explicit diagonals (n joints, m outputs).
+
+        Those of the planar arm (output scale 1): for a robot, :meth:`resolve` scales the
+        output blocks by its ``output_scale``².
+        """
         return cls.tied(*DEFAULT_QD_BLOCKS, *DEFAULT_RD_BLOCKS, n=n, m=m, **others)
 
     def resolve(self, robot: Robot) -> EKFParams:
         """Return explicit ``qd`` and ``rd`` for ``robot`` (defaults filled in).
 
-        Sizes are checked, also of ``p0``, which stays ``None`` ("P0 = Q") if it was.
+        A default diagonal is spec §2's numbers with its output block (Q's v3, R's m1) times
+        ``robot.output_scale``² row by row (see the module docstring); a given diagonal is kept
+        as it is. Sizes are checked, also of ``p0``, which stays ``None`` ("P0 = Q") if it was.
 
         Raises
         ------
@@ -151,8 +199,8 @@ class EKFParams(AllocatorParams):
             A diagonal's length does not match the robot's n and m.
         """
         n, m = robot.n, robot.m
-        qd = self.qd or _blocks(DEFAULT_QD_BLOCKS, (n, n, m))
-        rd = self.rd or _blocks(DEFAULT_RD_BLOCKS, (m, n, n))
+        qd = self.qd or default_qd(robot)
+        rd = self.rd or default_rd(robot)
         p0 = self.p0 or qd
         for name, val, what in (("qd", qd, "[v1 (n), v2 (n), v3 (m)]"),
                                 ("rd", rd, "[m1 (m), m2 (n), m3 (n)]"),

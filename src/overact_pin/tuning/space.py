@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, positive, positive_int
-from ..allocators.ekf import DEFAULT_QD_BLOCKS, DEFAULT_RD_BLOCKS, EKFParams
+from ..allocators.ekf import EKFParams
+from ..allocators.ekf_params import default_qd, default_rd
 from ..exceptions import InvalidInput, UnknownName
 from ..robot import Robot
 
@@ -136,10 +137,13 @@ class SearchSpace:
     ) -> SearchSpace:
         """±``decades`` around the untuned default of spec §2, with optional explicit bounds.
 
+        The centre is the robot's untuned diagonals (:meth:`EKFParams.resolve`: spec §2's
+        numbers, the output blocks times ``robot.output_scale``², unchanged on the planar arm).
+
         Parameters
         ----------
         robot
-            Gives n and m.
+            Gives n, m and the output scale of the untuned default.
         form
             ``"full"`` or ``"tied"``.
         decades
@@ -167,7 +171,7 @@ class SearchSpace:
         n, m = robot.n, robot.m
         names = gene_names(n, m, form)
         half = positive(decades, "decades")
-        center = _default_center(n, m, form)
+        center = _default_center(robot, form)
         lower = center - half
         upper = center + half
         for key, pair in (bounds or {}).items():
@@ -264,11 +268,17 @@ class SearchSpace:
                 "base": self.base.to_dict()}
 
 
-def _default_center(n: int, m: int, form: Form) -> FloatArray:
-    blocks = np.log10(np.array(DEFAULT_QD_BLOCKS + DEFAULT_RD_BLOCKS))
-    if form == "tied":
-        return blocks.copy()
-    return np.repeat(blocks, _block_sizes(n, m))
+def _default_center(robot: Robot, form: Form) -> FloatArray:
+    """log10 of the robot's untuned diagonals (spec §2, output blocks scaled, EKFParams.resolve).
+
+    Tied form: one value per block, the block's mean log10 (its value when uniform, as for
+    every output whose rows share one scale).
+    """
+    full = np.log10(np.array(default_qd(robot) + default_rd(robot)))
+    if form == "full":
+        return full
+    parts = np.split(full, np.cumsum(_block_sizes(robot.n, robot.m))[:-1])
+    return np.array([p[0] if np.all(p == p[0]) else float(np.mean(p)) for p in parts])
 
 
 def _targets(names: tuple[str, ...], key: str, form: Form) -> list[int]:
