@@ -18,6 +18,7 @@ True
 
 from __future__ import annotations
 
+import functools
 from typing import Any, cast
 
 import numpy as np
@@ -50,6 +51,25 @@ class _Kinematics(_Coordinates):
     #: A frame-position output on plain coordinates: a clean q goes to Pinocchio as is.
     _direct: bool
     _batch_plan: Any
+
+    # ------------------------------------------------------------------ the output
+    @property
+    def output_object(self) -> Any:
+        """The output object y = h(q) the robot was built with, ``None`` for its frame rows."""
+        return None if self._general is None else self._general.output
+
+    @functools.cached_property
+    def output_scale(self) -> tuple[float, ...]:
+        """Each output row's own scale s (m,) against its calibration system, 1 on the planar arm.
+
+        The EKF's default output covariances (Q's v3, R's m1) are the paper's numbers times s²
+        (:mod:`overact_pin.robot.characteristic`: a length ratio for rows in metres, a momentum
+        ratio against the package's CMG pyramid, 1 for other rows). Computed on first use (a
+        batch of 1024 configurations), then kept.
+        """
+        from .characteristic import output_scale
+
+        return output_scale(self)
 
     # ------------------------------------------------------------------ kinematics
     def output(self, q: Any) -> FloatArray:
