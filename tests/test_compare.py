@@ -131,3 +131,36 @@ def test_reproduce_compare_adds_the_comparison_to_the_run(tmp_path, capsys):
     report = (out / "report.md").read_text()
     assert report.count("## Every allocator tuned on the same suite") == 1
     assert (out / "compare" / "pareto_fronts.png").is_file()
+
+
+def test_the_cluster_entry_shares_the_criteria_columns(comparison):
+    from types import SimpleNamespace
+
+    from overact_pin.pipeline.cluster_compare import ClusterCompareEntry
+
+    e = comparison.entries[0]
+    slew = SimpleNamespace(slew_time=float("inf"), completed=False, final_error_deg=1.0,
+                           max_torque_error=2.0, max_gimbal_rate=3.0, saturation_fraction=0.5,
+                           min_det_aat=0.1)
+    row = ClusterCompareEntry(e.label, e.allocator, e.tuning, e.hypervolume, slew).row()
+    arm = e.row()
+    first = list(e.criteria_row())
+    assert list(row)[:6] == first == list(arm)[:6]
+    assert {k: row[k] for k in first} == {k: arm[k] for k in first}
+    assert row["slew_time_s"] is None and row["front_size"] == arm["front_size"]
+
+
+def test_add_to_run_replaces_an_earlier_comparison_section(comparison, tmp_path):
+    from overact_pin.pipeline.compare import add_to_run
+
+    (tmp_path / "results.json").write_text(json.dumps({"tuning": {"generations": 2}}))
+    (tmp_path / "report.md").write_text("# run\n\ntext\n")
+    for _ in range(2):  # a second comparison replaces the first section
+        add_to_run(tmp_path, comparison.summary(), comparison.markdown())
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert data["tuning"] == {"generations": 2} and data["comparison"] == json.loads(
+        json.dumps(comparison.summary()))
+    report = (tmp_path / "report.md").read_text()
+    assert report.startswith("# run\n\ntext\n")
+    assert report.count("## Every allocator tuned on the same suite") == 1
+    assert report.endswith("![fronts](compare/pareto_fronts.png)\n")

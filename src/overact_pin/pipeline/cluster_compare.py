@@ -26,7 +26,6 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -36,17 +35,21 @@ from .._validation import FloatArray
 from ..allocators import make_allocator
 from ..spacecraft import SlewResult, build_spacecraft, simulate_slew
 from ..spacecraft.steering import AllocatorSteering
-from ..tuning import TuningResult, common_reference, hypervolume, space_for, tune_allocator
+from ..tuning import hypervolume
 from .cluster import SLEWS, ClusterReproduceResult, closed_loop_settings
 from .compare import (
     CHECKPOINTS,
     FRONTS_FIG,
     REPORT,
+    REPRODUCE_SUBFOLDER,
     RESULTS,
     TUNINGS,
     CompareProgress,
+    TunedEntry,
+    add_to_run,
     default_candidates,
     prepare_folder,
+    tune_candidates,
 )
 
 if TYPE_CHECKING:
@@ -54,36 +57,31 @@ if TYPE_CHECKING:
 
 #: The slew each chosen point steers (the one that tells allocators apart).
 COMPARED_SLEW = "singular_slew"
-#: The comparison's sub-folder of a ``reproduce`` run folder.
-SUBFOLDER = "compare"
+#: The comparison's sub-folder of a ``reproduce`` run folder (the arms' one).
+SUBFOLDER = REPRODUCE_SUBFOLDER
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class ClusterCompareEntry:
-    """One candidate: its tuning, its front's hypervolume and its chosen point's slew."""
+class ClusterCompareEntry(TunedEntry):
+    """One candidate: its tuning, its front's hypervolume and its chosen point's slew.
 
-    label: str
-    allocator: str
-    tuning: TuningResult
-    hypervolume: float
+    Attributes
+    ----------
+    label, allocator, tuning, hypervolume
+        As :class:`~overact_pin.pipeline.compare.TunedEntry`.
+    slew
+        The singular slew steered by the chosen point.
+    """
+
     slew: SlewResult
-
-    @property
-    def front(self) -> FloatArray:
-        """The Pareto front (k, 2) [deg, s]."""
-        return self.tuning.individuals.criteria[self.tuning.front_index]
 
     def row(self) -> dict[str, Any]:
         """Return the table row: best criteria, chosen point, hypervolume, the slew."""
-        F, c, r = self.front, self.tuning.chosen_criteria, self.slew
+        r = self.slew
         t = r.slew_time
         return {
-            "label": self.label, "allocator": self.allocator,
-            "best_max_deviation_deg": float(F[:, 0].min()),
-            "best_mean_time_to_saturation_s": float(F[:, 1].min()),
-            "chosen_max_deviation_deg": float(c[0]),
-            "chosen_mean_time_to_saturation_s": float(c[1]),
-            "front_size": int(len(F)), "hypervolume_deg_s": float(self.hypervolume),
+            **self.criteria_row(),
+            "front_size": int(len(self.front)), "hypervolume_deg_s": float(self.hypervolume),
             "slew_completed": bool(r.completed),
             "slew_time_s": float(t) if math.isfinite(t) else None,
             "slew_final_pointing_error_deg": r.final_error_deg,
@@ -192,21 +190,12 @@ def compare_cluster(result: ClusterReproduceResult, *, workers: int | None = Non
         settings = {"reproduce": cfg.settings_hash(), "candidates": [c.label for c in candidates],
                     "slew": COMPARED_SLEW}
         folder = prepare_folder(Path(result.out) / SUBFOLDER, settings, resume=resume)
-    tunings = []
-    for cand in candidates:
-        ckpt = folder / CHECKPOINTS / f"{cand.label}.ckpt" if folder is not None else None
-        if ckpt is not None:
-            ensure_dir(ckpt.parent)
-        report = (None if progress is None else
-                  (lambda g, G, info, label=cand.label: progress(label, g, G, info)))
-        tunings.append(tune_allocator(
-            robot, suite, space_for(robot, cand.allocator, base=cand.base),
-            generations=cfg.ga.generations, population=cfg.ga.population, rng=cfg.ga.seed,
-            workers=cfg.ga.workers if workers is None else workers, dask=cfg.ga.dask,
-            checkpoint=ckpt, resume=resume and ckpt is not None and ckpt.exists(),
-            progress=report))
-    fronts = [t.individuals.criteria[t.front_index] for t in tunings]
-    reference = common_reference(fronts)
+    tunings, fronts, reference = tune_candidates(
+        robot, suite, candidates, generations=cfg.ga.generations,
+        population=cfg.ga.population, rng=cfg.ga.seed,
+        workers=cfg.ga.workers if workers is None else workers, dask=cfg.ga.dask,
+        checkpoint_dir=None if folder is None else folder / CHECKPOINTS, resume=resume,
+        progress=progress)
     sc = result.spacecraft if result.spacecraft is not None else build_spacecraft()
     opts = closed_loop_settings(cfg.closed_loop)
     entries = []
@@ -237,14 +226,7 @@ def write_cluster_comparison(cmp: ClusterComparison, folder: Path, run: Path) ->
     for e in cmp.entries:
         e.tuning.save(out / TUNINGS / e.label)
         e.slew.save(out / TUNINGS / f"{e.label}_{COMPARED_SLEW}")
-    data = json.loads((run / RESULTS).read_text(encoding="utf-8"))
-    data["comparison"] = cmp.summary()
-    atomic_write_json(run / RESULTS, data)
-    report = (run / REPORT).read_text(encoding="utf-8") if (run / REPORT).is_file() else ""
-    marker = "\n## Every allocator tuned on the same suite\n"
-    report = report.split(marker)[0].rstrip("\n") + "\n" + marker + "\n" + cmp.markdown() + \
-        f"\n\n![fronts]({SUBFOLDER}/{FRONTS_FIG})\n"
-    atomic_write_text(run / REPORT, report)
+    add_to_run(run, cmp.summary(), cmp.markdown())
 
 
 __all__ = ["COMPARED_SLEW", "SUBFOLDER", "ClusterCompareEntry", "ClusterComparison",

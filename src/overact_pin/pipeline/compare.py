@@ -90,7 +90,51 @@ def paper_pi() -> Any:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class CompareEntry:
+class TunedEntry:
+    """One tuned candidate of a comparison, before its closed loop (the arms' or the cluster's).
+
+    Attributes
+    ----------
+    label, allocator
+        The candidate's label and registry name.
+    tuning
+        Its :class:`~overact_pin.tuning.TuningResult`.
+    hypervolume
+        Area [deg·s] its front dominates below the comparison's reference point.
+    """
+
+    label: str
+    allocator: str
+    tuning: TuningResult
+    hypervolume: float
+
+    @property
+    def front(self) -> FloatArray:
+        """The front's criteria (F, 2) [deg, s], sorted by deviation."""
+        return self.tuning.individuals.criteria[self.tuning.front_index]
+
+    def criteria_row(self) -> dict[str, Any]:
+        """Return the row's first columns: the label, the front's best and the chosen criteria.
+
+        Returns
+        -------
+        dict
+            ``label``, ``allocator``, ``best_max_deviation_deg``,
+            ``best_mean_time_to_saturation_s``, ``chosen_max_deviation_deg`` and
+            ``chosen_mean_time_to_saturation_s``, in this order.
+        """
+        F, c = self.front, self.tuning.chosen_criteria
+        return {
+            "label": self.label, "allocator": self.allocator,
+            "best_max_deviation_deg": float(F[:, 0].min()),
+            "best_mean_time_to_saturation_s": float(F[:, 1].min()),
+            "chosen_max_deviation_deg": float(c[0]),
+            "chosen_mean_time_to_saturation_s": float(c[1]),
+        }
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class CompareEntry(TunedEntry):
     """One tuned candidate of :func:`compare_allocators`.
 
     Attributes
@@ -107,21 +151,11 @@ class CompareEntry:
         The ramp along that direction with the outer-loop controller.
     """
 
-    label: str
-    allocator: str
-    tuning: TuningResult
-    hypervolume: float
     worst_direction: int
     closed_loop: ClosedLoopResult
 
-    @property
-    def front(self) -> FloatArray:
-        """The front's criteria (F, 2) [deg, s], sorted by deviation."""
-        return self.tuning.individuals.criteria[self.tuning.front_index]
-
     def row(self) -> dict[str, Any]:
         """Return the table row: best criteria of the front, chosen point, hypervolume."""
-        F = self.front
         chosen = self.tuning.chosen
         names = self.tuning.space.names
         if self.allocator == "ekf":  # 2(2n + m) diagonals: their log10 genes
@@ -129,15 +163,10 @@ class CompareEntry:
             tuned: dict[str, Any] = {"log10": dict(zip(names, genes, strict=True))}
         else:
             tuned = {n: float(getattr(chosen, n)) for n in names}
-        c = self.tuning.chosen_criteria
         return {
-            "label": self.label, "allocator": self.allocator,
-            "best_max_deviation_deg": float(F[:, 0].min()),
-            "best_mean_time_to_saturation_s": float(F[:, 1].min()),
-            "chosen_max_deviation_deg": float(c[0]),
-            "chosen_mean_time_to_saturation_s": float(c[1]),
+            **self.criteria_row(),
             "chosen_params": tuned,
-            "front_size": int(len(F)), "hypervolume_deg_s": float(self.hypervolume),
+            "front_size": int(len(self.front)), "hypervolume_deg_s": float(self.hypervolume),
             "closed_loop_direction": int(self.worst_direction),
             "closed_loop_max_path_deviation_m": float(self.closed_loop.max_path_deviation),
             "closed_loop_max_direction_deviation_deg": float(
@@ -272,9 +301,46 @@ def compare_allocators(
                            name="candidates", value=labels)
     cc = closed_loop or ClosedLoopConfig()
     ctrl = paper_pi() if controller is None else controller
+    tunings, fronts, reference = tune_candidates(
+        robot, suite, cands, generations=generations, population=population, rng=rng,
+        workers=workers, dask=dask, checkpoint_dir=checkpoint_dir, resume=resume,
+        progress=progress)
+    entries = []
+    for cand, tuning, front in zip(cands, tunings, fronts, strict=True):
+        k, run = chosen_closed_loop(robot, suite, tuning, controller=ctrl, config=cc)
+        entries.append(CompareEntry(cand.label, cand.allocator, tuning,
+                                    hypervolume(front, reference), k, run))
+    return Comparison(tuple(entries), reference, robot.name, generations, population, rng)
+
+
+def tune_candidates(
+    robot: Robot,
+    suite: ManeuverSuite,
+    candidates: Sequence[Candidate],
+    *,
+    generations: int,
+    population: int,
+    rng: int,
+    workers: int,
+    dask: Any,
+    checkpoint_dir: str | os.PathLike[str] | None,
+    resume: bool,
+    progress: CompareProgress | None,
+) -> tuple[list[TuningResult], list[FloatArray], FloatArray]:
+    """Tune each candidate with the same budget and seed; return the fronts' common reference.
+
+    Parameters as :func:`compare_allocators` (``checkpoint_dir`` holds ``<label>.ckpt``).
+
+    Returns
+    -------
+    tuple
+        ``(tunings, fronts, reference)``: one :class:`~overact_pin.tuning.TuningResult` and
+        one front (F, 2) [deg, s] per candidate, and the reference point (2,) of every
+        hypervolume (:func:`~overact_pin.tuning.common_reference`).
+    """
     folder = Path(checkpoint_dir) if checkpoint_dir is not None else None
     tunings = []
-    for cand in cands:
+    for cand in candidates:
         space = space_for(robot, cand.allocator, base=cand.base)
         ckpt = folder / f"{cand.label}.ckpt" if folder is not None else None
         report = (None if progress is None else
@@ -284,13 +350,7 @@ def compare_allocators(
             workers=workers, dask=dask, checkpoint=ckpt, resume=resume and ckpt is not None,
             progress=report))
     fronts = [t.individuals.criteria[t.front_index] for t in tunings]
-    reference = common_reference(fronts)
-    entries = []
-    for cand, tuning, front in zip(cands, tunings, fronts, strict=True):
-        k, run = chosen_closed_loop(robot, suite, tuning, controller=ctrl, config=cc)
-        entries.append(CompareEntry(cand.label, cand.allocator, tuning,
-                                    hypervolume(front, reference), k, run))
-    return Comparison(tuple(entries), reference, robot.name, generations, population, rng)
+    return tunings, fronts, common_reference(fronts)
 
 
 def chosen_closed_loop(robot: Robot, suite: ManeuverSuite, tuning: TuningResult, *,
@@ -398,19 +458,38 @@ def compare_reproduced(result: ReproduceResult, *, workers: int | None = None,
         controller=result.design.controller, closed_loop=cfg.closed_loop, progress=progress)
     if folder is not None and result.out is not None:
         write_comparison(cmp, folder)
-        run = Path(result.out)
-        data = json.loads((run / RESULTS).read_text(encoding="utf-8"))
-        data["comparison"] = cmp.summary()
-        atomic_write_json(run / RESULTS, data)
-        report = (run / REPORT).read_text(encoding="utf-8") if (run / REPORT).is_file() else ""
-        marker = "\n## Every allocator tuned on the same suite\n"
-        report = report.split(marker)[0].rstrip("\n") + "\n" + marker + "\n" + \
-            cmp.markdown() + f"\n\n![fronts]({REPRODUCE_SUBFOLDER}/{FRONTS_FIG})\n"
-        atomic_write_text(run / REPORT, report)
+        add_to_run(Path(result.out), cmp.summary(), cmp.markdown())
     return cmp
 
 
+def add_to_run(run: Path, summary: dict[str, Any], markdown: str) -> None:
+    """Add a comparison to the run folder ``run``: its results.json and a report.md section.
+
+    ``results.json`` gets the key ``"comparison"``; ``report.md`` a last section (replacing
+    the one of an earlier comparison) with the table and the fronts figure of the run's
+    ``compare/`` sub-folder.
+
+    Parameters
+    ----------
+    run : Path
+        The ``reproduce`` run folder.
+    summary : dict
+        The comparison's ``summary()``.
+    markdown : str
+        The comparison's ``markdown()`` table.
+    """
+    data = json.loads((run / RESULTS).read_text(encoding="utf-8"))
+    data["comparison"] = summary
+    atomic_write_json(run / RESULTS, data)
+    report = (run / REPORT).read_text(encoding="utf-8") if (run / REPORT).is_file() else ""
+    marker = "\n## Every allocator tuned on the same suite\n"
+    report = report.split(marker)[0].rstrip("\n") + "\n" + marker + "\n" + markdown + \
+        f"\n\n![fronts]({REPRODUCE_SUBFOLDER}/{FRONTS_FIG})\n"
+    atomic_write_text(run / REPORT, report)
+
+
 __all__ = ["CHECKPOINTS", "FILES", "FRONTS_FIG", "REPORT", "RESULTS", "TUNINGS", "Candidate",
-           "CompareEntry", "CompareProgress", "Comparison", "chosen_closed_loop",
-           "compare_allocators", "default_candidates", "paper_pi", "prepare_folder",
-           "compare_reproduced", "write_comparison"]
+           "CompareEntry", "CompareProgress", "Comparison", "TunedEntry", "add_to_run",
+           "chosen_closed_loop", "compare_allocators", "compare_reproduced",
+           "default_candidates", "paper_pi", "prepare_folder", "tune_candidates",
+           "write_comparison"]
