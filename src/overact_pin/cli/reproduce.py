@@ -105,22 +105,33 @@ def run(args: argparse.Namespace) -> int:
         print(f"overact-pin reproduce: warning: {note}", file=sys.stderr)
     from ..pipeline.result import ReproduceResult
 
-    if not isinstance(result, ReproduceResult):  # the CMG cluster: its slews
-        _print_cluster(result.summary())
-        if args.compare:
-            from ..pipeline.cluster_compare import compare_cluster
+    arm = isinstance(result, ReproduceResult)  # else the CMG cluster: its slews
+    (_print_arm if arm else _print_cluster)(result.summary())
+    if args.compare:  # imported only when asked for
+        compare: Any
+        if arm:
+            from ..pipeline.compare import compare_reproduced as compare
+        else:
+            from ..pipeline.cluster_compare import compare_cluster as compare
+        cmp = compare(result, workers=args.workers, resume=not args.restart,
+                      progress=None if args.no_progress else _compare_progress)
+        print(cmp.markdown())
+    print(f"wrote {args.out}/results.json, {args.out}/report.md and the figures")
+    return 0
 
-            ccmp = compare_cluster(result, workers=args.workers, resume=not args.restart,
-                                   progress=None if args.no_progress else _compare_progress)
-            print(ccmp.markdown())
-        print(f"wrote {args.out}/results.json, {args.out}/report.md and the figures")
-        return 0
-    s = result.summary()
-    d, i, c = s["design"], s["identification"], s["closed_loop"]
+
+def _print_chosen(s: dict[str, Any]) -> None:
+    """Print the robot and the chosen allocator's open-loop criteria (both kinds of run)."""
+    o = s["open_loop"]["chosen"]
     print(f"robot: {s['robot']}")
-    print(f"chosen allocator: max deviation {s['open_loop']['chosen']['max_deviation_deg']:.3f} "
-          f"deg, mean time to saturation "
-          f"{s['open_loop']['chosen']['mean_time_to_saturation_s']:.3f} s")
+    print(f"chosen allocator: max deviation {o['max_deviation_deg']:.3f} deg, mean time to "
+          f"saturation {o['mean_time_to_saturation_s']:.3f} s")
+
+
+def _print_arm(s: dict[str, Any]) -> None:
+    """Print the arm run's headline numbers: tuning, identification, PI, the closed loop."""
+    d, i, c = s["design"], s["identification"], s["closed_loop"]
+    _print_chosen(s)
     print(f"identified: t1 in [{i['t1_bounds_per_s'][0]:.4g}, {i['t1_bounds_per_s'][1]:.4g}] "
           f"1/s, t2 in [{i['t2_bounds_per_s'][0]:.4g}, {i['t2_bounds_per_s'][1]:.4g}] 1/s, "
           f"c_max = {d['c_max_used']:.4g}")
@@ -130,22 +141,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"closed loop on direction {c['direction_index']}: max path deviation "
           f"{c['max_path_deviation_closed_m']:.4g} m (open loop "
           f"{c['max_path_deviation_open_m']:.4g} m)")
-    if args.compare:
-        from ..pipeline.compare import compare_reproduced
-
-        cmp = compare_reproduced(result, workers=args.workers, resume=not args.restart,
-                                 progress=None if args.no_progress else _compare_progress)
-        print(cmp.markdown())
-    print(f"wrote {args.out}/results.json, {args.out}/report.md and the figures")
-    return 0
 
 
 def _print_cluster(s: dict[str, Any]) -> None:
     """Print the cluster run's headline numbers: tuning, identification, PD, the slews."""
-    o, i, d = s["open_loop"]["chosen"], s["identification"], s["design"]
-    print(f"robot: {s['robot']}")
-    print(f"chosen allocator: max deviation {o['max_deviation_deg']:.3f} deg, mean time to "
-          f"saturation {o['mean_time_to_saturation_s']:.3f} s")
+    i, d = s["identification"], s["design"]
+    _print_chosen(s)
     print(f"identified (allocator + gimbal loops): t1 in [{i['t1_bounds_per_s'][0]:.4g}, "
           f"{i['t1_bounds_per_s'][1]:.4g}] 1/s, t2 in [{i['t2_bounds_per_s'][0]:.4g}, "
           f"{i['t2_bounds_per_s'][1]:.4g}] 1/s, c_max = {d['c_max_used']:.4g}")
