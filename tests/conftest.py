@@ -6,6 +6,8 @@
 - ``robots``: parametrised over ``planar`` and ``panda`` (test ids ``planar``, ``panda``).
 - ``q0``: the paper's initial configuration (5π/6, 2π/3, 2π/3) of the planar arm (spec §0), a
   fresh array per test.
+- ``server``: a loopback Meshcat server for the viewer tests (module-scoped, closed after the
+  module); tests/meshcat_scene.py decodes what it holds.
 - every test runs with matplotlib's headless Agg backend and its figures are closed afterwards.
 """
 
@@ -48,6 +50,17 @@ def robots(request: pytest.FixtureRequest) -> Robot:
 def q0() -> np.ndarray:
     """The paper's initial configuration of the planar arm (spec §0) [rad]."""
     return np.array([5 * np.pi / 6, 2 * np.pi / 3, 2 * np.pi / 3])
+
+
+@pytest.fixture(scope="module")
+def server():
+    """A Meshcat server on the loopback interface, shared by one module's tests."""
+    from overact_pin.viewer import MeshcatServer
+
+    srv = MeshcatServer()  # bound to 127.0.0.1; stopped (terminate, then kill) at the end
+    yield srv
+    srv.close()
+    assert not srv.alive
 
 
 @pytest.fixture(autouse=True)

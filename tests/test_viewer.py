@@ -8,7 +8,6 @@ tests/test_viewer_browser.py.
 
 from __future__ import annotations
 
-import base64
 import dataclasses
 import re
 import socket
@@ -21,8 +20,8 @@ from typing import Any
 
 import numpy as np
 import pytest
-import umsgpack
 
+from meshcat_scene import objects, scene, tracks
 from overact_pin import Robot
 from overact_pin._io import save_dataclass
 from overact_pin.cli import main
@@ -87,32 +86,6 @@ def closed_loop_result(robot: Robot) -> Any:
                                 Ramp.from_angle(0.3, slope=1.0), duration=0.2, dynamics="lag")
 
 
-def scene(handle: Viewer) -> list[dict[str, Any]]:
-    """The drawing commands the server would replay to a browser, decoded."""
-    html = handle.meshcat.static_html()
-    blobs = re.findall(r'base64,([A-Za-z0-9+/=]+)"', html)
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
-
-
-def objects(cmds: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    return {c["path"]: c["object"] for c in cmds if c["type"] == "set_object"}
-
-
-def tracks(cmds: list[dict[str, Any]]) -> dict[str, Any]:
-    """{path: {"fps": fps, track name: (times (K,), values (K, d))}} of the animation."""
-    anims = [c for c in cmds if c["type"] == "set_animation"]
-    assert len(anims) == 1
-    out: dict[str, Any] = {}
-    for a in anims[0]["animations"]:
-        clip = {"fps": a["clip"]["fps"]}
-        for tr in a["clip"]["tracks"]:
-            times = np.frombuffer(tr["times"].data, np.float32)
-            values = np.frombuffer(tr["values"].data, np.float32).reshape(len(times), -1)
-            clip[tr["name"].lstrip(".")] = (times, values)
-        out[a["path"]] = clip
-    return out
-
-
 def line_points(obj: dict[str, Any]) -> tuple[np.ndarray, int]:
     geom = obj["geometries"][0]["data"]["attributes"]["position"]
     pts = np.frombuffer(geom["array"].data, np.float32).reshape(-1, 3)
@@ -125,13 +98,6 @@ def unreachable(url: str) -> bool:
     except (urllib.error.URLError, ConnectionError, OSError):
         return True
     return False
-
-
-@pytest.fixture(scope="module")
-def server():
-    srv = MeshcatServer()
-    yield srv
-    srv.close()
 
 
 @pytest.fixture(scope="module")

@@ -23,7 +23,7 @@ import pytest
 
 from overact_pin import Robot
 from overact_pin.robot import shipped_urdf
-from overact_pin.viewer import MeshcatServer, MissingGeometryWarning, Viewer, show
+from overact_pin.viewer import MissingGeometryWarning, Viewer, show
 
 CHROMIUM = "/usr/bin/chromium"
 #: Headless, offline, software WebGL: ANGLE on SwiftShader (Chromium ≥ 120 needs the explicit
@@ -63,14 +63,6 @@ def browser():
         b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
         yield b
         b.close()
-
-
-@pytest.fixture(scope="module")
-def server():
-    srv = MeshcatServer()  # bound to 127.0.0.1; stopped (terminate, then kill) at the end
-    yield srv
-    srv.close()
-    assert not srv.alive
 
 
 @pytest.fixture

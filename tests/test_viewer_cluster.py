@@ -4,53 +4,25 @@ cluster's closed forms (tests/test_viewer_browser.py renders it in Chromium)."""
 
 from __future__ import annotations
 
-import base64
-import re
 from types import SimpleNamespace
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
-import umsgpack
 
+from meshcat_scene import scene, tracks
 from overact_pin import Robot
 from overact_pin.cli import main
 from overact_pin.exceptions import InvalidInput
 from overact_pin.spacecraft import PseudoInverse, Slew, build_spacecraft, simulate_slew
 from overact_pin.systems import cmg
-from overact_pin.viewer import ClusterPlayback, MeshcatServer, find_results, show, show_cluster
+from overact_pin.viewer import ClusterPlayback, find_results, show, show_cluster
 from overact_pin.viewer.cluster import ARROW, ARROW_SCALE, CLUSTER, HEAD_LENGTH, arrow_poses
-
-
-def scene(handle) -> list[dict[str, Any]]:
-    blobs = re.findall(r'base64,([A-Za-z0-9+/=]+)"', handle.meshcat.static_html())
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
-
-
-def tracks(cmds: list[dict[str, Any]]) -> dict[str, Any]:
-    anims = [c for c in cmds if c["type"] == "set_animation"]
-    out: dict[str, Any] = {}
-    for a in anims[-1]["animations"]:
-        clip = {}
-        for tr in a["clip"]["tracks"]:
-            times = np.frombuffer(tr["times"].data, np.float32)
-            values = np.frombuffer(tr["values"].data, np.float32).reshape(len(times), -1)
-            clip[tr["name"].lstrip(".")] = (times, values)
-        out[a["path"]] = clip
-    return out
 
 
 def rotate(quat_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
     x, y, z, w = (float(c) for c in quat_xyzw)
     return pin.Quaternion(w, x, y, z).toRotationMatrix() @ v
-
-
-@pytest.fixture(scope="module")
-def server():
-    srv = MeshcatServer()
-    yield srv
-    srv.close()
 
 
 @pytest.fixture(scope="module")
