@@ -63,6 +63,14 @@ class BatchAllocator(DerivedState):
         self.ts = ts
         self.params = list(params)
         self.size = len(self.params)
+        self._arrays()
+
+    def _arrays(self) -> None:  # noqa: B027 - batches without per-row parameters keep this
+        """(Re)derive the per-row parameter arrays from :attr:`params`.
+
+        Called at construction and by :meth:`keep` after dropping rows, so the arrays always
+        follow :attr:`params` (one rule for every batch; state arrays are :meth:`_keep`'s).
+        """
 
     def _build(self) -> None:  # noqa: B027 - batches without derived buffers keep this
         """(Re)build the attributes listed in :attr:`_derived`."""
@@ -99,10 +107,11 @@ class BatchAllocator(DerivedState):
                                name="mask", value=mask.shape)
         self.params = [p for p, k in zip(self.params, mask, strict=True) if k]
         self.size = int(mask.sum())
+        self._arrays()
         self._keep(mask)
 
     def _keep(self, mask: FloatArray) -> None:  # noqa: B027 - stateless batches keep this
-        """Slice the internal state arrays with ``mask``."""
+        """Slice the internal state arrays with ``mask`` (the parameters are :meth:`_arrays`')."""
 
     def monitor(self) -> dict[str, FloatArray]:
         """Per-row health at the last step (e.g. ``{"p_eig_min": (B,), "p_eig_max": (B,)}``)."""

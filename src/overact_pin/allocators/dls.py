@@ -179,10 +179,6 @@ class DLS(Allocator):
 class BatchDLS(BatchAllocator):
     """B damped least-squares allocators, parameters per row."""
 
-    def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams]) -> None:
-        super().__init__(robot, ts, params)
-        self._arrays()
-
     def _arrays(self) -> None:
         ps: list[DLSParams] = self.params  # type: ignore[assignment]
         self._damping = np.array([p.damping for p in ps])
@@ -198,5 +194,3 @@ class BatchDLS(BatchAllocator):
                              self._nakamura, self._w0)
         return dls_rates(kin[1], Ydot_d, self._damping, self._nakamura, self._w0)
 
-    def _keep(self, mask: FloatArray) -> None:
-        self._arrays()

@@ -175,10 +175,6 @@ class GradientProjection(Allocator):
 class BatchGradientProjection(BatchAllocator):
     """B gradient-projection allocators (batched SVD), parameters per row."""
 
-    def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams]) -> None:
-        super().__init__(robot, ts, params)
-        self._arrays()
-
     def _arrays(self) -> None:
         ps: list[GPParams] = self.params  # type: ignore[assignment]
         self._gain = np.array([p.gain for p in ps])
@@ -193,5 +189,3 @@ class BatchGradientProjection(BatchAllocator):
                             np.ascontiguousarray(kin[2]), Ydot_d, self._gain, self._rcond)
         return gp_rates(kin[1], kin[2], Ydot_d, self._gain, self._rcond)
 
-    def _keep(self, mask: FloatArray) -> None:
-        self._arrays()

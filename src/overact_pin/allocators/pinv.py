@@ -24,7 +24,6 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .._validation import FloatArray, positive
-from ..robot import Robot
 from .base import Allocator, AllocatorParams, BatchAllocator, Kinematics
 
 #: Relative cut-off of the singular values (not in the paper: 1e-12 ≫ the ~1e-16 round-off of
@@ -118,9 +117,8 @@ class PseudoInverse(Allocator):
 class BatchPseudoInverse(BatchAllocator):
     """B pseudo-inverse allocators (one batched SVD), ``rcond`` per row."""
 
-    def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams]) -> None:
-        super().__init__(robot, ts, params)
-        self._rcond = np.array([p.rcond for p in params])  # type: ignore[attr-defined]
+    def _arrays(self) -> None:
+        self._rcond = np.array([p.rcond for p in self.params])  # type: ignore[attr-defined]
 
     def step(self, Q: FloatArray, Ydot_d: FloatArray, kin: Kinematics) -> FloatArray:
         """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
@@ -130,5 +128,3 @@ class BatchPseudoInverse(BatchAllocator):
             return pinv_batch(np.ascontiguousarray(kin[1]), Ydot_d, self._rcond)
         return pinv_rates(kin[1], Ydot_d, self._rcond)
 
-    def _keep(self, mask: FloatArray) -> None:
-        self._rcond = self._rcond[mask]

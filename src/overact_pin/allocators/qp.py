@@ -278,7 +278,6 @@ class BatchQP(BatchAllocator):
         super().__init__(robot, ts, params)
         self.solver = solver
         self._build()
-        self._arrays()
 
     def _build(self) -> None:
         self._qpsolvers = _require_qp()
@@ -304,5 +303,3 @@ class BatchQP(BatchAllocator):
                               lo[b], hi[b])
         return out
 
-    def _keep(self, mask: FloatArray) -> None:
-        self._arrays()

@@ -254,7 +254,6 @@ class BatchSRDither(BatchAllocator):
 
     def __init__(self, robot: Robot, ts: float, params: list[AllocatorParams]) -> None:
         super().__init__(robot, ts, params)
-        self._arrays()
         self._k = 0
 
     def _arrays(self) -> None:
@@ -276,8 +275,6 @@ class BatchSRDither(BatchAllocator):
         return sr_dither_rates(kin[1], Ydot_d, t, lambda0=self._lambda0, mu=self._mu,
                                eps0=self._eps0, omega=self._omega, phases=self._phases)
 
-    def _keep(self, mask: FloatArray) -> None:
-        self._arrays()
 
 
 __all__ = [
