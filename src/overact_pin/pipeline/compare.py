@@ -139,12 +139,8 @@ class CompareEntry(TunedEntry):
 
     Attributes
     ----------
-    label, allocator
-        The candidate's label and registry name.
-    tuning
-        Its :class:`~overact_pin.tuning.TuningResult`.
-    hypervolume
-        Area [deg·s] its front dominates below the comparison's reference point.
+    label, allocator, tuning, hypervolume
+        As :class:`TunedEntry`: the candidate, its tuning and its front's hypervolume.
     worst_direction
         Index of the worst open-loop direction of its chosen point.
     closed_loop
