@@ -129,8 +129,14 @@ def planar_geometry(robot: Robot, *, check_points: int = 8) -> FloatArray:
         rows.append([float(math.atan2(R[1, 0], R[0, 0])), float(t[0]), float(t[1])])
     geom = np.array(rows)
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (check_points, robot.n))
-    Y, J, H = planar_kinematics(Q, geom)
+    # planar_row, the manoeuvre kernel's own kinematics, on the kernel's argument types: a
+    # reproduce compiles it once for both (planar_kinematics would be one more kernel to compile
+    # in a cold start, issue 16 item 4)
+    n = robot.n
+    Y, J, H = np.empty((check_points, 2)), np.empty((check_points, 2, n)), \
+        np.empty((check_points, 2, n, n))
     for b, q in enumerate(Q):
+        planar_row(q, geom, Y[b], J[b], H[b])
         y, Jr, Hr = robot.kinematics(q)
         err = max(float(np.abs(Y[b] - y).max()), float(np.abs(J[b] - Jr).max()),
                   float(np.abs(H[b] - Hr).max()))

@@ -49,7 +49,7 @@ from ..tuning import TuningResult, common_reference, hypervolume, space_for, tun
 from .marker import claim, settings_digest
 from .result import ReproduceResult
 from .schema import ClosedLoopConfig
-from .stages import ramp_duration
+from .stages import CLOSED_LOOP_BACKEND, ramp_duration
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -361,11 +361,14 @@ def chosen_closed_loop(robot: Robot, suite: ManeuverSuite, tuning: TuningResult,
     slope = config.slope if config.slope is not None else suite.speed
     duration = config.duration if config.duration is not None else ramp_duration(
         robot, suite, direction, slope=slope, radius=chosen.saturation_radius)
-    alloc = make_allocator(tuning.allocator, robot, ts=suite.ts, params=tuning.chosen)
+    # the backend of reproduce's closed-loop stage (the same run for the EKF's entry)
+    alloc = make_allocator(tuning.allocator, robot, ts=suite.ts, params=tuning.chosen,
+                           backend=CLOSED_LOOP_BACKEND)
     run = simulate_closed_loop(robot, alloc, controller, Ramp(tuple(direction), slope=slope,
                                                               origin=None), duration,
                                kw=config.kw, model_error=config.model_error,
-                               integrator=config.integrator, q0=suite.q0)
+                               integrator=config.integrator, q0=suite.q0,
+                               backend=CLOSED_LOOP_BACKEND)
     return k, run
 
 

@@ -22,6 +22,15 @@ from ..tuning import SearchSpace, TuningResult
 from .design_mimo import MimoDesign
 from .schema import ClosedLoopConfig, DesignConfig, SearchConfig
 
+#: Backend of the closed-loop stage's ramps (:func:`ramp_run`), whatever the run's backend: the
+#: numpy reference loop. The stage simulates two ramps of ≈ 1–2 s (100–200 samples), ≈ 0.05
+#: CPU-s in numpy; the compiled closed loop (:mod:`overact_pin.kernels.closed_loop`) runs them
+#: in ≈ 0.01 s but costs ≈ 8.5 CPU-s of compilation in the first run after an install (its
+#: kernels are not on the tuning's path) and ≈ 0.4 CPU-s of loading from numba's cache in every
+#: later run (issue 16 item 4, ``benchmarks/bench_cold_start.py``). Long simulations keep
+#: :func:`~overact_pin.closed_loop.simulate_closed_loop`'s default backend.
+CLOSED_LOOP_BACKEND = "numpy"
+
 
 def search_space(search: SearchConfig, robot: Robot) -> SearchSpace:
     """Return the genetic search space of the ``[search]`` table for ``robot``."""
@@ -83,7 +92,10 @@ def ramp_run(
     robot: Robot, cc: ClosedLoopConfig, suite: ManeuverSuite, *, allocator: str,
     params: AllocatorParams, open_loop: OpenLoopResult, controller: Any,
 ) -> ClosedLoopResult:
-    """Return one run of :func:`closed_loop`'s ramp with ``controller`` (``None``: open loop)."""
+    """Return one run of :func:`closed_loop`'s ramp with ``controller`` (``None``: open loop).
+
+    The allocator and the loop run on :data:`CLOSED_LOOP_BACKEND`.
+    """
     k = open_loop.worst_direction
     direction = open_loop.directions[k]
     slope = cc.slope if cc.slope is not None else suite.speed
@@ -91,11 +103,12 @@ def ramp_run(
     duration = cc.duration if cc.duration is not None else ramp_duration(
         robot, suite, direction, slope=slope, radius=radius)
     reference = Ramp(tuple(direction), slope=slope, origin=None)
-    alloc = make_allocator(allocator, robot, ts=suite.ts, params=params)
+    alloc = make_allocator(allocator, robot, ts=suite.ts, params=params,
+                           backend=CLOSED_LOOP_BACKEND)
     return simulate_closed_loop(
         robot, alloc, controller, reference, duration, kw=cc.kw,
         model_error=cc.model_error, integrator=cc.integrator,
-        q0=suite.initial_configuration(robot),
+        q0=suite.initial_configuration(robot), backend=CLOSED_LOOP_BACKEND,
     )
 
 
@@ -110,5 +123,5 @@ def ramp_duration(robot: Robot, suite: ManeuverSuite, direction: np.ndarray, *, 
     return round(0.9 * s / slope, 2)
 
 
-__all__ = ["closed_loop", "design", "open_loop", "open_loop_warnings", "ramp_duration",
-           "ramp_run", "search_space"]
+__all__ = ["CLOSED_LOOP_BACKEND", "closed_loop", "design", "open_loop", "open_loop_warnings",
+           "ramp_duration", "ramp_run", "search_space"]
