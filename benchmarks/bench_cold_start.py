@@ -179,15 +179,17 @@ def readme_sentence(record: dict[str, Any]) -> str:
     Example
     -------
     >>> readme_sentence({"workers": 2, "repeats": 3, "cpu_count": 2, "load_average": [1.5],
-    ...                  "cold_wall_s": 15.2, "compile_cpu_s": 7.4, "warm_wall_s": 8.1})[:58]
-    'The first run after an install compiles the numba kernels:'
+    ...                  "cold_wall_s": 15.2, "cold_cpu_s": 19.0, "compile_cpu_s": 7.4,
+    ...                  "warm_wall_s": 8.1, "warm_cpu_s": 11.2})[:78]
+    'The first run after an install compiles the numba kernels (7.4 CPU-s): it took'
     """
-    return (f"The first run after an install compiles the numba kernels: it took "
-            f"{record['cold_wall_s']:.0f} s, {record['compile_cpu_s']:.1f} CPU-s of them "
-            f"compiling, and the next run, which loads them from numba's cache, "
-            f"{record['warm_wall_s']:.0f} s (`--workers {record['workers']}`, median of "
-            f"{record['repeats']} cold and warm runs on a {record['cpu_count']}-core machine, "
-            f"1-minute load average {record['load_average'][0]:.1f} when they ended; "
+    return (f"The first run after an install compiles the numba kernels "
+            f"({record['compile_cpu_s']:.1f} CPU-s): it took {record['cold_wall_s']:.0f} s "
+            f"({record['cold_cpu_s']:.0f} CPU-s), the next run, which loads them from numba's "
+            f"cache, {record['warm_wall_s']:.0f} s ({record['warm_cpu_s']:.0f} CPU-s) "
+            f"(`--workers {record['workers']}`, medians of {record['repeats']} cold and warm "
+            f"runs on a {record['cpu_count']}-core machine, 1-minute load average "
+            f"{record['load_average'][0]:.1f} when they ended; "
             "`python benchmarks/bench_cold_start.py --record` measures it again).")
 
 
