@@ -38,29 +38,6 @@ def cholesky_lower(A: Any, F: Any) -> bool:  # pragma: no cover - jit
 
 
 @nb.njit(cache=True, error_model="numpy")
-def cholesky_solve(F: Any, B: Any) -> None:  # pragma: no cover - jit
-    """Overwrite B (k, r) with A⁻¹ B for A = F Fᵀ (F lower, from :func:`cholesky_lower`)."""
-    k, r = B.shape
-    # row-oriented substitutions: the inner loops run along contiguous rows of B
-    for i in range(k):
-        for p in range(i):
-            f = F[i, p]
-            for c in range(r):
-                B[i, c] -= f * B[p, c]
-        d = 1.0 / F[i, i]
-        for c in range(r):
-            B[i, c] *= d
-    for i in range(k - 1, -1, -1):
-        for p in range(i + 1, k):
-            f = F[p, i]
-            for c in range(r):
-                B[i, c] -= f * B[p, c]
-        d = 1.0 / F[i, i]
-        for c in range(r):
-            B[i, c] *= d
-
-
-@nb.njit(cache=True, error_model="numpy")
 def lu_solve_inplace(A: Any, b: Any) -> bool:  # pragma: no cover - jit
     """Solve A x = b (k, k), (k,) by LU with partial pivoting; A and b are overwritten (b = x).
 

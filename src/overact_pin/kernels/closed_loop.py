@@ -89,7 +89,7 @@ def planar_ekf_loop(q0: Any, ts: float, Yd: Any, Vd: Any, closed: bool, feedforw
     P = P0.copy()
     v2 = np.empty(N)
     P2 = np.empty((N, N))
-    W, X, wv = work_arrays(N)
+    work = work_arrays(N)
     cmd = np.empty(n)
     ring = np.zeros((max(delay_steps, 1), n))
     head = 0
@@ -132,7 +132,7 @@ def planar_ekf_loop(q0: Any, ts: float, Yd: Any, Vd: Any, closed: bool, feedforw
                 u[a] = Vd[k, a]
         for a in range(m):
             w[a] = u[a] * ts
-        kap, ok = ekf_core(v, P, J, H, w, qd, rd, kappa, v2, P2, W, X, wv)
+        kap, ok = ekf_core(v, P, J, H, w, qd, rd, kappa, v2, P2, work)
         if not ok:
             return k, EKF_BROKEN, nfev, v, P
         KAP[k] = kap

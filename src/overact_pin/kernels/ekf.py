@@ -41,186 +41,299 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from ._linalg import cholesky_lower, cholesky_solve, det_small
+from ._linalg import det_small
 from .planar import planar_row
 from .threads import run_in_threads, thread_count
 
 A1, A2, A3 = 2.0 / 3.0, 4.0 / 9.0, 0.5  # diagonal blocks of A (spec §2, eq 7)
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _c_left(J: Any, Hd: Any, v1: Any, A: Any, out: Any) -> None:  # pragma: no cover - jit
-    """Out = C A for A (N, K), C of the current step (structure only, see the module)."""
-    m, n = J.shape
-    K = A.shape[1]
-    # loops ordered so that the innermost one updates independent entries (no dependency
-    # chain); every entry still sums its terms in the order of the formula
-    for r in range(m):
-        for c in range(K):
-            out[r, c] = 0.0
-        for k in range(n):
-            f = J[r, k]
-            for c in range(K):
-                out[r, c] -= f * A[k, c]
-        for k in range(n):
-            h = 0.5 * Hd[r, k]
-            for c in range(K):
-                out[r, c] -= h * A[n + k, c]
-        for c in range(K):
-            out[r, c] = out[r, c] + A[2 * n + r, c]
-    for k in range(n):
-        for c in range(K):
-            out[m + k, c] = -2.0 * v1[k] * A[k, c] + A[n + k, c]
-            out[m + n + k, c] = A[k, c]
+# planes of the work array (12, N, N) of ekf_core (indexed directly: a view costs two atomic
+# reference-count updates per step, as much as the 8 × 8 products it would hold)
+_PM, _U, _S, _KT, _F, _FS, _HD, _JJ, _XL, _XK, _VEC, _ACC = range(12)
+_L = _FS  # L = I − K C takes the plane of S's factor once the gain is solved
+# rows of the _VEC plane
+_E, _V1, _SQ = 0, 1, 2
+_BLOCK = 4  # entries accumulated together (independent chains, each in a register)
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _ct_left(J: Any, Hd: Any, v1: Any, A: Any, out: Any) -> None:  # pragma: no cover - jit
-    """Out = Cᵀ A for A (N, K)."""
-    m, n = J.shape
-    K = A.shape[1]
-    for c in range(K):
-        for k in range(n):
-            s = 0.0
-            t = 0.0
-            for r in range(m):
-                s -= J[r, k] * A[r, c]
-                t -= 0.5 * Hd[r, k] * A[r, c]
-            out[k, c] = s - 2.0 * v1[k] * A[m + k, c] + A[m + n + k, c]
-            out[n + k, c] = t + A[m + k, c]
-        for r in range(m):
-            out[2 * n + r, c] = A[r, c]
+def _cholesky_pair(W: Any, k: int) -> bool:  # pragma: no cover - jit
+    """Factor S (plane _S) into _FS and P⁻ (plane _PM) into _F; False if either is not PD.
+
+    The operations of :func:`._linalg.cholesky_lower` on each matrix, their columns
+    interleaved so that the two dependency chains (square root, divisions) overlap.
+    """
+    for j in range(k):
+        for a, f in ((_S, _FS), (_PM, _F)):
+            d = W[a, j, j]
+            for p in range(j):
+                d -= W[f, j, p] * W[f, j, p]
+            if not d > 0.0:  # also catches NaN
+                return False
+            d = math.sqrt(d)
+            W[f, j, j] = d
+            for i in range(j + 1, k):
+                s = W[a, i, j]
+                for p in range(j):
+                    s -= W[f, i, p] * W[f, j, p]
+                W[f, i, j] = s / d
+            for i in range(j):
+                W[f, i, j] = 0.0
+    return True
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _solve_gain(W: Any, k: int) -> None:  # pragma: no cover - jit
+    """Plane _KT ← S⁻¹ U (S = F_S F_Sᵀ, F_S in plane _FS): forward, then back substitution.
+
+    Each entry subtracts its terms p ascending, then takes the product with 1 / F_ii;
+    :data:`_BLOCK` entries of a row are accumulated together (in registers).
+    """
+    for i in range(k):
+        d = 1.0 / W[_FS, i, i]
+        c0 = 0
+        while c0 + _BLOCK <= k:
+            s0 = W[_U, i, c0]
+            s1 = W[_U, i, c0 + 1]
+            s2 = W[_U, i, c0 + 2]
+            s3 = W[_U, i, c0 + 3]
+            for p in range(i):
+                f = W[_FS, i, p]
+                s0 -= f * W[_KT, p, c0]
+                s1 -= f * W[_KT, p, c0 + 1]
+                s2 -= f * W[_KT, p, c0 + 2]
+                s3 -= f * W[_KT, p, c0 + 3]
+            W[_KT, i, c0] = s0 * d
+            W[_KT, i, c0 + 1] = s1 * d
+            W[_KT, i, c0 + 2] = s2 * d
+            W[_KT, i, c0 + 3] = s3 * d
+            c0 += _BLOCK
+        for c in range(c0, k):
+            s0 = W[_U, i, c]
+            for p in range(i):
+                s0 -= W[_FS, i, p] * W[_KT, p, c]
+            W[_KT, i, c] = s0 * d
+    for i in range(k - 1, -1, -1):
+        d = 1.0 / W[_FS, i, i]
+        c0 = 0
+        while c0 + _BLOCK <= k:
+            s0 = W[_KT, i, c0]
+            s1 = W[_KT, i, c0 + 1]
+            s2 = W[_KT, i, c0 + 2]
+            s3 = W[_KT, i, c0 + 3]
+            for p in range(i + 1, k):
+                f = W[_FS, p, i]
+                s0 -= f * W[_KT, p, c0]
+                s1 -= f * W[_KT, p, c0 + 1]
+                s2 -= f * W[_KT, p, c0 + 2]
+                s3 -= f * W[_KT, p, c0 + 3]
+            W[_KT, i, c0] = s0 * d
+            W[_KT, i, c0 + 1] = s1 * d
+            W[_KT, i, c0 + 2] = s2 * d
+            W[_KT, i, c0 + 3] = s3 * d
+            c0 += _BLOCK
+        for c in range(c0, k):
+            s0 = W[_KT, i, c]
+            for p in range(i + 1, k):
+                s0 -= W[_FS, p, i] * W[_KT, p, c]
+            W[_KT, i, c] = s0 * d
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _joseph(W: Any, P_out: Any, k: int) -> None:  # pragma: no cover - jit
+    """P = X Xᵀ, X = [L F, K √Rd] (planes _L, _F, _KT; √Rd in row _SQ of _VEC).
+
+    Xᵀ goes to planes _XL ((L F)ᵀ) and _XK ((K √Rd)ᵀ). Each entry sums its terms in ascending
+    order from 0 (F[p, j] = 0 for p < j adds exact zeros to a block's first entries); the
+    lower triangle is computed, in :data:`_BLOCK` columns at a time, and mirrored.
+    """
+    for i in range(k):
+        j0 = 0
+        while j0 + _BLOCK <= k:  # (L F)[i, j] = Σ_{p ≥ j} L[i, p] F[p, j]
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            for p in range(j0, k):
+                li = W[_L, i, p]
+                a0 += li * W[_F, p, j0]
+                a1 += li * W[_F, p, j0 + 1]
+                a2 += li * W[_F, p, j0 + 2]
+                a3 += li * W[_F, p, j0 + 3]
+            W[_XL, j0, i] = a0
+            W[_XL, j0 + 1, i] = a1
+            W[_XL, j0 + 2, i] = a2
+            W[_XL, j0 + 3, i] = a3
+            j0 += _BLOCK
+        for j in range(j0, k):
+            a0 = 0.0
+            for p in range(j, k):
+                a0 += W[_L, i, p] * W[_F, p, j]
+            W[_XL, j, i] = a0
+        for j in range(k):
+            W[_XK, j, i] = W[_KT, j, i] * W[_VEC, _SQ, j]
+    for i in range(k):
+        j0 = 0
+        while j0 + _BLOCK <= i + 1:
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            for x in (_XL, _XK):
+                for p in range(k):
+                    xi = W[x, p, i]
+                    a0 += xi * W[x, p, j0]
+                    a1 += xi * W[x, p, j0 + 1]
+                    a2 += xi * W[x, p, j0 + 2]
+                    a3 += xi * W[x, p, j0 + 3]
+            P_out[i, j0] = a0
+            P_out[i, j0 + 1] = a1
+            P_out[i, j0 + 2] = a2
+            P_out[i, j0 + 3] = a3
+            j0 += _BLOCK
+        for j in range(j0, i + 1):
+            a0 = 0.0
+            for x in (_XL, _XK):
+                for p in range(k):
+                    a0 += W[x, p, i] * W[x, p, j]
+            P_out[i, j] = a0
+        for j in range(i):
+            P_out[j, i] = P_out[i, j]
 
 
 @nb.njit(cache=True, error_model="numpy")
 def ekf_core(v: Any, P: Any, J: Any, H: Any, w: Any, qd: Any, rd: Any, kappa: Any,
-             v_out: Any, P_out: Any, W: Any, X: Any, wv: Any) -> Any:  # pragma: no cover - jit
+             v_out: Any, P_out: Any, W: Any) -> Any:  # pragma: no cover - jit
     """One EKF step into ``v_out`` (N,), ``P_out`` (N, N); returns ``(κ, ok)``.
 
-    ``W`` (8, N, N), ``X`` (2N, N) and ``wv`` (4, N) are work arrays (any content; see
-    :func:`work_arrays`): the step allocates nothing. ``v_out``/``P_out`` may not alias
-    ``v``/``P``.
+    ``W`` (12, N, N) is the work array (any content; see :func:`work_arrays`): the step
+    allocates nothing. ``v_out``, ``P_out`` may be ``v``, ``P`` (the step reads the previous
+    posterior only in its prediction, element by element), for a step in place.
     """
     m, n = J.shape
     N = 2 * n + m
-    Pm, U, S, Kt, F, L, Ut = W[0], W[1], W[2], W[3], W[4], W[5], W[6]
-    Hd = W[7, :m, :n]
-    JJ = Ut[:m, :m]  # free until Uᵀ is formed
-    e = wv[0]
-    v1 = wv[1, :n]  # the prior's v1 (vm becomes the posterior below)
-    sqrt_rd = wv[2]
-    vm = v_out  # the prior is built in v_out, the posterior added to it
+    # prediction: v⁻ = a∘v + [0; 0; ½ w] (built in v_out), P⁻ = (a aᵀ)∘P + diag(Qd)
     for i in range(N):
         ai = A1 if i < n else (A2 if i < 2 * n else A3)
-        vm[i] = ai * v[i]
-        for j in range(N):
-            aj = A1 if j < n else (A2 if j < 2 * n else A3)
-            Pm[i, j] = (ai * aj) * P[i, j]
-        Pm[i, i] += qd[i]
+        v_out[i] = ai * v[i]
+        b = ai * A1
+        for j in range(n):
+            W[_PM, i, j] = b * P[i, j]
+        b = ai * A2
+        for j in range(n, 2 * n):
+            W[_PM, i, j] = b * P[i, j]
+        b = ai * A3
+        for j in range(2 * n, N):
+            W[_PM, i, j] = b * P[i, j]
+        W[_PM, i, i] += qd[i]
     for r in range(m):
-        vm[2 * n + r] += 0.5 * w[r]
+        v_out[2 * n + r] += 0.5 * w[r]
     for k in range(n):
-        v1[k] = vm[k]
+        W[_VEC, _V1, k] = v_out[k]  # the prior's v1 (v_out becomes the posterior below)
     for r in range(m):
         for k in range(n):
-            Hd[r, k] = H[r, k, k]
+            W[_HD, r, k] = H[r, k, k]
     # κ (eq 9)
     for a in range(m):
         for b in range(m):
             s = 0.0
             for k in range(n):
                 s += J[a, k] * J[b, k]
-            JJ[a, b] = s
-    kap = kappa[2] * (1.0 + kappa[0] * det_small(JJ, F)) ** (-kappa[1])
+            W[_JJ, a, b] = s
+    kap = kappa[2] * (1.0 + kappa[0] * det_small(W[_JJ, :m, :m], W[_F])) ** (-kappa[1])
     # innovation e = z − h(v⁻) = [½ (v1ᵀ H_r v1 − H_d,r v1∘v1); −v1∘v1; κ 1] − C v⁻
     for r in range(m):
         s = 0.0
         for k in range(n):
-            s -= J[r, k] * vm[k]
+            s -= J[r, k] * v_out[k]
         for k in range(n):
-            s -= 0.5 * Hd[r, k] * vm[n + k]
-        s += vm[2 * n + r]
+            s -= 0.5 * W[_HD, r, k] * v_out[n + k]
+        s += v_out[2 * n + r]
         quad = 0.0
         for j in range(n):
             t = 0.0
             for k in range(n):
-                t += H[r, j, k] * v1[k]
-            quad += t * v1[j]
+                t += H[r, j, k] * W[_VEC, _V1, k]
+            quad += t * W[_VEC, _V1, j]
         diag = 0.0
         for k in range(n):
-            diag += Hd[r, k] * (v1[k] * v1[k])
-        e[r] = -s + 0.5 * (quad - diag)
+            diag += W[_HD, r, k] * (W[_VEC, _V1, k] * W[_VEC, _V1, k])
+        W[_VEC, _E, r] = -s + 0.5 * (quad - diag)
     for k in range(n):
-        sq = v1[k] * v1[k]
-        e[m + k] = -(-2.0 * v1[k] * vm[k] + vm[n + k]) - sq
-        e[m + n + k] = -vm[k] + kap
+        v1k = W[_VEC, _V1, k]
+        W[_VEC, _E, m + k] = -(-2.0 * v1k * v_out[k] + v_out[n + k]) - v1k * v1k
+        W[_VEC, _E, m + n + k] = -v_out[k] + kap
     # gain: S Kᵀ = U, U = C P⁻, S = C P⁻ Cᵀ + R = C Uᵀ + R
-    _c_left(J, Hd, v1, Pm, U)
+    for r in range(m):
+        for c in range(N):
+            s = 0.0
+            for k in range(n):
+                s -= J[r, k] * W[_PM, k, c]
+            for k in range(n):
+                s -= (0.5 * W[_HD, r, k]) * W[_PM, n + k, c]
+            W[_U, r, c] = s + W[_PM, 2 * n + r, c]
+    for k in range(n):
+        f = -2.0 * W[_VEC, _V1, k]
+        for c in range(N):
+            W[_U, m + k, c] = f * W[_PM, k, c] + W[_PM, n + k, c]
+            W[_U, m + n + k, c] = W[_PM, k, c]
+    for r in range(m):  # S: the lower triangle (the factorisation reads only that)
+        for j in range(r + 1):
+            s = 0.0
+            for k in range(n):
+                s -= J[r, k] * W[_U, j, k]
+            for k in range(n):
+                s -= (0.5 * W[_HD, r, k]) * W[_U, j, n + k]
+            W[_S, r, j] = s + W[_U, j, 2 * n + r]
+    for k in range(n):
+        f = -2.0 * W[_VEC, _V1, k]
+        for j in range(m + k + 1):
+            W[_S, m + k, j] = f * W[_U, j, k] + W[_U, j, n + k]
+        for j in range(m + n + k + 1):
+            W[_S, m + n + k, j] = W[_U, j, k]
     for i in range(N):
-        for j in range(N):
-            Ut[i, j] = U[j, i]
-    _c_left(J, Hd, v1, Ut, S)
-    for i in range(N):
-        S[i, i] += rd[i]
-    ok_s = cholesky_lower(S, F)
-    if ok_s:
-        for i in range(N):
-            for j in range(N):
-                Kt[i, j] = U[i, j]
-        cholesky_solve(F, Kt)
-    ok_p = cholesky_lower(Pm, F)
-    if not (ok_s and ok_p):
+        W[_S, i, i] += rd[i]
+    if not _cholesky_pair(W, N):
         for i in range(N):
             v_out[i] = math.nan
             for j in range(N):
                 P_out[i, j] = math.nan
         return kap, False
+    _solve_gain(W, N)
     # v = v⁻ + K e (Kᵀ rows: v_j += Σ_r e_r Kᵀ[r, j])
-    acc = wv[3]
     for j in range(N):
-        acc[j] = 0.0
+        W[_ACC, 0, j] = 0.0
     for r in range(N):
-        er = e[r]
+        er = W[_VEC, _E, r]
         for j in range(N):
-            acc[j] += er * Kt[r, j]
+            W[_ACC, 0, j] += er * W[_KT, r, j]
     for j in range(N):
-        vm[j] += acc[j]
-    # L = I − K C = I − (Cᵀ Kᵀ)ᵀ
-    _ct_left(J, Hd, v1, Kt, U)  # U = Cᵀ Kᵀ
-    for i in range(N):
-        for j in range(N):
-            L[i, j] = (1.0 if i == j else 0.0) - U[j, i]
-    # X = [L F, K √Rd]
+        v_out[j] += W[_ACC, 0, j]
+    # L = I − K C: L[c, k] = δ − (Cᵀ Kᵀ)[k, c]
+    for c in range(N):
+        for k in range(n):
+            s = 0.0
+            t = 0.0
+            for r in range(m):
+                s -= J[r, k] * W[_KT, r, c]
+                t -= 0.5 * W[_HD, r, k] * W[_KT, r, c]
+            W[_L, c, k] = (1.0 if c == k else 0.0) - (s - 2.0 * W[_VEC, _V1, k] * W[_KT, m + k, c]
+                                                      + W[_KT, m + n + k, c])
+            W[_L, c, n + k] = (1.0 if c == n + k else 0.0) - (t + W[_KT, m + k, c])
+        for r in range(m):
+            W[_L, c, 2 * n + r] = (1.0 if c == 2 * n + r else 0.0) - W[_KT, r, c]
+    # Joseph form P = X Xᵀ, X = [L F, K √Rd]
     for j in range(N):
-        sqrt_rd[j] = math.sqrt(rd[j])
-    Xt = X  # stored transposed: Xt (2N, N) = Xᵀ
-    for i in range(N):
-        for j in range(N):
-            acc[j] = 0.0
-        for p in range(N):  # (L F)[i, j] = Σ_{p ≥ j} L[i, p] F[p, j], p ascending
-            li = L[i, p]
-            for j in range(p + 1):
-                acc[j] += li * F[p, j]
-        for j in range(N):
-            Xt[j, i] = acc[j]
-            Xt[N + j, i] = Kt[j, i] * sqrt_rd[j]
-    # P = X Xᵀ, lower triangle (p ascending), mirrored
-    for i in range(N):
-        for j in range(i + 1):
-            P_out[i, j] = 0.0
-        for p in range(2 * N):
-            xi = Xt[p, i]
-            for j in range(i + 1):
-                P_out[i, j] += xi * Xt[p, j]
-        for j in range(i):
-            P_out[j, i] = P_out[i, j]
+        W[_VEC, _SQ, j] = math.sqrt(rd[j])
+    _joseph(W, P_out, N)
     return kap, True
 
 
 @nb.njit(cache=True, error_model="numpy")
 def work_arrays(N: int) -> Any:  # pragma: no cover - jit
-    """Work arrays ``(W (8, N, N), X (2N, N), wv (4, N))`` of :func:`ekf_core`."""
-    return np.empty((8, N, N)), np.empty((2 * N, N)), np.empty((4, N))
+    """Return the work array ``(12, N, N)`` of :func:`ekf_core`."""
+    return np.empty((12, N, N))
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -230,8 +343,7 @@ def ekf_step(v: Any, P: Any, J: Any, H: Any, w: Any, qd: Any, rd: Any,
     N = v.shape[0]
     v_out = np.empty(N)
     P_out = np.empty((N, N))
-    W, X, wv = work_arrays(N)
-    kap, ok = ekf_core(v, P, J, H, w, qd, rd, kappa, v_out, P_out, W, X, wv)
+    kap, ok = ekf_core(v, P, J, H, w, qd, rd, kappa, v_out, P_out, work_arrays(N))
     return v_out, P_out, kap, ok
 
 
@@ -241,10 +353,10 @@ def ekf_rows(r0: int, r1: int, V: Any, P: Any, J: Any, H: Any, W: Any, QD: Any, 
              ok: Any) -> None:  # pragma: no cover - jit
     """EKF steps of rows ``r0 … r1 − 1`` into the outputs (GIL released: threads may share)."""
     N = V.shape[1]
-    Wb, Xb, wvb = work_arrays(N)
+    work = work_arrays(N)
     for b in range(r0, r1):
         kb, okb = ekf_core(V[b], P[b], J[b], H[b], W[b], QD[b], RD[b], KAPPA[b], V_out[b],
-                           P_out[b], Wb, Xb, wvb)
+                           P_out[b], work)
         kap[b] = kb
         ok[b] = okb
 

@@ -117,14 +117,18 @@ def maneuver_rows(r0: int, r1: int, q0: Any, dirs: Any, speed: float, geom: Any,
     yn = np.empty(m)
     J = np.empty((m, n))
     H = np.empty((m, n, n))
-    v = np.empty(N)
+    v = np.empty(N)  # the posterior, stepped in place
     P = np.empty((N, N))
-    v2 = np.empty(N)
-    P2 = np.empty((N, N))
-    W, X, wv = work_arrays(N)
+    W = work_arrays(N)
     work = np.empty((2, N, N))
     w = np.empty(m)
+    qd, rd, kappa = np.empty(N), np.empty(N), np.empty(3)  # row r's (no view per step)
     for r in range(r0, r1):
+        for i in range(N):
+            qd[i] = QD[r, i]
+            rd[i] = RD[r, i]
+        for i in range(3):
+            kappa[i] = KAPPA[r, i]
         for i in range(n):
             q[i] = q0[i]
         for i in range(N):
@@ -148,27 +152,23 @@ def maneuver_rows(r0: int, r1: int, q0: Any, dirs: Any, speed: float, geom: Any,
             time[r] = 0.0
             continue
         for k in range(K):
-            ekf_core(v, P, J, H, w, QD[r], RD[r], KAPPA[r], v2, P2, W, X, wv)
+            ekf_core(v, P, J, H, w, qd, rd, kappa, v, P, W)
             fin = True
             for i in range(n):
-                qn[i] = q[i] + ts * (v2[i] * inv_ts)
+                qn[i] = q[i] + ts * (v[i] * inv_ts)
                 if not math.isfinite(qn[i]):
                     fin = False
             if record:
-                lo, hi = _extremes(P2)
+                lo, hi = _extremes(P)
                 if lo < p_lo[r]:  # NaN (a broken P) leaves the record: numpy's fmin/fmax
                     p_lo[r] = lo
                 if hi > p_hi[r]:
                     p_hi[r] = hi
-            mon = _monitor_ok(v2, P2, scale[r], work)
+            mon = _monitor_ok(v, P, scale[r], work)
             if not (fin and mon):
                 finite[r] = fin
                 stable[r] = mon
                 break
-            for i in range(N):
-                v[i] = v2[i]
-                for j in range(N):
-                    P[i, j] = P2[i, j]
             planar_row(qn, geom, yn, J, H)
             nrm = 0.0
             dot = 0.0
