@@ -54,9 +54,17 @@ def test_flat_grid_and_gather_kernels_are_numpy_bit_for_bit(has_l):
     assert np.isfinite(ref).mean() > 0.9  # the comparison is not one of non-finite values
 
 
-def _engines(monkeypatch):
+def _problem():
     systems, reqs, kw = pi_problem((8.0, 12.0), (8.0, 12.0), 0.66)
-    prob = StructuredProblem(systems, reqs, **kw)
+    return StructuredProblem(systems, reqs, **kw)
+
+
+def _engines_net():
+    return _problem().net
+
+
+def _engines(monkeypatch):
+    prob = _problem()
     out = {}
     for backend in ("numpy", "numba"):
         monkeypatch.setenv("OVERACT_PIN_BACKEND", backend)
@@ -93,3 +101,25 @@ def test_synthesize_pi_identical_on_both_backends(monkeypatch):
         out[backend] = (d.kp, d.ki, d.gamma_perf, d.gamma_coupling)
     assert out["numba"] == out["numpy"]
 
+
+
+def test_k_scalar_is_k_frequency_bit_for_bit():
+    net = _engines_net()
+    w = np.geomspace(1e-7, 1e7, 2001)
+    for x in ([4.7, 9.9], [1e-3, 1e4], [123.0, 0.0]):
+        x = np.asarray(x)
+        a, cb, d = net.scalar_first_order(x)
+        np.testing.assert_array_equal(siso.k_scalar(w, a, cb, d),
+                                      net.k_frequency(x, w).reshape(-1))
+
+
+def test_candidates_are_the_engines_with_ties_and_plateaus(monkeypatch):
+    eng = _engines(monkeypatch)["numpy"]
+    rng = np.random.default_rng(1)
+    sv = rng.uniform(0.0, 1.0, (9, 60))
+    sv[2, 10:14] = sv[4, 30] = sv[7, 0] = sv.max()  # a plateau, ties, a maximum at an edge
+    for data in (sv, np.round(sv, 1), np.where(sv > 0.99, np.inf, sv)):
+        k, jj, kk, v = eng._candidates(0, data, data.max(axis=1))
+        got = siso.candidates(data, 0.05, 12)
+        for a, b in zip(got, (jj, kk, v), strict=True):
+            np.testing.assert_array_equal(a, b)

@@ -231,6 +231,8 @@ class Engine:
         # scalar loops with the numba backend: the compiled closed loop of .siso
         self._siso = bool(self.gain_idx) and self._Eu.shape[-2:] == (1, 1) and all(
             g[0].shape[-2:] == (1, 1) for g in self._grid) and _numba_backend()
+        self._kscalar = self._siso and net.scalar_first_order(net.initial) is not None
+        self._kkey: tuple[bytes, tuple[float, float, float] | None] = (b"", None)
         if self._siso:  # the fixed data as (M, F) arrays, once
             self._grid2 = [_flat(g, (M, F)) for g in self._grid]
             self._fgrid2 = [_flat(g, (M, Ff)) for g in self._fgrid]
@@ -281,6 +283,19 @@ class Engine:
         A = self.net.closed_loop(x, models=self.models)[0]
         return np.asarray(np.linalg.eigvals(A), dtype=complex)
 
+    def _kfreq(self, x: FloatArray, omega: FloatArray) -> ComplexArray:
+        """Return K(j omega) (F, nu, ne) as :meth:`.Interconnection.k_frequency` does.
+
+        Compiled for a scalar first-order block (:func:`.siso.k_scalar`, bit for bit).
+        """
+        if not self._kscalar:
+            return self.net.k_frequency(x, omega)
+        key = x.tobytes()
+        if self._kkey[0] != key:
+            self._kkey = (key, self.net.scalar_first_order(x))
+        abd = cast(tuple[float, float, float], self._kkey[1])
+        return cast(ComplexArray, _kernels().k_scalar(omega, *abd).reshape(-1, 1, 1))
+
     def evaluate(self, x: FloatArray, *, refine: bool = True,
                  force_values: bool = False) -> Evaluation:
         """Values of every requirement on every model at ``x``.
@@ -299,7 +314,7 @@ class Engine:
         return Evaluation(ev.values.copy(), ev.alpha.copy(), ev.stable, ev.peaks.copy())
 
     def _evaluate(self, x: FloatArray, refine: bool, force_values: bool) -> Evaluation:
-        net, R, M = self.net, len(self.specs), self.models.size
+        R, M = len(self.specs), self.models.size
         self._src_key, self._src, self._gridj = x.tobytes(), {}, {}
         e = np.zeros(0)
         self.pieces = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), e, e)
@@ -318,7 +333,7 @@ class Engine:
                 sub, x, cast(DelaySpec, self.specs[i]).min_delay)
         if not self.gain_idx:
             return Evaluation(values, alpha, stable, peaks)
-        K = net.k_frequency(x, self.omega)  # (F, nu, ne)
+        K = self._kfreq(x, self.omega)  # (F, nu, ne)
         cands = []
         rows = np.arange(M)
         with np.errstate(all="ignore"):
@@ -339,7 +354,9 @@ class Engine:
                 values[i] = sv[rows, j]
                 peaks[i] = self.omega[j]
                 self._gridj[i] = j
-                if refine:
+                if refine and self._siso:
+                    cands.append((k, *siso.candidates(sv, _REFINE_REL, _REFINE_MAX)))
+                elif refine:
                     cands.append(self._candidates(k, sv, values[i]))
             if refine:
                 self._refine(x, cands, values, peaks)
@@ -361,7 +378,7 @@ class Engine:
         (SpecData, Eu) of its spec and its row in it (:func:`_pair_data` takes it out).
         """
         Qw, Qu, Ew, Eu = self.net.frequency(self.models[mods], omega)
-        K = self.net.k_frequency(x, omega)
+        K = self._kfreq(x, omega)
         if self._siso:
             siso = _kernels()
         else:
@@ -434,51 +451,11 @@ class Engine:
         Ff = self.fine.size
         offs = np.arange(-_FINE, _FINE + 1)
         idx = np.clip(_FINE * kk[:, None] + offs[None, :], 0, Ff - 1)  # (c, S)
-        S = offs.size
-        # K at the fine frequencies used (sorted, each once: the same values as one call each)
-        mark = np.zeros(Ff, dtype=bool)
-        mark[idx.ravel()] = True
-        uniq = np.flatnonzero(mark)
-        Kf = self.net.k_frequency(x, self.fine[uniq])[(np.cumsum(mark) - 1)[idx]]
-        f = np.empty(idx.shape)
-        start = 0
-        for cand, n in zip(cands, sizes, strict=True):  # the candidates of one spec at a time
-            if not n:
-                continue
-            sel = slice(start, start + n)
-            start += n
-            m, ii = mods[sel][:, None], idx[sel]
-            Kc = Kf[sel]
-            if self._siso:
-                siso = _kernels()
-                fEu = self._fEu.reshape(self._fEu.shape[0], -1)
-                d2, has_l = self._fgrid2[cand[0]]
-                f[sel] = np.abs(siso.lft_gather(Kc.reshape(ii.shape), mods[sel], ii, fEu, *d2,
-                                                has_l))
-                continue
-            d = _take(self._fgrid[cand[0]], m, ii)
-            Eu = self._fEu[m, ii]
-            f[sel] = _smax(lft(d, Kc, inv_small(self._eye_e - Eu @ Kc)))
-        f = np.where(np.isfinite(f), f, -np.inf)
-        rows = np.arange(ks.size)
-        jb = np.argmax(f, axis=1)
-        lf = self._logfine
-        better = f[rows, jb] > best
-        best = np.where(better, f[rows, jb], best)
-        bestw = np.where(better, lf[idx[rows, jb]], np.log(self.omega[kk]))
-        # where each best value was computed: -1 the coarse grid, else the fine index
-        fsrc = np.where(better, idx[rows, jb], -1)
+        if self._siso:
+            best, bestw, fsrc, up, ok = self._fine_siso(x, cands, sizes, mods, kk, idx, best)
+        else:
+            best, bestw, fsrc, up, ok = self._fine(x, cands, sizes, mods, kk, idx, best)
         psrc: dict[int, tuple[SpecData, ComplexArray, int]] = {}
-        jc = np.clip(jb, 1, S - 2)
-        y0, y1, y2 = f[rows, jc - 1], f[rows, jc], f[rows, jc + 1]
-        l0, l1, l2 = lf[idx[rows, jc - 1]], lf[idx[rows, jc]], lf[idx[rows, jc + 1]]
-        # vertex of the parabola through three (possibly unevenly spaced) points
-        d1, d2 = (y1 - y0) / np.where(l1 > l0, l1 - l0, 1.0), (y2 - y1) / np.where(
-            l2 > l1, l2 - l1, 1.0)
-        curv = (d2 - d1) / np.where(l2 > l0, l2 - l0, 1.0)
-        ok = (curv < 0) & np.isfinite(curv) & (l2 > l1) & (l1 > l0)
-        up = np.where(ok, 0.5 * (l0 + l1) - d1 / np.where(ok, 2 * curv, -1.0), l1)
-        up = np.clip(up, l0, l2)
         if np.any(ok):
             fp = np.full(ks.size, -np.inf)
             okc = np.flatnonzero(ok)
@@ -502,6 +479,81 @@ class Engine:
             peaks[i, j] = float(np.exp(bestw[c]))
             self._src[i, j] = (("pair", *psrc[c]) if c in psrc else
                                ("fine", int(ks[c]), j, int(fsrc[c])))
+
+    def _fine(self, x: FloatArray, cands: list[tuple[int, NDArray[np.intp], NDArray[np.intp],
+                                                     FloatArray]],
+              sizes: list[int], mods: NDArray[np.intp], kk: NDArray[np.intp],
+              idx: NDArray[np.intp], best: FloatArray) -> tuple[FloatArray, ...]:
+        """Fine search and parabolic vertex of :meth:`_refine` (numpy).
+
+        Returns the best value, its log frequency, its fine index (-1: the grid), the vertex
+        of the parabola and where it is a maximum, per candidate.
+        """
+        Ff = self.fine.size
+        offs = np.arange(-_FINE, _FINE + 1)
+        S = offs.size
+        # K at the fine frequencies used (sorted, each once: the same values as one call each)
+        mark = np.zeros(Ff, dtype=bool)
+        mark[idx.ravel()] = True
+        uniq = np.flatnonzero(mark)
+        Kf = self.net.k_frequency(x, self.fine[uniq])[(np.cumsum(mark) - 1)[idx]]
+        f = np.empty(idx.shape)
+        start = 0
+        for cand, n in zip(cands, sizes, strict=True):  # the candidates of one spec at a time
+            if not n:
+                continue
+            sel = slice(start, start + n)
+            start += n
+            m, ii = mods[sel][:, None], idx[sel]
+            Kc = Kf[sel]
+            d = _take(self._fgrid[cand[0]], m, ii)
+            Eu = self._fEu[m, ii]
+            f[sel] = _smax(lft(d, Kc, inv_small(self._eye_e - Eu @ Kc)))
+        f = np.where(np.isfinite(f), f, -np.inf)
+        rows = np.arange(idx.shape[0])
+        jb = np.argmax(f, axis=1)
+        lf = self._logfine
+        better = f[rows, jb] > best
+        best = np.where(better, f[rows, jb], best)
+        bestw = np.where(better, lf[idx[rows, jb]], np.log(self.omega[kk]))
+        # where each best value was computed: -1 the coarse grid, else the fine index
+        fsrc = np.where(better, idx[rows, jb], -1)
+        jc = np.clip(jb, 1, S - 2)
+        y0, y1, y2 = f[rows, jc - 1], f[rows, jc], f[rows, jc + 1]
+        l0, l1, l2 = lf[idx[rows, jc - 1]], lf[idx[rows, jc]], lf[idx[rows, jc + 1]]
+        # vertex of the parabola through three (possibly unevenly spaced) points
+        d1, d2 = (y1 - y0) / np.where(l1 > l0, l1 - l0, 1.0), (y2 - y1) / np.where(
+            l2 > l1, l2 - l1, 1.0)
+        curv = (d2 - d1) / np.where(l2 > l0, l2 - l0, 1.0)
+        ok = (curv < 0) & np.isfinite(curv) & (l2 > l1) & (l1 > l0)
+        up = np.where(ok, 0.5 * (l0 + l1) - d1 / np.where(ok, 2 * curv, -1.0), l1)
+        up = np.clip(up, l0, l2)
+        return best, bestw, fsrc, up, ok
+
+    def _fine_siso(self, x: FloatArray, cands: list[tuple[int, NDArray[np.intp],
+                                                          NDArray[np.intp], FloatArray]],
+                   sizes: list[int], mods: NDArray[np.intp], kk: NDArray[np.intp],
+                   idx: NDArray[np.intp], best: FloatArray) -> tuple[FloatArray, ...]:
+        """:meth:`_fine` with the compiled kernels of :mod:`.siso` (the same numbers)."""
+        siso = _kernels()
+        Kf = self._kfreq(x, self.fine).reshape(-1)[idx] if self._kscalar else None
+        if Kf is None:
+            mark = np.zeros(self.fine.size, dtype=bool)
+            mark[idx.ravel()] = True
+            Kf = self.net.k_frequency(x, self.fine[np.flatnonzero(mark)]).reshape(-1)[
+                (np.cumsum(mark) - 1)[idx]]
+        fEu = self._fEu.reshape(self._fEu.shape[0], -1)
+        T = np.empty(idx.shape, dtype=complex)
+        start = 0
+        for cand, n in zip(cands, sizes, strict=True):  # the candidates of one spec at a time
+            if n:
+                sel = slice(start, start + n)
+                start += n
+                d2, has_l = self._fgrid2[cand[0]]
+                T[sel] = siso.lft_gather(Kf[sel], mods[sel], idx[sel], fEu, *d2, has_l)
+        out: tuple[FloatArray, ...] = siso.parabola(np.abs(T), best, idx, self._logfine,
+                                                    self.logw[kk])
+        return out
 
     # ------------------------------------------------------------------ subgradients
     def state(self) -> tuple[bytes, dict[tuple[int, int], tuple[object, ...]],
@@ -546,7 +598,7 @@ class Engine:
                 d = _take(grid[kk], mm, ii)
                 Eu = gEu[mm, ii]
             Zu, Yw = d[1], d[2]
-            K = self.net.k_frequency(x, np.array([omega0]))[0]
+            K = self._kfreq(x, np.array([omega0]))[0]
             with np.errstate(all="ignore"):
                 T = lft(d, K, inv_small(self._eye_e - Eu @ K))
         U, _, Vh = np.linalg.svd(T)

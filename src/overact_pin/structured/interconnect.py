@@ -360,6 +360,17 @@ class Interconnection:
             out[:, us, es] = g
         return out
 
+    def scalar_first_order(self, x: FloatArray) -> tuple[float, float, float] | None:
+        """Return (a, c b, d) of K(s) = d + c b / (s - a) for a scalar first-order block.
+
+        The numbers :meth:`k_frequency` computes K(j omega) from; ``None`` unless the only
+        block is scalar and first order.
+        """
+        if len(self.blocks) != 1 or self._nu != 1 or self._ne != 1 or self.n_k_states != 1:
+            return None
+        a, bb, c, d = (np.asarray(m, dtype=float) for m in self.blocks[0].matrices(x))
+        return float(a[0, 0]), float((c @ bb)[0, 0]), float(d[0, 0])
+
     def k_gradient(self, x: FloatArray, omega: float) -> ComplexArray:
         """dK(j omega)/dx (p, nu, ne) at one frequency."""
         s = 1j * omega

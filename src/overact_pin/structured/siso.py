@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 ComplexArray = NDArray[np.complex128]
+FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 
@@ -128,4 +129,101 @@ def lft_gather(K: ComplexArray, mods: IntArray, idx: IntArray, Eu: ComplexArray,
     return out
 
 
-__all__ = ["lft_flat", "lft_gather", "lft_grid"]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def k_scalar(omega: FloatArray, a: float, cb: float, d: float) -> ComplexArray:  # pragma: no cover
+    """K(j w) (F,) of one first-order scalar block d + cb / (j w - a), as numpy computes it.
+
+    (``Interconnection.k_frequency``: j w is exactly (0, w), j w - a is (0 - a, w - 0), the
+    quotient is Smith's and d is added to its real part and 0 to its imaginary part.)
+    """
+    n = omega.size
+    out = np.empty(n, dtype=np.complex128)
+    for f in range(n):
+        q = _quotient(cb, 0.0, 0.0 - a, omega[f] - 0.0)
+        out[f] = complex(d + q.real, 0.0 + q.imag)
+    return out
+
+
+@nb.njit(cache=True, error_model="numpy")
+def candidates(sv: FloatArray, rel: float, most: int
+               ) -> tuple[IntArray, IntArray, FloatArray]:  # pragma: no cover
+    """Local maxima of sv (M, F) within ``rel`` of its maximum, the ``most`` largest first.
+
+    As ``Engine._candidates``: row-major order of the maxima, a stable sort by decreasing
+    value; nothing when the maximum is not finite.
+    """
+    M, F = sv.shape
+    top = -np.inf
+    for j in range(M):
+        for f in range(F):
+            if sv[j, f] > top or np.isnan(sv[j, f]):
+                top = sv[j, f]
+    if not np.isfinite(top):
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0)
+    thr = (1.0 - rel) * top
+    jj = np.empty(M * F, dtype=np.intp)
+    kk = np.empty(M * F, dtype=np.intp)
+    n = 0
+    for j in range(M):
+        for f in range(F):
+            v = sv[j, f]
+            if (v >= thr and (f == 0 or v >= sv[j, f - 1])
+                    and (f == F - 1 or v >= sv[j, f + 1])):
+                jj[n], kk[n] = j, f
+                n += 1
+    vals = np.empty(n)
+    for c in range(n):
+        vals[c] = -sv[jj[c], kk[c]]
+    order = np.argsort(vals, kind="mergesort")[:most]
+    out = np.empty(order.size)
+    for c in range(order.size):
+        out[c] = sv[jj[order[c]], kk[order[c]]]
+    return jj[:n][order], kk[:n][order], out
+
+
+@nb.njit(cache=True, error_model="numpy")
+def parabola(f: FloatArray, best: FloatArray, idx: IntArray, lf: FloatArray,
+             lw: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, FloatArray,
+                                      NDArray[np.bool_]]:  # pragma: no cover
+    """Search the fine samples and take the parabolic step of ``Engine._refine``.
+
+    Returns the best value and its log frequency, the fine index it came from (-1: the
+    grid), the parabola's vertex and where it is a maximum; ``f`` (c, S) is overwritten with
+    -inf where it is not finite.
+    """
+    C, S = f.shape
+    bw = np.empty(C)
+    src = np.empty(C, dtype=np.intp)
+    up = np.empty(C)
+    ok = np.zeros(C, dtype=np.bool_)
+    b = best.copy()
+    for c in range(C):
+        for s in range(S):
+            if not np.isfinite(f[c, s]):
+                f[c, s] = -np.inf
+        jb = 0
+        for s in range(1, S):
+            if f[c, s] > f[c, jb]:
+                jb = s
+        if f[c, jb] > b[c]:
+            b[c] = f[c, jb]
+            bw[c] = lf[idx[c, jb]]
+            src[c] = idx[c, jb]
+        else:
+            bw[c] = lw[c]
+            src[c] = -1
+        jc = min(max(jb, 1), S - 2)
+        y0, y1, y2 = f[c, jc - 1], f[c, jc], f[c, jc + 1]
+        l0, l1, l2 = lf[idx[c, jc - 1]], lf[idx[c, jc]], lf[idx[c, jc + 1]]
+        d1 = (y1 - y0) / ((l1 - l0) if l1 > l0 else 1.0)
+        d2 = (y2 - y1) / ((l2 - l1) if l2 > l1 else 1.0)
+        curv = (d2 - d1) / ((l2 - l0) if l2 > l0 else 1.0)
+        ok[c] = curv < 0 and np.isfinite(curv) and l2 > l1 and l1 > l0
+        u = 0.5 * (l0 + l1) - d1 / (2 * curv) if ok[c] else l1
+        up[c] = min(max(u, l0), l2)
+    return b, bw, src, up, ok
+
+
+__all__ = ["candidates", "k_scalar", "lft_flat", "lft_gather", "lft_grid", "parabola"]
