@@ -123,3 +123,24 @@ def test_candidates_are_the_engines_with_ties_and_plateaus(monkeypatch):
         got = siso.candidates(data, 0.05, 12)
         for a, b in zip(got, (jj, kk, v), strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+def test_loop_matrix_is_closed_loop_bit_for_bit_with_feedthrough():
+    import control
+
+    from overact_pin.structured.blocks import PI
+    from overact_pin.structured.interconnect import Interconnection
+    from overact_pin.structured.models import ModelSet
+
+    plants = ModelSet([control.tf([1.0, b], [1.0, 3.0], inputs="u", outputs="y")
+                       for b in (0.5, 1.0, 2.0)])  # biproper: feedthrough u -> y
+    lead = control.tf([0.3, 1.0], [1.0, 4.0], inputs="e", outputs="v")  # feedthrough 0.3
+    net = Interconnection([plants, control.summing_junction(["r", "-y"], "e"), lead],
+                          [PI("K", "v", "u")], inputs=["r"], points=["y"])
+    models = np.arange(net.n_models)
+    assert np.any(net.Deu)
+    for x in ([4.7, 9.9], [1e-3, 1e4], [0.2, 0.0]):
+        x = np.asarray(x)
+        k = [float(m[0, 0]) for m in net.k_matrices(x)]
+        np.testing.assert_array_equal(siso.loop_matrix(*net.loop_parts(models), *k),
+                                      net.closed_loop(x)[0])

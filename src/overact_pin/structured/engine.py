@@ -280,7 +280,14 @@ class Engine:
     # ------------------------------------------------------------------ evaluation
     def poles(self, x: FloatArray) -> NDArray[np.complex128]:
         """Closed-loop poles (M, n) at ``x``."""
-        A = self.net.closed_loop(x, models=self.models)[0]
+        A = None
+        if self._kscalar:  # compiled, bit for bit (numpy's path raises if not well posed)
+            k = [float(m[0, 0]) for m in self.net.k_matrices(x)]
+            A = _kernels().loop_matrix(*self.net.loop_parts(self.models), *k)
+            if not np.all(np.isfinite(A)):
+                A = None
+        if A is None:
+            A = self.net.closed_loop(x, models=self.models)[0]
         return np.asarray(np.linalg.eigvals(A), dtype=complex)
 
     def _kfreq(self, x: FloatArray, omega: FloatArray) -> ComplexArray:

@@ -394,6 +394,16 @@ class Interconnection:
         return out
 
     # ------------------------------------------------------------------ closed loop
+    def loop_parts(self, models: NDArray[np.intp]) -> tuple[FloatArray, ...]:
+        """Return (A, Bu, Ce, Deu) of P on ``models``, gathered once per subset of models."""
+        key = np.asarray(models, dtype=np.intp).tobytes()
+        parts = self._loop_parts.get(key)
+        if parts is None:
+            parts = (self.A[models], self.Bu[models], self.Ce[models], self.Deu[models])
+            if len(self._loop_parts) < 16:
+                self._loop_parts[key] = parts
+        return parts
+
     def closed_loop(self, x: FloatArray, w_cols: Sequence[int] | None = None,
                     rows: FloatArray | None = None, models: NDArray[np.intp] | None = None
                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -409,13 +419,7 @@ class Interconnection:
         """
         Ak, Bk, Ck, Dk = self.k_matrices(x)
         idx = np.arange(self.n_models) if models is None else models
-        key = np.asarray(idx, dtype=np.intp).tobytes()
-        parts = self._loop_parts.get(key)
-        if parts is None:
-            parts = (self.A[idx], self.Bu[idx], self.Ce[idx], self.Deu[idx])
-            if len(self._loop_parts) < 16:
-                self._loop_parts[key] = parts
-        A, Bu, Ce, Deu = parts
+        A, Bu, Ce, Deu = self.loop_parts(idx)
         nu = self._nu
         W = np.eye(nu) - Dk @ Deu  # (m, nu, nu)
         R = np.linalg.inv(W)

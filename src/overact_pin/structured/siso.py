@@ -226,4 +226,32 @@ def parabola(f: FloatArray, best: FloatArray, idx: IntArray, lf: FloatArray,
     return b, bw, src, up, ok
 
 
-__all__ = ["candidates", "k_scalar", "lft_flat", "lft_gather", "lft_grid", "parabola"]
+@nb.njit(cache=True, error_model="numpy")
+def loop_matrix(A: FloatArray, Bu: FloatArray, Ce: FloatArray, Deu: FloatArray, ak: float,
+                bk: float, ck: float, dk: float) -> FloatArray:  # pragma: no cover
+    """Return the closed-loop A (m, n + 1, n + 1) as ``Interconnection.closed_loop`` does.
+
+    Of P's (A, Bu, Ce, Deu) on m models and a scalar first-order block (ak, bk, ck, dk):
+    every product there has inner dimension 1, one rounded product added to a zero sum.
+    """
+    m, n = A.shape[0], A.shape[1]
+    out = np.empty((m, n + 1, n + 1))
+    for j in range(m):
+        deu = Deu[j, 0, 0]
+        r = 1.0 / (1.0 - (0.0 + dk * deu))
+        rdk = 0.0 + r * dk
+        for a in range(n):
+            bu = Bu[j, a, 0]
+            for b in range(n):
+                out[j, a, b] = A[j, a, b] + (0.0 + (0.0 + bu * rdk) * Ce[j, 0, b])
+            out[j, a, n] = 0.0 + (0.0 + bu * r) * ck
+        dr = 0.0 + deu * rdk
+        for b in range(n):
+            ce = Ce[j, 0, b]
+            out[j, n, b] = 0.0 + bk * (ce + (0.0 + dr * ce))
+        out[j, n, n] = ak + (0.0 + (0.0 + (0.0 + bk * deu) * r) * ck)
+    return out
+
+
+__all__ = ["candidates", "k_scalar", "lft_flat", "lft_gather", "lft_grid", "loop_matrix",
+           "parabola"]
