@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from overact_pin import hinf
+from overact_pin.exceptions import InvalidInput
 from overact_pin.structured.engine import Engine
 from overact_pin.structured.lft import inv_small, lft
 from overact_pin.structured.paper import pi_problem
@@ -144,3 +145,20 @@ def test_loop_matrix_is_closed_loop_bit_for_bit_with_feedthrough():
         k = [float(m[0, 0]) for m in net.k_matrices(x)]
         np.testing.assert_array_equal(siso.loop_matrix(*net.loop_parts(models), *k),
                                       net.closed_loop(x)[0])
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_a_subset_engine_is_a_new_engine_on_those_models(monkeypatch, backend):
+    monkeypatch.setenv("OVERACT_PIN_BACKEND", backend)
+    prob = _problem()
+    full = Engine(prob.net, prob.specs, prob.omega)
+    models = [0, 4, 5, 8]
+    sub, new = full.subset(models), Engine(prob.net, prob.specs, prob.omega, models=models)
+    x = np.array([3.5, 4.5])
+    a, b = sub.evaluate(x), new.evaluate(x)
+    for field in ("values", "alpha", "peaks"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    for p, q in zip(sub.pieces, new.pieces, strict=True):
+        np.testing.assert_array_equal(p, q)
+    with pytest.raises(InvalidInput):
+        full.subset([0, 9])

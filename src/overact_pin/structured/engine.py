@@ -35,6 +35,7 @@ Example
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple, cast
@@ -42,6 +43,7 @@ from typing import Any, NamedTuple, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from ..exceptions import InvalidInput
 from .delay_requirement import DelaySpec, sampled_delay_values
 from .interconnect import Interconnection
 from .lft import SpecData, _reshape, _take, inv_small, lft
@@ -236,6 +238,32 @@ class Engine:
         if self._siso:  # the fixed data as (M, F) arrays, once
             self._grid2 = [_flat(g, (M, F)) for g in self._grid]
             self._fgrid2 = [_flat(g, (M, Ff)) for g in self._fgrid]
+
+    def subset(self, models: Sequence[int] | NDArray[np.intp]) -> Engine:
+        """Return the engine of some of this engine's models (global indices), sharing its data.
+
+        The fixed data of every (model, frequency) pair is computed pair by pair, so rows
+        taken from this engine are the numbers a new :class:`Engine` would compute.
+        """
+        idx = np.asarray(models, dtype=np.intp)
+        pos = np.searchsorted(self.models, idx)
+        if not np.array_equal(self.models[np.minimum(pos, self.models.size - 1)], idx):
+            raise InvalidInput(f"models {idx.tolist()} are not all models of this engine",
+                               name="models", value=idx.tolist())
+        out = copy.copy(self)
+        out.models = idx
+        out._grid = [_take(d, pos) for d in self._grid]
+        out._fgrid = [_take(d, pos) for d in self._fgrid]
+        out._Eu, out._fEu = self._Eu[pos], self._fEu[pos]
+        out._delay = {i: e.subset(idx) for i, e in self._delay.items()}
+        if self._siso:
+            out._grid2 = [(tuple(a[pos] for a in d), h) for d, h in self._grid2]
+            out._fgrid2 = [(tuple(a[pos] for a in d), h) for d, h in self._fgrid2]
+        out._src_key, out._src, out._gridj, out._last = b"", {}, {}, None
+        e = np.zeros(0)
+        out.pieces = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), e, e)
+        out._kkey = (b"", None)
+        return out
 
     # ------------------------------------------------------------------ fixed data
     def _data(self, models: NDArray[np.intp], omega: FloatArray, ks: Sequence[int] | None = None

@@ -173,10 +173,18 @@ class StructuredProblem:
                                    "[rad/s]", name="omega", value=w)
             self.omega = np.unique(w)
         self.engines = [Engine(self.net, self.specs, self.omega, self.eps)]
+        self._full: Engine | None = self.engines[0]
         self.mu = _MU0
         # best point with every hard value <= target seen by objective() in this run
         self._feasible: tuple[float, FloatArray] | None = None
         self.has_delay = any(c.tau > 0 for c in self.net.components)
+
+    @property
+    def full_engine(self) -> Engine:
+        """The engine of every optimisation model on ``omega`` (active sets are its subsets)."""
+        if self._full is None:
+            self._full = Engine(self.net, self.specs, self.omega, self.eps)
+        return self._full
 
     def _labels(self, fixed: Sequence[Any]) -> tuple[dict[str, float], ...]:
         Mc = self.cert_net.n_models
@@ -456,7 +464,7 @@ class StructuredProblem:
 
     def restrict(self, models: Sequence[int]) -> None:
         """Optimise on these models of the optimisation set only (an active set)."""
-        self.engines = [Engine(self.net, self.specs, self.omega, self.eps, list(models))]
+        self.engines = [self.full_engine.subset(models)]
 
     def add_models(self, models: Sequence[int], omega_extra: Sequence[float] = ()) -> None:
         """Optimise also on these certification models (and frequencies) from now on."""
@@ -464,6 +472,7 @@ class StructuredProblem:
             self.omega = np.unique(np.r_[self.omega, np.asarray(omega_extra, dtype=float)])
             self.engines = [Engine(e.net, self.specs, self.omega, self.eps, e.models)
                             for e in self.engines]
+            self._full = None
         if len(models):
             self.engines.append(Engine(self.cert_net, self.specs, self.omega, self.eps,
                                        list(models)))

@@ -292,9 +292,7 @@ def _start(prob: StructuredProblem, x: Any, k: int) -> np.ndarray:
 
 def _active_set(prob: StructuredProblem, x0: np.ndarray) -> list[int]:
     """Return the worst models per requirement at ``x0`` and the least stable one."""
-    from .engine import Engine
-
-    ev = Engine(prob.net, prob.specs, prob.omega, prob.eps).evaluate(x0, force_values=True)
+    ev = prob.full_engine.evaluate(x0, force_values=True)
     vals = np.where(np.isfinite(ev.values), ev.values, np.finfo(float).max)
     chosen: set[int] = {int(np.argmax(ev.alpha))}
     for i in range(vals.shape[0]):
@@ -304,9 +302,7 @@ def _active_set(prob: StructuredProblem, x0: np.ndarray) -> list[int]:
 
 def _near_active(prob: StructuredProblem, x: np.ndarray, current: np.ndarray) -> list[int]:
     """Return ``current`` plus every model within ``_NEAR`` of a worst value at ``x``."""
-    from .engine import Engine
-
-    ev = Engine(prob.net, prob.specs, prob.omega, prob.eps).evaluate(x, force_values=True)
+    ev = prob.full_engine.evaluate(x, force_values=True)
     chosen = set(current.tolist()) | set(np.flatnonzero(ev.alpha > -prob.eps).tolist())
     for i in range(ev.values.shape[0]):
         v = ev.values[i]
