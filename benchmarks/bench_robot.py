@@ -23,24 +23,16 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
+from benchtools import per_call_us
 
 from overact_pin import Robot
 
 LWA = pin.LOCAL_WORLD_ALIGNED
 GA_STEPS, GA_GENERATIONS = 300, 10
-
-
-def per_call(fn: Callable[[], object], number: int) -> float:
-    """Mean seconds per call over ``number`` back-to-back calls."""
-    t0 = time.perf_counter()
-    for _ in range(number):
-        fn()
-    return (time.perf_counter() - t0) / number
 
 
 def paired(fn: Callable[[], object], base: Callable[[], object], number: int,
@@ -49,10 +41,10 @@ def paired(fn: Callable[[], object], base: Callable[[], object], number: int,
     fn(), base()  # warm up
     a, b = [], []
     for _ in range(repeat):
-        a.append(per_call(fn, number))
-        b.append(per_call(base, number))
+        a.append(per_call_us(fn, number))
+        b.append(per_call_us(base, number))
     ratio = statistics.median(x / y for x, y in zip(a, b, strict=True))
-    return statistics.median(a) * 1e6, statistics.median(b) * 1e6, ratio
+    return statistics.median(a), statistics.median(b), ratio
 
 
 def single_rows(robot: Robot, number: int, repeat: int) -> list[tuple[str, float, float, float]]:
