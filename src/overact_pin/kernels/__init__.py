@@ -5,7 +5,10 @@ tested against it step by step (``tests/kernels/``). The modules import numba wh
 first imported; this package's ``__init__`` and :mod:`.backend` do not, so ``import
 overact_pin`` stays free of numba (and of its ~0.5 s import). Kernels are compiled with
 ``cache=True``: the first use after an install compiles them (seconds), later processes load
-them from numba's cache.
+them from numba's cache (``__pycache__`` beside these modules, or ``$NUMBA_CACHE_DIR``).
+``benchmarks/bench_cold_start.py`` measures the cold start of ``reproduce`` (the README states
+the figure): it compiles the manoeuvre kernel and its callees only (the closed-loop stage runs
+numpy's loop, :data:`overact_pin.pipeline.stages.CLOSED_LOOP_BACKEND`).
 
 Modules
 -------
