@@ -33,11 +33,6 @@ def robot() -> Robot:
 
 
 @pytest.fixture(scope="module")
-def panda() -> Robot:
-    return Robot.from_example_robot_data("panda", "panda_hand_tcp", output="position")
-
-
-@pytest.fixture(scope="module")
 def worst(robot: Robot) -> tuple[np.ndarray, ClosedLoopResult, ClosedLoopResult]:
     """The EKF's worst open-loop direction (Stage 3) and the closed/open-loop runs along it."""
     suite = ManeuverSuite()

@@ -19,11 +19,6 @@ PANDA_Q0 = np.array([0.0, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8])
 
 
 @pytest.fixture(scope="module")
-def planar() -> Robot:
-    return Robot.planar_3r()
-
-
-@pytest.fixture(scope="module")
 def cluster() -> Robot:
     return Robot.cmg_pyramid()
 

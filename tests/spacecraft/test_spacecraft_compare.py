@@ -9,14 +9,8 @@ import numpy as np
 import pytest
 
 from overact_pin.exceptions import InvalidInput
-from overact_pin.spacecraft import PseudoInverse, build_spacecraft, singular_slew
+from overact_pin.spacecraft import PseudoInverse, singular_slew
 from overact_pin.spacecraft.compare import COLUMNS, compare_slews
-
-
-@pytest.fixture(scope="module")
-def sc():
-    return build_spacecraft()
-
 
 #: Completion statement of the singular slew (default PD, 22 s, pointing tolerance 0.1°):
 #: measured SR dither 15.91 s, EKF 18.46 s (default parameters, numpy EKF step; the compiled

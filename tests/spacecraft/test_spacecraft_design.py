@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from overact_pin.exceptions import InvalidInput
-from overact_pin.spacecraft import Slew, SRDitherSteering, build_spacecraft, simulate_slew
+from overact_pin.spacecraft import Slew, SRDitherSteering, simulate_slew
 from overact_pin.spacecraft.design import (
     GAIN_MARGIN_DB,
     PHASE_MARGIN_DEG,
@@ -23,11 +23,6 @@ from overact_pin.spacecraft.slew import singular_slew
 
 #: The stated requirement on the soft sensitivity objective (measured γ = 1.012).
 GAMMA_REQUIRED = 1.05
-
-
-@pytest.fixture(scope="module")
-def sc():
-    return build_spacecraft()
 
 
 @pytest.fixture(scope="module")

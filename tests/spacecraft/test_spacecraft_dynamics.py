@@ -13,16 +13,10 @@ from overact_pin.exceptions import InvalidInput
 from overact_pin.spacecraft import (
     JointRateLoops,
     SRDitherSteering,
-    build_spacecraft,
     simulate_slew,
     singular_slew,
 )
 from overact_pin.systems import cmg
-
-
-@pytest.fixture(scope="module")
-def sc():
-    return build_spacecraft()
 
 
 def random_state(sc, rng):

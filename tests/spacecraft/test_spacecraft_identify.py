@@ -6,14 +6,9 @@ import numpy as np
 import pytest
 
 from overact_pin.exceptions import InvalidInput
-from overact_pin.spacecraft import PseudoInverse, SRDitherSteering, build_spacecraft
+from overact_pin.spacecraft import PseudoInverse, SRDitherSteering
 from overact_pin.spacecraft.cluster import momentum_and_jacobian
 from overact_pin.spacecraft.identify import identify_steering, steering_step_responses
-
-
-@pytest.fixture(scope="module")
-def sc():
-    return build_spacecraft()
 
 
 @pytest.mark.parametrize("kw", [100.0, 40.0])

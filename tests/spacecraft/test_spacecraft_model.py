@@ -18,11 +18,6 @@ from overact_pin.spacecraft.model import (
 from overact_pin.systems import cmg
 
 
-@pytest.fixture(scope="module")
-def sc():
-    return build_spacecraft()
-
-
 def test_sizes_and_indices(sc):
     assert (sc.model.nq, sc.model.nv) == (19, 14)
     assert sc.model.joints[1].shortname() == "JointModelFreeFlyer"

@@ -14,7 +14,6 @@ from overact_pin.spacecraft import (
     Slew,
     SlewResult,
     SRDitherSteering,
-    build_spacecraft,
     simulate_slew,
     singular_slew,
 )
@@ -24,11 +23,6 @@ from overact_pin.systems import cmg
 #: Completion statements of the tests below (pointing tolerance 0.1°, default PD ω_n = 0.4).
 NOMINAL_SLEW_TIME = 16.0   # measured 14.20 s for both laws
 SINGULAR_SLEW_TIME = 18.0  # measured 15.91 s (SR dither)
-
-
-@pytest.fixture(scope="module")
-def sc():
-    return build_spacecraft()
 
 
 @pytest.fixture(scope="module")
