@@ -50,12 +50,9 @@ MAX_LINES = 500
 REASON = re.compile(r"(?i)\bwhy\b[^.]*\b\d+ lines\b|\b\d+ lines\b[^.]*\bbecause\b")
 
 #: Files over the limit in another helper's area this session (file ownership of the brief),
-#: left to their owner (open_loop, closed_loop and systems/cmg are packages now; engine.py grew
-#: past the limit); an entry that is now short is simply satisfied. Nothing else may be over the
-#: limit silently.
-SPLIT_BY_OWNER = {
-    "structured/engine.py": "hinf",
-}
+#: left to their owner; an entry that is now short is simply satisfied. Nothing else may be
+#: over the limit silently (structured/engine.py was split: sampling.py, grid.py).
+SPLIT_BY_OWNER: dict[str, str] = {}
 ALL_SRC = sorted(SRC.rglob("*.py"))
 
 

@@ -91,8 +91,8 @@ class Interconnection:
         The concatenated parameters of the blocks, (p,).
     """
 
-    def __init__(self, fixed: Sequence[Any], blocks: Sequence[TunableBlock],
-                 inputs: Sequence[str] = (), points: Sequence[str] = (), *,
+    def __init__(self, fixed: Sequence[Any], blocks: Sequence[TunableBlock], *,
+                 inputs: Sequence[str] = (), points: Sequence[str] = (),
                  certify: bool = False) -> None:
         comps: list[FixedMatrices] = [fixed_component(f, i, certify) for i, f in enumerate(fixed)]
         self.components = comps

@@ -63,8 +63,8 @@ def _box(x: ArrayLike, name: str) -> tuple[float, float]:
     return float(arr[0]), float(arr[1])
 
 
-def pi_problem(t1_bounds: ArrayLike, t2_bounds: ArrayLike, c_max: float, xi: float = 0.7,
-               wd: float = 3.0, *, grid: Sequence[int] = (3, 3),
+def pi_problem(t1_bounds: ArrayLike, t2_bounds: ArrayLike, c_max: float, *, xi: float = 0.7,
+               wd: float = 3.0, grid: Sequence[int] = (3, 3),
                validation_grid: int = 7) -> tuple[list[Any], list[Requirement], dict[str, Any]]:
     """Systems, requirements and keyword arguments of the paper's problem for tune_structured.
 
@@ -111,8 +111,8 @@ def pi_problem(t1_bounds: ArrayLike, t2_bounds: ArrayLike, c_max: float, xi: flo
     return [plants, err, K], reqs, {"inputs": ["r", "w"], "points": ["y"]}
 
 
-def synthesize_pi_structured(t1_bounds: ArrayLike, t2_bounds: ArrayLike, c_max: float,
-                             xi: float = 0.7, wd: float = 3.0, *, grid: Sequence[int] = (3, 3),
+def synthesize_pi_structured(t1_bounds: ArrayLike, t2_bounds: ArrayLike, c_max: float, *,
+                             xi: float = 0.7, wd: float = 3.0, grid: Sequence[int] = (3, 3),
                              validation_grid: int = 7, rng: int = 0, n_starts: int = 4,
                              workers: int = 1) -> StructuredResult:
     """Solve the paper's problem with :func:`~.tune.tune_structured` (module docstring).
@@ -128,7 +128,7 @@ def synthesize_pi_structured(t1_bounds: ArrayLike, t2_bounds: ArrayLike, c_max: 
     >>> d.feasible, round(d.value("coupling"), 4)
     (True, 0.9999)
     """
-    systems, reqs, kw = pi_problem(t1_bounds, t2_bounds, c_max, xi, wd, grid=grid,
+    systems, reqs, kw = pi_problem(t1_bounds, t2_bounds, c_max, xi=xi, wd=wd, grid=grid,
                                    validation_grid=validation_grid)
     return tune_structured(systems, reqs, rng=rng, n_starts=n_starts, workers=workers, **kw)
 

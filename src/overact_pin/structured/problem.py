@@ -146,9 +146,10 @@ class StructuredProblem:
         if len(set(labels)) != len(labels):
             raise InvalidInput(f"requirement labels {labels} repeat; give distinct name=...",
                                name="requirements", value=labels)
-        self.net = Interconnection(fixed, blocks, inputs, points)
+        self.net = Interconnection(fixed, blocks, inputs=inputs, points=points)
         has_dense = any(isinstance(s, ModelSet) and s.certify is not s for s in fixed)
-        self.cert_net = (Interconnection(fixed, blocks, inputs, points, certify=True)
+        self.cert_net = (Interconnection(fixed, blocks, inputs=inputs, points=points,
+                                         certify=True)
                          if has_dense else self.net)
         # only plain data is kept (python-control systems do not pickle: spawned workers)
         self.hard_flags = tuple(bool(r.hard) for r in reqs)
@@ -172,7 +173,7 @@ class StructuredProblem:
                 raise InvalidInput("omega must be a 1-D array of >= 2 finite frequencies > 0 "
                                    "[rad/s]", name="omega", value=w)
             self.omega = np.unique(w)
-        self.engines = [Engine(self.net, self.specs, self.omega, self.eps)]
+        self.engines = [Engine(self.net, self.specs, self.omega, eps=self.eps)]
         self._full: Engine | None = self.engines[0]
         self.mu = _MU0
         # best point with every hard value <= target seen by objective() in this run
@@ -183,7 +184,7 @@ class StructuredProblem:
     def full_engine(self) -> Engine:
         """The engine of every optimisation model on ``omega`` (active sets are its subsets)."""
         if self._full is None:
-            self._full = Engine(self.net, self.specs, self.omega, self.eps)
+            self._full = Engine(self.net, self.specs, self.omega, eps=self.eps)
         return self._full
 
     def _labels(self, fixed: Sequence[Any]) -> tuple[dict[str, float], ...]:
@@ -422,7 +423,8 @@ class StructuredProblem:
         if self.has_delay:
             w = self.omega
             dense_w = np.geomspace(w[0], w[-1], 2 * w.size)
-            dense = Engine(net, self.specs, dense_w, self.eps).evaluate(x, force_values=True)
+            dense = Engine(net, self.specs, dense_w, eps=self.eps).evaluate(x,
+                                                                           force_values=True)
         for i, spec in enumerate(self.specs):
             if isinstance(spec, PoleSpec):
                 values[i] = pole_values(ev, spec)
@@ -457,7 +459,7 @@ class StructuredProblem:
             dm, wc[j], _ = loop_delay_margin(A[j], B[j], C[j], D[j], w)
             vals[j] = 0.0 if math.isinf(dm) else (spec.min_delay / dm if dm > 0 else np.inf)
         if dense is None:
-            dense = Engine(self.cert_net, [spec], self.omega, self.eps).evaluate(
+            dense = Engine(self.cert_net, [spec], self.omega, eps=self.eps).evaluate(
                 x, force_values=True)
             return vals, wc, dense.values[0]
         return vals, wc, dense.values[i]
@@ -470,12 +472,12 @@ class StructuredProblem:
         """Optimise also on these certification models (and frequencies) from now on."""
         if len(omega_extra):
             self.omega = np.unique(np.r_[self.omega, np.asarray(omega_extra, dtype=float)])
-            self.engines = [Engine(e.net, self.specs, self.omega, self.eps, e.models)
+            self.engines = [Engine(e.net, self.specs, self.omega, eps=self.eps, models=e.models)
                             for e in self.engines]
             self._full = None
         if len(models):
-            self.engines.append(Engine(self.cert_net, self.specs, self.omega, self.eps,
-                                       list(models)))
+            self.engines.append(Engine(self.cert_net, self.specs, self.omega, eps=self.eps,
+                                       models=list(models)))
 
 
 __all__ = ["Certified", "StructuredProblem"]

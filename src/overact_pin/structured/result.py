@@ -141,7 +141,7 @@ class StructuredResult:
                                name="problem", value=None)
         prob = self.problem
         w = prob.omega if omega is None else np.asarray(omega, dtype=float)
-        eng = Engine(prob.cert_net, [prob.specs[index]], w, prob.eps)
+        eng = Engine(prob.cert_net, [prob.specs[index]], w, eps=prob.eps)
         T = eng.transfer(self.x, 0)
         return w, np.asarray(np.linalg.svd(T, compute_uv=False)[..., 0], dtype=float)
 
