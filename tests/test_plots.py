@@ -136,6 +136,31 @@ def test_run_figure_fits_its_fixed_margins(run, name):
             assert not a.overlaps(b), (name, a, b)
 
 
+def _fits(fig) -> bool:
+    fig.draw_without_rendering()
+    renderer = fig.canvas.get_renderer()
+    boxes = [ax.get_tightbbox(renderer) for ax in fig.axes]
+    inside = all(b.x0 >= 0 and b.x1 <= fig.bbox.width for b in boxes)
+    return inside and not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+
+
+def test_fixed_margins_hold_seven_character_tick_labels():
+    # the CMG cluster's identification has t2 ticks such as 48.225; 7 characters still fit
+    fig = plots.MARGINS["identification_params"].figure((12, 3.6), 1, 3)
+    for ax in fig.subplots(1, 3):
+        ax.plot([0.0, 1.0], [-0.0035, 0.0])
+        ax.set_ylabel("t2 [1/s]")
+        ax.set_xlabel("direction index")
+    assert _fits(fig)
+    assert max(len(t.get_text()) for t in fig.axes[0].get_yticklabels()) == 7  # −0.0035
+    narrow = plots.Margins(left=0.6, right=0.1, bottom=0.55, top=0.35, wgap=0.6)
+    fig = narrow.figure((12, 3.6), 1, 3)  # the check fails when the gaps are too small
+    for ax in fig.subplots(1, 3):
+        ax.plot([0.0, 1.0], [-0.0035, 0.0])
+        ax.set_ylabel("t2 [1/s]")
+    assert not _fits(fig)
+
+
 def test_fixed_margins_place_the_grid_in_inches():
     fig = plots.Margins(left=1.0, right=0.5, bottom=0.4, top=0.6, wgap=0.8,
                         hgap=0.2).figure((8.0, 5.0), 2, 3)

@@ -5,9 +5,9 @@ optional matplotlib ``Axes`` or ``Figure``), draws, and returns the ``Figure``; 
 or saved here (the CLI and pipeline save figures with :func:`save_figure`).
 
 The figures of ``overact-pin reproduce`` (paper Fig 5, 6, 8, 9, 11, 12) have fixed margins
-(:class:`Margins`, in inches, measured on the paper run's constrained layout with room to
-spare) instead of a layout engine: a layout engine makes ``savefig`` draw the figure twice and
-measure every tick label twice more, which was half the cost of writing the run's figures.
+(:class:`Margins`, in inches, with room for tick labels of up to 7 characters) instead of a
+layout engine: a layout engine makes ``savefig`` draw the figure twice and measure every tick
+label twice more, which was half the cost of writing the run's figures.
 ``tests/test_plots.py`` checks that every label, title and legend still fits in its figure and
 overlaps no other axes.
 """
@@ -93,12 +93,12 @@ class Margins:
 
 #: The fixed margins of the run's figures (see the module docstring).
 MARGINS: dict[str, Margins] = {
-    "pareto": Margins(left=0.65, right=0.2, bottom=0.55, top=0.35),
-    "open_loop": Margins(left=0.8, right=0.1, bottom=0.55, top=0.35, wgap=0.8, hgap=0.35),
-    "identification_params": Margins(left=0.75, right=0.1, bottom=0.55, top=0.35, wgap=0.75),
-    "identification_worst": Margins(left=0.85, right=0.1, bottom=0.55, top=0.35, hgap=0.2),
-    "hinf_design": Margins(left=1.0, right=0.1, bottom=0.55, top=0.55, hgap=0.4),
-    "closed_loop": Margins(left=0.75, right=0.1, bottom=0.55, top=0.55, wgap=0.8, hgap=0.35),
+    "pareto": Margins(left=0.95, right=0.2, bottom=0.55, top=0.35),
+    "open_loop": Margins(left=0.95, right=0.1, bottom=0.55, top=0.35, wgap=0.95, hgap=0.35),
+    "identification_params": Margins(left=0.95, right=0.1, bottom=0.55, top=0.35, wgap=0.95),
+    "identification_worst": Margins(left=0.95, right=0.1, bottom=0.55, top=0.35, hgap=0.2),
+    "hinf_design": Margins(left=1.05, right=0.1, bottom=0.55, top=0.55, hgap=0.4),
+    "closed_loop": Margins(left=0.95, right=0.1, bottom=0.55, top=0.55, wgap=0.95, hgap=0.35),
 }
 
 
