@@ -55,12 +55,13 @@ def load() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-def per_call_us(fn: Callable[[], object], number: int) -> float:
-    """Mean time of ``number`` calls [µs]."""
-    t0 = time.perf_counter()
+def per_call_us(fn: Callable[[], object], number: int) -> tuple[float, float]:
+    """Mean wall and CPU (this thread's) time of ``number`` calls [µs]."""
+    t0, c0 = time.perf_counter(), time.thread_time()
     for _ in range(number):
         fn()
-    return (time.perf_counter() - t0) / number * 1e6
+    return ((time.perf_counter() - t0) / number * 1e6,
+            (time.thread_time() - c0) / number * 1e6)
 
 
 def ekf_steps(number: int, repeat: int) -> None:
@@ -96,22 +97,26 @@ def ekf_steps(number: int, repeat: int) -> None:
     except ImportError:
         print("pin-pink not installed: pink skipped")
     runs: dict[str, list[float]] = {k: [] for k in contenders}
+    cpus: dict[str, list[float]] = {k: [] for k in contenders}
     for fn in contenders.values():
         fn()
     for _ in range(repeat):
         for k, fn in contenders.items():
-            runs[k].append(per_call_us(fn, number))
+            wall, cpu = per_call_us(fn, number)
+            runs[k].append(wall)
+            cpus[k].append(cpu)
     med = {k: statistics.median(v) for k, v in runs.items()}
+    cmed = {k: statistics.median(v) for k, v in cpus.items()}  # less sensitive to the load
     for k, v in med.items():
-        print(f"  {k:28s} {v:9.2f} µs (min {min(runs[k]):.2f})")
+        print(f"  {k:28s} {v:9.2f} µs wall (min {min(runs[k]):.2f}), {cmed[k]:9.2f} µs CPU")
     if "pink solve_ik (daqp)" in med:
-        pk = med["pink solve_ik (daqp)"]
-        ratio = med["EKF step (numba)"] / pk
-        print(f"  ratio numba / pink = {ratio:.3f}, numpy / pink = "
-              f"{med['EKF step (numpy)'] / pk:.3f}")
+        pk, cpk = med["pink solve_ik (daqp)"], cmed["pink solve_ik (daqp)"]
+        ratio, cratio = med["EKF step (numba)"] / pk, cmed["EKF step (numba)"] / cpk
+        print(f"  ratio numba / pink = {ratio:.3f} wall, {cratio:.3f} CPU; numpy / pink = "
+              f"{med['EKF step (numpy)'] / pk:.3f} wall")
         ROWS.append(("EKF single step, planar, vs pink solve_ik (daqp)",
-                     f"{ratio:.3f}× ({med['EKF step (numba)']:.1f} vs {pk:.1f} µs; numpy "
-                     f"{med['EKF step (numpy)'] / pk:.2f}×)", "≤ 0.1×"))
+                     f"{ratio:.3f}× wall, {cratio:.3f}× CPU ({med['EKF step (numba)']:.1f} vs "
+                     f"{pk:.1f} µs; numpy {med['EKF step (numpy)'] / pk:.2f}×)", "≤ 0.1×"))
 
 
 def ga_budget(rounds: int) -> None:

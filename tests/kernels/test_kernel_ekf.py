@@ -19,7 +19,13 @@ import pytest
 from overact_pin import Robot
 from overact_pin.allocators import EKFParams, make_allocator
 from overact_pin.allocators.ekf import BatchEKF
-from overact_pin.kernels.ekf import ekf_batch, ekf_step, ekf_step_planar
+from overact_pin.kernels.ekf import (
+    ekf_batch,
+    ekf_step,
+    ekf_step_planar,
+    ekf_step_planar_into,
+    planar_step_context,
+)
 from overact_pin.kernels.planar import planar_geometry
 
 TS = 0.01
@@ -102,6 +108,54 @@ def test_planar_fused_step_equals_step(planar: Robot) -> None:
         b = ekf_step_planar(q, w, v, P, qd, rd, kap, geom)
         assert _rel(a[0], b[0]) <= 1e-13 and _rel(a[1], b[1]) <= 1e-13
         v, P = a[0], a[1]
+
+
+def test_planar_step_into_buffers_equals_planar_step_bit_for_bit(planar: Robot) -> None:
+    # the EKF object's step (state in (2, N, N) buffers, scratch in ctx) is ekf_step_planar's
+    geom = planar_geometry(planar)
+    p = EKFParams.default(3, 2)
+    qd, rd, kap = np.array(p.qd), np.array(p.rd), _kappa(p, planar)
+    ctx = planar_step_context(qd, rd, kap, TS, geom)
+    rng = np.random.default_rng(6)
+    v, P = np.zeros(8), np.diag(qd)
+    state = np.zeros((2, 8, 8))
+    state[1] = P
+    for q in np.vstack([np.zeros(3), rng.uniform(-3, 3, (20, 3))]):
+        ydot = rng.normal(size=2)
+        out = np.full((2, 8, 8), np.nan)
+        ok = ekf_step_planar_into(q, ydot, state, out, ctx)
+        v, P, k, ok_ref = ekf_step_planar(q, ydot * TS, v, P, qd, rd, kap, geom)
+        assert ok == ok_ref
+        assert np.array_equal(out[0, 0], v) and np.array_equal(out[1], P)
+        assert np.array_equal(out[0, 1, :3], v[:3] * (1.0 / TS)) and out[0, 2, 0] == k
+        state = out
+
+
+def test_compiled_filter_rebuilds_its_buffer_after_continue_and_pickle(planar: Robot) -> None:
+    import pickle
+
+    q = np.array([0.3, 0.5, 0.4])
+    u = np.array([-0.2, 0.1])
+    a = make_allocator("ekf", planar, backend="numba")
+    b = make_allocator("ekf", planar, backend="numba")
+    e = make_allocator("ekf", planar, backend="numpy")
+    for f in (a, b, e):
+        f.reset(q)
+    for _ in range(5):
+        a.step(q, u)
+        b.step(q, u)
+    c = pickle.loads(pickle.dumps(a))
+    # another state than the buffer's: the next step must start from it
+    v, P = 0.5 * b.state, 2.0 * b.covariance
+    none = {"covariances": np.empty((0, 8, 8)), "kappas": np.empty(0)}
+    b.continue_from(v, P, **none)
+    e.continue_from(v, P, **none)
+    for _ in range(5):
+        ra, rb, rc, re = a.step(q, u), b.step(q, u), c.step(q, u), e.step(q, u)
+        assert np.array_equal(ra, rc)
+        assert _rel(rb, re) <= 1e-12
+    assert np.array_equal(a.covariance, c.covariance)
+    assert _rel(b.covariance, e.covariance) <= 1e-12
 
 
 @pytest.mark.parametrize("rname", ["planar", pytest.param("panda", marks=pytest.mark.slow)])

@@ -104,15 +104,22 @@ class EKF(Allocator):
     params: EKFParams
 
     _derived: ClassVar[tuple[str, ...]] = ("_st", "_work", "_kappa", "_cw", "_inv_ts", "_kin",
-                                               "_compiled")
+                                               "_compiled", "_fused", "_buf")
 
     def _setup(self) -> None:
         p = self.params
         self._compiled: tuple[Any, ...] | None = None
+        self._fused: tuple[Any, FloatArray] | None = None
+        self._buf: FloatArray | None = None  # (2, N, N) buffer holding the fused step's v, P
         if self.backend == "numba":  # kernels imported (and compiled or loaded) on first use
             # every robot (the Panda's 5.8e-5 rad drift of 808f418 was the κ gain g instead
             # of g / d_ref in the compiled single step, fixed in 4365d61)
             self._compiled = _compiled_single(self.robot, p)
+            _, fused, geom, qd, rd, kappa = self._compiled
+            if geom is not None:  # planar arm: kinematics and step in one call
+                from ..kernels.ekf import planar_step_context
+
+                self._fused = (fused, planar_step_context(qd, rd, kappa, self.ts, geom))
         self._st = st = Structure(self.n, self.m)
         self._work = st.work((), np.array(p.qd, dtype=float), np.array(p.rd, dtype=float))
         # the scale-free κ: the effective gain g / d_ref (overact_pin.robot.characteristic)
@@ -128,18 +135,43 @@ class EKF(Allocator):
         self._record = StepRecord()
 
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
+        if self._fused is not None:
+            return self._step_fused(q, ydot_d)
         if self._compiled is not None:
             v, P, kap, info = self._step_compiled(q, ydot_d)
         else:  # the filter's one numpy implementation (ekf_filter.ekf_update) on one filter
             _, J, T = self._kin(q)
             v, P, kap, info = ekf_update(self._st, SINGLE, self._v, self._P, J, T,
                                          self._cw * ydot_d, self._work, self._kappa)
+        return self._commit(v, P, kap, info, v[:self._st.n] * self._inv_ts)
+
+    def _step_fused(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
+        """Run the planar arm's compiled step (:func:`.kernels.ekf.ekf_step_planar_into`).
+
+        Its posterior lives in a (2, N, N) buffer (:attr:`_buf`; v and P are views of it),
+        rebuilt when the state came from elsewhere (reset, :meth:`continue_from`, unpickling).
+        """
+        kernel, ctx = self._fused  # type: ignore[misc]
+        buf = self._buf
+        if buf is None or self._P.base is not buf:
+            buf = np.empty((2, self._st.N, self._st.N))
+            buf[0, 0] = self._v
+            buf[1] = self._P
+        out = np.empty_like(buf)
+        ok = kernel(q, ydot_d, buf, out, ctx)
+        qdot = self._commit(out[0, 0], out[1], float(out[0, 2, 0]), None if ok else (1, 1),
+                            out[0, 1, :self._st.n])
+        self._buf = out
+        return qdot
+
+    def _commit(self, v: FloatArray, P: FloatArray, kap: Any, info: Any,
+                qdot: FloatArray) -> FloatArray:
+        """Check a step's outcome, record it, make (v, P) the state; return q̇_d."""
         if info is not None:
             raise SolverError(
                 f"EKF covariance not positive definite at step {self._k + 1} (LAPACK info: "
                 f"S {info[0]}, P⁻ {info[1]}): the filter has diverged",
                 step=self._k + 1, info=info)
-        qdot = v[:self._st.n] * self._inv_ts
         self._k += 1
         rec = self._record
         rec.P.append(P)
@@ -153,14 +185,14 @@ class EKF(Allocator):
         return qdot
 
     def _step_compiled(self, q: FloatArray, ydot_d: FloatArray) -> tuple[Any, Any, Any, Any]:
-        """Run the numba kernel's step (:mod:`overact_pin.kernels.ekf`): ``(v, P, κ, info)``."""
-        step, planar, geom, qd, rd, kappa = self._compiled  # type: ignore[misc]
-        w = ydot_d * self.ts
-        if geom is not None:  # planar arm: closed-form kinematics in the same call
-            v, P, kap, ok = planar(q, w, self._v, self._P, qd, rd, kappa, geom)
-        else:
-            _, J, T = self._kin(q)
-            v, P, kap, ok = step(self._v, self._P, J, np.ascontiguousarray(T), w, qd, rd, kappa)
+        """Run the numba kernel's step (:mod:`overact_pin.kernels.ekf`): ``(v, P, κ, info)``.
+
+        Robots other than planar arms (Pinocchio's kinematics, then the compiled step).
+        """
+        step, _, _, qd, rd, kappa = self._compiled  # type: ignore[misc]
+        _, J, T = self._kin(q)
+        v, P, kap, ok = step(self._v, self._P, J, np.ascontiguousarray(T), ydot_d * self.ts, qd,
+                             rd, kappa)
         return v, P, float(kap), (None if ok else (1, 1))
 
     def compiled_planar_state(self) -> tuple[FloatArray, ...] | None:
@@ -232,8 +264,8 @@ def _kappa_row(p: EKFParams, robot: Robot) -> FloatArray:
 
 def _compiled_single(robot: Robot, p: EKFParams) -> tuple[Any, ...]:
     """Return the compiled step functions and arrays of one filter (imports the kernels)."""
-    from ..kernels.ekf import ekf_step, ekf_step_planar
+    from ..kernels.ekf import ekf_step, ekf_step_planar_into
     from ..kernels.planar import planar_geometry_or_none
 
-    return (ekf_step, ekf_step_planar, planar_geometry_or_none(robot),
+    return (ekf_step, ekf_step_planar_into, planar_geometry_or_none(robot),
             np.array(p.qd, dtype=float), np.array(p.rd, dtype=float), _kappa_row(p, robot))

@@ -397,3 +397,58 @@ def ekf_step_planar(q: Any, w: Any, v: Any, P: Any, qd: Any, rd: Any, kappa: Any
     H = np.empty((2, n, n))
     planar_row(q, geom, y, J, H)
     return ekf_step(v, P, J, H, w, qd, rd, kappa)
+
+
+def planar_step_context(qd: Any, rd: Any, kappa: Any, ts: float, geom: Any) -> Any:
+    """Return the ``ctx`` (1-D) of :func:`ekf_step_planar_into`: constants, then its scratch.
+
+    ``(Qd (N), Rd (N), κ = (g, e, on), Ts, 1/Ts, geometry (n + 1, 3))`` followed by room for
+    w, y, J, H and the step's work array (the kernel allocates nothing).
+    """
+    n = geom.shape[0] - 1
+    N = qd.shape[0]
+    m = N - 2 * n
+    scratch = m + 2 + 2 * n + 2 * n * n + 12 * N * N
+    return np.concatenate([qd, rd, kappa, [ts, 1.0 / ts], np.ravel(geom), np.zeros(scratch)])
+
+
+@nb.njit(cache=True, error_model="numpy")
+def ekf_step_planar_into(q: Any, ydot_d: Any, state: Any, out: Any,
+                         ctx: Any) -> bool:  # pragma: no cover - jit
+    """:func:`ekf_step_planar` for one filter object: few arguments, nothing returned but ``ok``.
+
+    The single step's call overhead grows with the arguments passed and the arrays returned
+    (≈ 0.2 µs per array argument, ≈ 1 µs per returned array), so the state travels in two
+    buffers (2, N, N): ``state[0, 0]`` = v (N,), ``state[1]`` = P (the previous posterior,
+    read), the same places of ``out`` (the posterior, written), ``out[0, 1, :n]`` =
+    q̇_d = v1 · (1/Ts) [rad/s] and ``out[0, 2, 0]`` = κ; ``ctx`` from
+    :func:`planar_step_context` (constants and scratch: one filter object's own), ``ydot_d``
+    (m,) [m/s] (``w = ẏ_d Ts`` is formed here).
+    """
+    n = q.shape[0]
+    m = ydot_d.shape[0]
+    N = 2 * n + m
+    o = 2 * N + 3
+    ts = ctx[o]
+    inv_ts = ctx[o + 1]
+    o += 2
+    geom = ctx[o:o + 3 * (n + 1)].reshape((n + 1, 3))
+    o += 3 * (n + 1)
+    w = ctx[o:o + m]
+    o += m
+    y = ctx[o:o + 2]
+    o += 2
+    J = ctx[o:o + 2 * n].reshape((2, n))
+    o += 2 * n
+    H = ctx[o:o + 2 * n * n].reshape((2, n, n))
+    o += 2 * n * n
+    work = ctx[o:o + 12 * N * N].reshape((12, N, N))
+    for a in range(m):
+        w[a] = ydot_d[a] * ts
+    planar_row(q, geom, y, J, H)
+    kap, ok = ekf_core(state[0, 0], state[1], J, H, w, ctx[:N], ctx[N:2 * N],
+                       ctx[2 * N:2 * N + 3], out[0, 0], out[1], work)
+    for i in range(n):
+        out[0, 1, i] = out[0, 0, i] * inv_ts
+    out[0, 2, 0] = kap
+    return ok
