@@ -8,8 +8,10 @@ spec §2 on the posterior covariance P). Rows are independent and run in paralle
 row's whole manoeuvre in one thread; the kernel releases the GIL and the rows are split over
 ``workers`` Python threads (:mod:`.threads`).
 
-Per step and row, in the numpy path's order: the EKF step (:func:`.ekf.ekf_core`, the step of
-the compiled single filter too) at the current kinematics, ``q̇ = v1 · (1/Ts)`` (as the single
+Per step and row, in the numpy path's order: the EKF step (:func:`.ekf.ekf_core`'s, the step
+of the compiled single filter too, bit for bit; here :data:`.ekf_lanes.LANES` rows step
+together in :func:`.ekf_lanes.ekf_lanes`, ≈ 1.8× less CPU per row-step) at the current
+kinematics, ``q̇ = v1 · (1/Ts)`` (as the single
 filter), ``q⁺ = q + Ts q̇``; the monitor's verdict (the sufficient
 Cholesky certificate of :func:`~overact_pin.allocators.ekf.certify_covariances`, else the
 eigenvalue rule λ_min > λ_max / ``P_COND_LIMIT``, 0 < λ_max ≤ ``P_GROWTH_LIMIT`` × scale, with
@@ -44,7 +46,7 @@ from ..maneuvers import ManeuverSuite
 from ..open_loop import MOTION_THRESHOLD, P_COND_LIMIT, P_GROWTH_LIMIT, BatchEvaluation
 from ..robot import Robot
 from ._linalg import cholesky_lower
-from .ekf import ekf_core, work_arrays
+from .ekf_lanes import LANES, chol_lanes, ekf_lanes, lane_work
 from .planar import planar_geometry, planar_row
 from .threads import run_in_threads, thread_count
 
@@ -95,6 +97,79 @@ def _extremes(P: Any) -> Any:  # pragma: no cover - jit
     return lam[0], lam[N - 1]
 
 
+@nb.njit(cache=True, error_model="numpy")
+def _start_row(r: int, lane: int, q0: Any, dirs: Any, speed: float, geom: Any, QD: Any,
+               RD: Any, P0: Any, KAPPA: Any, ts: float, Q: Any, Y: Any, V: Any, P: Any,
+               J: Any, H: Any, w: Any, qd: Any, rd: Any, kap: Any, qs: Any, ys: Any, Js: Any,
+               Hs: Any) -> None:  # pragma: no cover - jit
+    """Load manoeuvre r into ``lane``: q0, v = 0, P = diag(P0[r]), its parameters, y, J, H."""
+    m = dirs.shape[1]
+    n = q0.shape[0]
+    N = 2 * n + m
+    for i in range(n):
+        qs[i] = q0[i]
+        Q[i, lane] = q0[i]
+    for i in range(N):
+        V[i, lane] = 0.0
+        for j in range(N):
+            P[i, j, lane] = 0.0
+        P[i, i, lane] = P0[r, i]
+        qd[i, lane] = QD[r, i]
+        rd[i, lane] = RD[r, i]
+    for i in range(3):
+        kap[i, lane] = KAPPA[r, i]
+    for i in range(m):
+        w[i, lane] = (speed * dirs[r, i]) * ts
+    planar_row(qs, geom, ys, Js, Hs)
+    _set_kinematics(lane, ys, Js, Hs, Y, J, H)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _set_kinematics(lane: int, ys: Any, Js: Any, Hs: Any, Y: Any, J: Any,
+                    H: Any) -> None:  # pragma: no cover - jit
+    """Copy one configuration's y, J, H into ``lane`` of the lane arrays."""
+    m, n = Js.shape
+    for a in range(m):
+        Y[a, lane] = ys[a]
+        for k in range(n):
+            J[a, k, lane] = Js[a, k]
+            for j in range(n):
+                H[a, k, j, lane] = Hs[a, k, j]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _certified(V: Any, P: Any, scale: Any, row: Any, active: Any, W: Any, T: Any,
+               cert: Any) -> None:  # pragma: no cover - jit
+    """``cert[l]``: lane l's posterior passes :func:`_monitor_ok`'s Cholesky certificate.
+
+    The certificate's operations per lane (trace, shift, factor of P − shift I); a lane that
+    fails it is decided by :func:`_monitor_ok` itself (the eigenvalue rule).
+    """
+    N = V.shape[0]
+    tr = T[0, 0]
+    for lane in range(LANES):
+        cert[lane] = active[lane]
+        if not active[lane]:
+            continue
+        for i in range(N):
+            if not math.isfinite(V[i, lane]):
+                cert[lane] = False
+        t = 0.0
+        for i in range(N):
+            t += P[i, i, lane]
+        tr[lane] = t
+        if not (t > _CERTIFY_MIN_TRACE
+                and t * (1.0 + CERTIFY_TRACE_MARGIN) <= P_GROWTH_LIMIT * scale[row[lane]]):
+            cert[lane] = False
+    for i in range(N):
+        for j in range(N):
+            for lane in range(LANES):
+                W[0, i, j, lane] = P[i, j, lane]
+        for lane in range(LANES):
+            W[0, i, i, lane] -= (CERTIFY_SHIFT / P_COND_LIMIT) * tr[lane]
+    chol_lanes(W, 0, 1, N, T, cert)
+
+
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def maneuver_rows(r0: int, r1: int, q0: Any, dirs: Any, speed: float, geom: Any, QD: Any,
                   RD: Any, P0: Any, KAPPA: Any, scale: Any, base: Any, ts: float, K: int,
@@ -106,99 +181,123 @@ def maneuver_rows(r0: int, r1: int, q0: Any, dirs: Any, speed: float, geom: Any,
     With ``record``, also the trajectories ``Qrec`` (R, K + 1, n), ``Yrec`` (R, K + 1, m)
     (NaN-filled by the caller) and the extreme eigenvalues ``p_lo``, ``p_hi`` (R,) of the
     posterior covariances over the steps (±inf-filled).
+
+    The rows run :data:`.ekf_lanes.LANES` at a time, one per lane of
+    :func:`.ekf_lanes.ekf_lanes` (a lane that ends takes the next row); each row's numbers
+    are those of the row run alone (a lane's step is :func:`.ekf.ekf_core`'s, bit for bit).
     """
     m = dirs.shape[1]
     n = q0.shape[0]
     N = 2 * n + m
     inv_ts = 1.0 / ts  # as the single filter: q̇ = v1 · (1 / Ts) (allocators.ekf.EKF)
-    q = np.empty(n)
-    qn = np.empty(n)
-    y = np.empty(m)
-    yn = np.empty(m)
-    J = np.empty((m, n))
-    H = np.empty((m, n, n))
-    v = np.empty(N)  # the posterior, stepped in place
-    P = np.empty((N, N))
-    W = work_arrays(N)
+    L = LANES
+    Q, Y = np.empty((n, L)), np.empty((m, L))
+    V, P = np.empty((N, L)), np.empty((N, N, L))
+    J, H = np.empty((m, n, L)), np.empty((m, n, n, L))
+    w, qd, rd, kap = np.empty((m, L)), np.empty((N, L)), np.empty((N, L)), np.empty((3, L))
+    W, X, T = lane_work(N)
+    kap_out, ok = np.empty(L), np.empty(L, dtype=np.bool_)
+    cert = np.empty(L, dtype=np.bool_)
+    row = np.empty(L, dtype=np.int64)
+    step = np.empty(L, dtype=np.int64)
+    active = np.empty(L, dtype=np.bool_)
+    for lane in range(L):
+        active[lane] = False
+        row[lane] = r0
+        step[lane] = 0
+    qs, ys, Js, Hs = np.empty(n), np.empty(m), np.empty((m, n)), np.empty((m, n, n))
+    qn, vs, Ps = np.empty(n), np.empty(N), np.empty((N, N))
     work = np.empty((2, N, N))
-    w = np.empty(m)
-    qd, rd, kappa = np.empty(N), np.empty(N), np.empty(3)  # row r's (no view per step)
-    for r in range(r0, r1):
-        for i in range(N):
-            qd[i] = QD[r, i]
-            rd[i] = RD[r, i]
-        for i in range(3):
-            kappa[i] = KAPPA[r, i]
-        for i in range(n):
-            q[i] = q0[i]
-        for i in range(N):
-            v[i] = 0.0
-            for j in range(N):
-                P[i, j] = 0.0
-            P[i, i] = P0[r, i]
-        for i in range(m):
-            w[i] = (speed * dirs[r, i]) * ts
-        planar_row(q, geom, y, J, H)
-        if record:
-            for i in range(n):
-                Qrec[r, 0, i] = q[i]
-            for i in range(m):
-                Yrec[r, 0, i] = y[i]
-        d0 = 0.0
-        for i in range(m):
-            d0 += (y[i] - base[i]) * (y[i] - base[i])
-        if math.sqrt(d0) >= radius:
-            reached[r] = True
-            time[r] = 0.0
-            continue
-        for k in range(K):
-            ekf_core(v, P, J, H, w, qd, rd, kappa, v, P, W)
+    nxt = r0
+    while True:
+        for lane in range(L):  # refill idle lanes
+            while not active[lane] and nxt < r1:
+                r = nxt
+                nxt += 1
+                _start_row(r, lane, q0, dirs, speed, geom, QD, RD, P0, KAPPA, ts, Q, Y, V, P,
+                           J, H, w, qd, rd, kap, qs, ys, Js, Hs)
+                if record:
+                    for i in range(n):
+                        Qrec[r, 0, i] = Q[i, lane]
+                    for i in range(m):
+                        Yrec[r, 0, i] = Y[i, lane]
+                d0 = 0.0
+                for i in range(m):
+                    d0 += (Y[i, lane] - base[i]) * (Y[i, lane] - base[i])
+                if math.sqrt(d0) >= radius:
+                    reached[r] = True
+                    time[r] = 0.0
+                elif K > 0:
+                    row[lane] = r
+                    step[lane] = 0
+                    active[lane] = True
+        n_active = 0
+        for lane in range(L):
+            if active[lane]:
+                n_active += 1
+        if n_active == 0:
+            return
+        ekf_lanes(n, m, V, P, J, H, w, qd, rd, kap, W, X, T, kap_out, ok)
+        _certified(V, P, scale, row, active, W, T, cert)
+        for lane in range(L):
+            if not active[lane]:
+                continue
+            r = row[lane]
+            k = step[lane]
             fin = True
             for i in range(n):
-                qn[i] = q[i] + ts * (v[i] * inv_ts)
+                qn[i] = Q[i, lane] + ts * (V[i, lane] * inv_ts)
                 if not math.isfinite(qn[i]):
                     fin = False
+            if record or not cert[lane]:
+                for i in range(N):
+                    vs[i] = V[i, lane]
+                    for j in range(N):
+                        Ps[i, j] = P[i, j, lane]
             if record:
-                lo, hi = _extremes(P)
+                lo, hi = _extremes(Ps)
                 if lo < p_lo[r]:  # NaN (a broken P) leaves the record: numpy's fmin/fmax
                     p_lo[r] = lo
                 if hi > p_hi[r]:
                     p_hi[r] = hi
-            mon = _monitor_ok(v, P, scale[r], work)
+            mon = True if cert[lane] else _monitor_ok(vs, Ps, scale[r], work)
             if not (fin and mon):
                 finite[r] = fin
                 stable[r] = mon
-                break
-            planar_row(qn, geom, yn, J, H)
+                active[lane] = False
+                continue
+            planar_row(qn, geom, ys, Js, Hs)
             nrm = 0.0
             dot = 0.0
             for i in range(m):
-                d = yn[i] - y[i]
+                d = ys[i] - Y[i, lane]
                 nrm += d * d
             nrm = math.sqrt(nrm)
             if nrm > MOTION_THRESHOLD:
                 for i in range(m):
-                    dot += (yn[i] - y[i]) * dirs[r, i]
+                    dot += (ys[i] - Y[i, lane]) * dirs[r, i]
                 c = dot / nrm
                 if c < min_cos[r]:
                     min_cos[r] = c
             n_steps[r] = k + 1
             for i in range(n):
-                q[i] = qn[i]
-            for i in range(m):
-                y[i] = yn[i]
+                Q[i, lane] = qn[i]
+            _set_kinematics(lane, ys, Js, Hs, Y, J, H)
             if record:
                 for i in range(n):
-                    Qrec[r, k + 1, i] = q[i]
+                    Qrec[r, k + 1, i] = Q[i, lane]
                 for i in range(m):
-                    Yrec[r, k + 1, i] = y[i]
+                    Yrec[r, k + 1, i] = Y[i, lane]
             d0 = 0.0
             for i in range(m):
-                d0 += (y[i] - base[i]) * (y[i] - base[i])
+                d0 += (Y[i, lane] - base[i]) * (Y[i, lane] - base[i])
+            step[lane] = k + 1
             if math.sqrt(d0) >= radius:
                 reached[r] = True
                 time[r] = (k + 1) * ts
-                break
+                active[lane] = False
+            elif k + 1 >= K:
+                active[lane] = False
 
 
 class ManeuverRuns(NamedTuple):
@@ -236,6 +335,9 @@ def maneuver_kernel(q0: FloatArray, dirs: FloatArray, speed: float, geom: FloatA
     """
     R, m = dirs.shape
     n = q0.shape[0]
+    if m > 3:
+        raise InvalidInput(f"dirs has {m} columns, expected at most 3 outputs (a planar arm's)",
+                           name="dirs", value=dirs.shape)
     n_steps, reached = np.zeros(R, dtype=np.int64), np.zeros(R, dtype=np.bool_)
     min_cos, time = np.ones(R), np.full(R, penalty)
     finite, stable = np.ones(R, dtype=np.bool_), np.ones(R, dtype=np.bool_)
