@@ -183,6 +183,7 @@ class Interconnection:
         self._jac_key = b""
         self._jac: list[tuple[Any, ...]] = []
         # (A, Bu, Ce, Deu) of a subset of models, gathered once per subset (closed_loop)
+        self._Bwu: FloatArray | None = None  # [Bw Bu], the right-hand side of frequency()
         self._loop_parts: dict[bytes, tuple[FloatArray, ...]] = {}
 
     # ------------------------------------------------------------------ signal rows
@@ -267,7 +268,9 @@ class Interconnection:
         s = 1j * omega
         if not self.has_delay:  # one solve with P's state space
             nw = self._nw
-            rhs = np.concatenate([self.Bw[models], self.Bu[models]], axis=2)
+            if self._Bwu is None:
+                self._Bwu = np.concatenate([self.Bw, self.Bu], axis=2)
+            rhs = self._Bwu[models]
             X = (np.linalg.solve(s[:, None, None] * np.eye(self.n_x) - self.A[models], rhs)
                  if self.n_x else rhs.astype(complex))
             Q = self.Cq[models] @ X

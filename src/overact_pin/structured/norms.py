@@ -95,7 +95,7 @@ def _crossings(A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray,
     ev = np.linalg.eigvals(H)
     scale = max(1.0, float(np.max(np.abs(ev)))) if ev.size else 1.0
     imag = ev[np.abs(ev.real) <= 1e-8 * scale + 1e-7 * np.abs(ev)]
-    return np.sort(np.unique(np.abs(imag.imag)))
+    return np.unique(np.abs(imag.imag))  # sorted
 
 
 def hinf_norm(A: FloatArray, B: FloatArray, C: FloatArray, D: FloatArray, *,
