@@ -1,14 +1,21 @@
-"""Input checks of the design problem, the model grids of the (t1, t2) box and the frequencies."""
+"""Input checks of the design problem, the model grids of the (t1, t2) box and the frequencies.
+
+:func:`_pi_setup` is the set-up both syntheses of the PI / PID share (the structured tuner's
+:func:`~.synthesis.synthesize_pi` and the Nelder–Mead :func:`~.reference.synthesize_pi_reference`):
+the checked inputs and what follows from them, not the algorithm either one is.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .._validation import FloatArray, as_array, positive, positive_int
-from ..exceptions import InvalidInput
+from ..exceptions import InfeasibleSpecification, InvalidInput
 from ..paper import TEMPLATE_WD
 from .structure import ControllerStructure, controller_structure
 
@@ -112,3 +119,64 @@ def _resolve_structure(structure: str, n_f: float | None, t2b: tuple[float, floa
     return controller_structure(structure, n_f=n_f)
 
 
+def _generator(rng: int | np.random.Generator | None) -> np.random.Generator:
+    try:
+        return np.random.default_rng(rng)
+    except (TypeError, ValueError) as e:
+        raise InvalidInput(f"rng = {rng!r}, expected an int seed, a numpy Generator or None",
+                           name="rng", value=rng) from e
+
+
+class PISetup(NamedTuple):
+    """The checked inputs of a PI / PID synthesis on the box and what follows from them.
+
+    ``bound`` is 1/c_max (``inf`` for c_max = 0), ``target`` = bound (1 - margin) what the
+    optimiser aims at and ``accept`` = bound (1 - margin / 2) what the exact check accepts.
+    """
+
+    t1b: tuple[float, float]
+    t2b: tuple[float, float]
+    c: float
+    xi: float
+    wd: float
+    shape: tuple[int, int]
+    vshape: tuple[int, int]
+    gmax: float | None
+    n_starts: int
+    margin: float
+    struct: ControllerStructure
+    omega: FloatArray
+    gen: np.random.Generator
+    bound: float
+    target: float
+    accept: float
+
+
+def _pi_setup(t1_bounds: ArrayLike, t2_bounds: ArrayLike, c_max: float, *, xi: float,
+              wd: float, grid: Sequence[int], validation_grid: Sequence[int],
+              gamma_max: float | None, n_starts: int, margin: float, structure: str,
+              n_f: float | None, n_freq: int,
+              rng: int | np.random.Generator | None) -> PISetup:
+    """Check the inputs of ``synthesize_pi`` (and its reference); see its docstring."""
+    t1b, t2b = _bounds(t1_bounds, "t1_bounds"), _bounds(t2_bounds, "t2_bounds")
+    c = _c_max(c_max)
+    xi, wd = positive(xi, "xi"), positive(wd, "wd")
+    shape, vshape = _grid_shape(grid, "grid"), _grid_shape(validation_grid, "validation_grid")
+    gmax = _optional_positive(gamma_max, "gamma_max")
+    n_starts = positive_int(n_starts, "n_starts")
+    margin = float(margin)
+    if not 0.0 < margin < 0.5:
+        raise InvalidInput(f"margin = {margin!r}, expected 0 < margin < 0.5", name="margin",
+                           value=margin)
+    struct = _resolve_structure(structure, _optional_positive(n_f, "n_f"), t2b, wd)
+    omega = default_frequencies(t2b, wd, n_f=struct.n_f, n_freq=n_freq)
+    gen = _generator(rng)
+    bound = math.inf if c == 0.0 else 1.0 / c
+    if gmax is not None and gmax <= 1.0:
+        raise InfeasibleSpecification(
+            f"performance requirement gamma_max = {gmax:g} cannot be met by any controller: "
+            "||S/S_des||_inf >= 1 since S/S_des -> 1 at high frequency",
+            requirement="gamma_max", best=1.0,
+        )
+    return PISetup(t1b, t2b, c, xi, wd, shape, vshape, gmax, n_starts, margin, struct, omega,
+                   gen, bound, bound * (1.0 - margin), bound * (1.0 - margin / 2.0))

@@ -19,17 +19,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
-from .._validation import FloatArray, positive, positive_int
-from ..exceptions import InfeasibleSpecification, InvalidInput, SolverError
+from .._validation import FloatArray
+from ..exceptions import InfeasibleSpecification, SolverError
 from ..paper import TEMPLATE_WD, TEMPLATE_XI
 from .box import (
-    _bounds,
-    _c_max,
-    _grid_shape,
     _model_grid,
-    _optional_positive,
-    _resolve_structure,
-    default_frequencies,
+    _pi_setup,
 )
 from .design import PIDesign, _design_from
 from .frequency import _Family
@@ -146,14 +141,6 @@ def _multistart(obj: _Objective, x_ref: FloatArray, gen: np.random.Generator, n_
         obj.penalty *= 10.0
 
 
-def _generator(rng: int | np.random.Generator | None) -> np.random.Generator:
-    try:
-        return np.random.default_rng(rng)
-    except (TypeError, ValueError) as e:
-        raise InvalidInput(f"rng = {rng!r}, expected an int seed, a numpy Generator or None",
-                           name="rng", value=rng) from e
-
-
 def synthesize_pi_reference(
     t1_bounds: ArrayLike,
     t2_bounds: ArrayLike,
@@ -229,29 +216,11 @@ def synthesize_pi_reference(
     >>> round(d.kp, 2), round(d.ki, 2), round(d.gamma_perf, 3), d.coupling_margin > 0
     (5.1, 6.34, 1.42, True)
     """
-    t1b, t2b = _bounds(t1_bounds, "t1_bounds"), _bounds(t2_bounds, "t2_bounds")
-    c = _c_max(c_max)
-    xi, wd = positive(xi, "xi"), positive(wd, "wd")
-    shape, vshape = _grid_shape(grid, "grid"), _grid_shape(validation_grid, "validation_grid")
-    gmax = _optional_positive(gamma_max, "gamma_max")
-    n_starts = positive_int(n_starts, "n_starts")
-    margin = float(margin)
-    if not 0.0 < margin < 0.5:
-        raise InvalidInput(f"margin = {margin!r}, expected 0 < margin < 0.5", name="margin",
-                           value=margin)
-    struct = _resolve_structure(structure, _optional_positive(n_f, "n_f"), t2b, wd)
-    omega = default_frequencies(t2b, wd, n_f=struct.n_f, n_freq=n_freq)
-    gen = _generator(rng)
-    bound = math.inf if c == 0.0 else 1.0 / c
-    if gmax is not None and gmax <= 1.0:
-        raise InfeasibleSpecification(
-            f"performance requirement gamma_max = {gmax:g} cannot be met by any controller: "
-            "||S/S_des||_inf >= 1 since S/S_des -> 1 at high frequency",
-            requirement="gamma_max", best=1.0,
-        )
-
-    target = bound * (1.0 - margin)  # what the optimiser aims at (sampled models and norms)
-    accept = bound * (1.0 - margin / 2.0)  # what the exact check accepts
+    t1b, t2b, c, xi, wd, shape, vshape, gmax, n_starts, margin, struct, omega, gen, bound, \
+        target, accept = _pi_setup(
+            t1_bounds, t2_bounds, c_max, xi=xi, wd=wd, grid=grid,
+            validation_grid=validation_grid, gamma_max=gamma_max, n_starts=n_starts,
+            margin=margin, structure=structure, n_f=n_f, n_freq=n_freq, rng=rng)
     models = _model_grid(t1b, t2b, shape)
     x_ref = _search_box(struct, t1b, t2b, wd)
     extra: list[FloatArray] = []

@@ -24,22 +24,17 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import FloatArray, positive, positive_int
-from ..exceptions import InfeasibleSpecification, InvalidInput, SolverError
+from .._validation import FloatArray
+from ..exceptions import InfeasibleSpecification, SolverError
 from ..paper import PI_GAINS, TEMPLATE_WD, TEMPLATE_XI
 from ..structured import PI, PID, ModelSet, Sensitivity, WeightedGain, tune_structured
 from ..structured.paper import axis_plant
 from ..structured.requirements import Requirement
 from ..structured.result import StructuredResult
 from .box import (
-    _bounds,
-    _c_max,
-    _grid_shape,
     _model_grid,
-    _optional_positive,
-    _resolve_structure,
+    _pi_setup,
     _vertices,
-    default_frequencies,
 )
 from .design import PIDesign, _design_from
 from .frequency import _Family
@@ -47,7 +42,6 @@ from .reference import (
     _BOUND_DECADES,
     _START_DECADES,
     _gains_text,
-    _generator,
     _Objective,
     _search_box,
 )
@@ -197,28 +191,11 @@ def synthesize_pi(
     >>> round(d.kp, 2), round(d.ki, 2), round(d.gamma_perf, 3), d.coupling_margin > 0
     (5.1, 6.34, 1.42, True)
     """
-    t1b, t2b = _bounds(t1_bounds, "t1_bounds"), _bounds(t2_bounds, "t2_bounds")
-    c = _c_max(c_max)
-    xi, wd = positive(xi, "xi"), positive(wd, "wd")
-    shape, vshape = _grid_shape(grid, "grid"), _grid_shape(validation_grid, "validation_grid")
-    gmax = _optional_positive(gamma_max, "gamma_max")
-    n_starts = positive_int(n_starts, "n_starts")
-    margin = float(margin)
-    if not 0.0 < margin < 0.5:
-        raise InvalidInput(f"margin = {margin!r}, expected 0 < margin < 0.5", name="margin",
-                           value=margin)
-    struct = _resolve_structure(structure, _optional_positive(n_f, "n_f"), t2b, wd)
-    omega = default_frequencies(t2b, wd, n_f=struct.n_f, n_freq=n_freq)
-    gen = _generator(rng)
-    bound = math.inf if c == 0.0 else 1.0 / c
-    if gmax is not None and gmax <= 1.0:
-        raise InfeasibleSpecification(
-            f"performance requirement gamma_max = {gmax:g} cannot be met by any controller: "
-            "||S/S_des||_inf >= 1 since S/S_des -> 1 at high frequency",
-            requirement="gamma_max", best=1.0,
-        )
-    target = bound * (1.0 - margin)  # what the optimiser aims at
-    accept = bound * (1.0 - margin / 2.0)  # the hard bound, certified exactly
+    t1b, t2b, c, xi, wd, shape, vshape, gmax, n_starts, margin, struct, omega, gen, bound, \
+        target, accept = _pi_setup(
+            t1_bounds, t2_bounds, c_max, xi=xi, wd=wd, grid=grid,
+            validation_grid=validation_grid, gamma_max=gamma_max, n_starts=n_starts,
+            margin=margin, structure=structure, n_f=n_f, n_freq=n_freq, rng=rng)
     x_ref = _search_box(struct, t1b, t2b, wd)
     X0 = np.exp(_starts(struct, _model_grid(t1b, t2b, shape), xi, wd, omega, target, x_ref,
                         gen, n_starts))
