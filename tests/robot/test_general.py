@@ -120,12 +120,15 @@ def test_panda_pose_every_allocator_runs_finite_and_tracks(panda_pose, name):
     assert err < bound
 
 
-def test_scale_free_kappa_lets_the_untuned_ekf_track(cluster):
+def test_scale_free_kappa_lets_the_untuned_ekf_track(cluster, planar):
     """The default EKF tracks on the cluster and the Panda away from singularities.
 
     Measured (max ‖J q̇ − ẏ_d‖/‖ẏ_d‖ over 0.1–1 s, ‖ẏ_d‖ = 0.1): CMG 0.0068, Panda position
-    0.040, and on the planar arm scaled down 10× (det JJᵀ 10⁴ times smaller, command 0.01 m/s)
-    0.77 with d_ref against 82 with the paper's unscaled κ (it pushes off everywhere).
+    0.030 (0.040 before its output covariances were scaled, issue 17), and on the planar arm
+    scaled down 10× (det JJᵀ 10⁴ times smaller, command 0.01 m/s) 0.047 — the paper's arm's
+    own error at 0.1 m/s, the filter seeing the same problem in other units
+    (tests/robot/test_characteristic.py) — against 3.0 with the paper's unscaled κ (it pushes
+    off everywhere; 0.77 with d_ref but the covariances unscaled, before issue 17).
     """
     panda = Robot.from_example_robot_data("panda", "panda_hand_tcp")
     d0 = np.array([0.3, -0.2, 0.5, 0.1])
@@ -140,9 +143,11 @@ def test_scale_free_kappa_lets_the_untuned_ekf_track(cluster):
     scaled, _ = _tracking_error(tiny, "ekf", q0, seconds=0.5, speed=0.01)
     unscaled, _ = _tracking_error(tiny, "ekf", q0, seconds=0.5, speed=0.01,
                                   kappa_gain=1000.0 * tiny.kappa_reference)
-    # measured 0.77 against 82: κ no longer pushes off everywhere (the rest of the gap to the
-    # paper's arm comes from the EKF's covariances, which are in the output's units)
-    assert scaled < 1.0 and unscaled > 50 * scaled, (scaled, unscaled)
+    # κ no longer pushes off everywhere, and with the output covariances scaled the small arm
+    # tracks exactly as the paper's arm does at ten times the speed
+    paper, _ = _tracking_error(planar, "ekf", q0, seconds=0.5, speed=0.1)
+    assert scaled == pytest.approx(paper, rel=1e-6) and unscaled > 50 * scaled, (scaled,
+                                                                                 unscaled)
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
