@@ -1,40 +1,75 @@
-"""``overact-pin reproduce --robot NAME --fast`` end to end on arms of the zoo (issue 17 item 4).
+"""``overact-pin reproduce --robot NAME --fast`` end to end on every arm (issue 17 item 4).
 
-Slow (about half a minute per arm): the fast budget's tuning, identification, H∞ PI design and
-closed-loop validation on the UR5 and UR10 and the Kinova (continuous joints), each loaded with
-its defaults: the PI is feasible (coupling below its bound), the closed loop stays finite and
-follows the ramp better than the open loop; likewise the so100 (floating root locked with
-``--fixed-base``). Under the general saturation rule (issue 13 item 5) their manoeuvres end at
-the envelope along d or at a joint limit.
+Slow (10–50 s per arm on a shared 2-core machine, the CLI in this process): the fast budget's
+tuning, identification, H∞ PI design, closed-loop validation and the report with its figures,
+on each arm of issue 17 item 5 (``benchmarks/zoo.py``'s :data:`ZOO`), loaded with its defaults
+(so100 and so101 with ``--fixed-base``). From ``results.json``: the PI is feasible (coupling
+below its bound, positive gains), the closed loop is stable for every model of the identified
+box (independently of the design's own check: the characteristic polynomial
+s³ + t2 s² + t1 kp s + t1 ki of the PI on ẏ = t1/(s + t2) ẏ_d, Hurwitz iff t2 kp > ki by
+Routh–Hurwitz, worst at the smallest t2), the simulated closed loop stays finite and follows the
+ramp better than the open loop.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from overact_pin.cli import main
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _zoo():
+    spec = importlib.util.spec_from_file_location("zoo_survey", ROOT / "benchmarks" / "zoo.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+zoo = _zoo()
+
+
+def _routh_stable(t1: float, t2: float, kp: float, ki: float) -> bool:
+    """s³ + t2 s² + t1 kp s + t1 ki Hurwitz (every coefficient > 0 and t2 · t1 kp > t1 ki)."""
+    return t1 > 0 and t2 > 0 and kp > 0 and ki > 0 and t2 * kp > ki
+
+
+def test_routh_criterion_against_the_roots():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        t1, t2, kp, ki = rng.uniform(0.1, 10.0, 4)
+        roots = np.roots([1.0, t2, t1 * kp, t1 * ki])
+        assert _routh_stable(t1, t2, kp, ki) == bool(np.all(roots.real < 0))
+
 
 @pytest.mark.slow
-@pytest.mark.parametrize("args", [
-    ["ur5"], ["ur10"], ["kinova"], ["so100", "--fixed-base"],
-], ids=["ur5", "ur10", "kinova", "so100"])
-def test_reproduce_fast_on_an_arm(tmp_path, capsys, args):
+@pytest.mark.parametrize("name", zoo.ZOO)
+def test_reproduce_fast_on_an_arm(tmp_path, capsys, name):
     out = tmp_path / "run"
-    code = main(["reproduce", "--robot", *args, "--fast", "--out", str(out), "--no-progress"])
+    args = ["reproduce", "--robot", name, "--fast", "--out", str(out), "--no-progress"]
+    code = main(args + (["--fixed-base"] if name in zoo.FIXED_BASE else []))
     assert code == 0, capsys.readouterr().err
     res = json.loads((out / "results.json").read_text())
-    assert res["robot"] == args[0]
+    assert res["robot"] == name
     design = res["design"]
     assert design["feasible"] and design["kp"] > 0 and design["ki_per_s"] > 0
     assert design["gamma_coupling"] < design["coupling_bound"]
+    ident = res["identification"]
+    for t1 in ident["t1_bounds_per_s"]:
+        for t2 in ident["t2_bounds_per_s"]:
+            assert _routh_stable(t1, t2, design["kp"], design["ki_per_s"]), (t1, t2, design)
     closed = res["closed_loop"]
     assert np.isfinite([closed["max_path_deviation_closed_m"],
                         closed["final_tracking_error_closed_m"]]).all()
     assert closed["max_path_deviation_closed_m"] < closed["max_path_deviation_open_m"]
+    assert (out / "report.md").is_file()
 
 
 def test_fixed_base_needs_a_robot(capsys):
