@@ -49,7 +49,7 @@ from ..tuning import TuningResult, common_reference, hypervolume, space_for, tun
 from .marker import claim, settings_digest
 from .result import ReproduceResult
 from .schema import ClosedLoopConfig
-from .stages import CLOSED_LOOP_BACKEND, ramp_duration
+from .stages import CLOSED_LOOP_BACKEND, ramp_duration_of
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -359,8 +359,8 @@ def chosen_closed_loop(robot: Robot, suite: ManeuverSuite, tuning: TuningResult,
     k = chosen.worst_direction
     direction = chosen.directions[k]
     slope = config.slope if config.slope is not None else suite.speed
-    duration = config.duration if config.duration is not None else ramp_duration(
-        robot, suite, direction, slope=slope, radius=chosen.saturation_radius)
+    duration = config.duration if config.duration is not None else ramp_duration_of(
+        robot, suite, chosen, k, slope=slope)
     # the backend of reproduce's closed-loop stage (the same run for the EKF's entry)
     alloc = make_allocator(tuning.allocator, robot, ts=suite.ts, params=tuning.chosen,
                            backend=CLOSED_LOOP_BACKEND)

@@ -288,8 +288,10 @@ def closed_loop_sentence(result: ReproduceResult, s: dict[str, Any]) -> str:
     error = ("the low-level controller's model Ĉ is exact" if not cc.model_error else
              f"the low-level controller's model Ĉ has every mass and inertia off by "
              f"{100 * cc.model_error:.3g} %")
-    ramp = ("stopping at 90 % of the way to the saturation radius" if cc.duration is None
-            else "the configured [closed_loop] duration")
+    ramp = ("the configured [closed_loop] duration" if cc.duration is not None else
+            "stopping at 90 % of the way to the saturation radius"
+            if result.open_loop.saturation_rule == "radius" else
+            "stopping at 90 % of the way the open-loop manoeuvre went before it saturated")
     return (f"The paper's masses, inertias and low-level gain are not given; this run uses the "
             f"masses of the robot model {facts['name']!r} ({mass_text}; total "
             f"{facts['total_mass_kg']:.4g} kg), k_w = {c['kw_rad_per_s']:g} rad/s (spec §0–1), "

@@ -208,7 +208,7 @@ class ClosedLoopConfig:
 
     kw: float = 100.0  # spec §1 [resolved]: low-level joint-rate gain [rad/s]
     slope: float | None = None  # ramp slope [m/s]; None = the suite's speed (paper: 1 m/s)
-    duration: float | None = None  # [s]; None = 0.9 × saturation radius / slope
+    duration: float | None = None  # [s]; None = 0.9 × the way to the saturation / slope
     model_error: float | None = None  # relative error of every link's mass and inertia in Ĉ
     integrator: str = "RK45"
 

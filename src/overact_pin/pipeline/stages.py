@@ -99,9 +99,8 @@ def ramp_run(
     k = open_loop.worst_direction
     direction = open_loop.directions[k]
     slope = cc.slope if cc.slope is not None else suite.speed
-    radius = open_loop.saturation_radius
-    duration = cc.duration if cc.duration is not None else ramp_duration(
-        robot, suite, direction, slope=slope, radius=radius)
+    duration = cc.duration if cc.duration is not None else ramp_duration_of(
+        robot, suite, open_loop, k, slope=slope)
     reference = Ramp(tuple(direction), slope=slope, origin=None)
     alloc = make_allocator(allocator, robot, ts=suite.ts, params=params,
                            backend=CLOSED_LOOP_BACKEND)
@@ -123,5 +122,27 @@ def ramp_duration(robot: Robot, suite: ManeuverSuite, direction: np.ndarray, *, 
     return round(0.9 * s / slope, 2)
 
 
+def ramp_duration_of(robot: Robot, suite: ManeuverSuite, open_loop: OpenLoopResult, k: int, *,
+                     slope: float) -> float:
+    """Time [s] for the ramp along manoeuvre ``k``'s direction to cover 90 % of its way.
+
+    The radius rule (the planar arm): 90 % of the way to the saturation sphere
+    (:func:`ramp_duration`). The envelope rule (every other robot, issue 13 item 5): 90 % of
+    the way the open-loop manoeuvre went along d before it ended — at the envelope along d, or
+    at the joint limit that stopped it first (the sphere is then only a scale: a ramp to it
+    runs past what the arm can follow along d).
+    """
+    direction = open_loop.directions[k]
+    sphere = ramp_duration(robot, suite, direction, slope=slope,
+                           radius=open_loop.saturation_radius)
+    if open_loop.saturation_rule == "radius":
+        return sphere
+    y = open_loop.y[k]
+    went = float((y[int(open_loop.n_steps[k])] - y[0]) @ direction)
+    dist = open_loop.saturation_distance  # set by OpenLoopResult.__post_init__
+    way = went if dist is None else min(went, float(dist[k]))
+    return round(0.9 * way / slope, 2) if way > 0.0 else sphere
+
+
 __all__ = ["CLOSED_LOOP_BACKEND", "closed_loop", "design", "open_loop", "open_loop_warnings",
-           "ramp_duration", "ramp_run", "search_space"]
+           "ramp_duration", "ramp_duration_of", "ramp_run", "search_space"]

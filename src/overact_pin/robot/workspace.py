@@ -38,6 +38,11 @@ ENVELOPE_STARTS = 11
 #: ray to within this fraction of :attr:`Robot.reach` (output units), with q within the limits.
 ENVELOPE_FEASIBILITY = 1e-9
 
+#: A local optimum off the ray by at most this fraction of the reach is polished onto it
+#: (:func:`_polish`, at most ``POLISH_STEPS`` Gauss–Newton steps) before it is judged.
+POLISH_WITHIN = 1e-4
+POLISH_STEPS = 20
+
 
 #: :func:`default_q0` keeps every joint with finite limits at least this fraction of its range
 #: away from both limits (a start next to a limit ends the manoeuvres towards it at once).
@@ -263,10 +268,35 @@ def _estimate(robot: Robot, q0: FloatArray, D: FloatArray, *, starts: int, sampl
             if not (np.all(np.isfinite(x)) and s > best):
                 continue
             err = float(np.max(np.abs(np.asarray(robot.output(qx)) - y0 - s * d)))
-            if err <= tol:
+            if err <= tol or (err <= POLISH_WITHIN * robot.reach
+                              and _polish(robot, qx, y0 + s * d, lim, tol)):
                 best = s
         out[i] = best
     return out
+
+
+def _polish(robot: Robot, q: FloatArray, target: FloatArray, lim: FloatArray,
+            tol: float) -> bool:
+    """Whether Gauss–Newton on y(q) = target, within the limits, reaches ``tol`` from ``q``.
+
+    SLSQP can stop at its iteration limit a few micrometres off the ray (the Baxter's arm along
+    one of 12 directions: 2e-6 m, and the estimate was 0); the joints at a limit stay there and
+    the others solve the least-squares step (:data:`POLISH_STEPS` at most). A True answer
+    certifies the point as attained, like an optimum that met ``tol`` itself.
+    """
+    q = q.copy()
+    free = (q > lim[:, 0]) & (q < lim[:, 1])
+    for _ in range(POLISH_STEPS):
+        y, J, _ = robot.kinematics(q)
+        r = target - np.asarray(y)
+        if float(np.max(np.abs(r))) <= tol:
+            return True
+        if not free.any():
+            return False
+        q[free] += np.linalg.lstsq(J[:, free], r, rcond=None)[0]
+        q = np.clip(q, lim[:, 0], lim[:, 1])
+    y = np.asarray(robot.output(q))
+    return bool(np.max(np.abs(target - y)) <= tol)
 
 
 __all__ = ["ENVELOPE_FEASIBILITY", "ENVELOPE_SAMPLES", "ENVELOPE_STARTS", "Q0_LIMIT_MARGIN",
