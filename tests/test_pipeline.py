@@ -239,3 +239,28 @@ def test_config_errors_raise_library_exceptions():
                   None)
     with pytest.raises(OutputError):
         reproduce(TINY, "/proc/overact_pin_cannot_write_here")
+
+
+def test_the_ramp_stops_short_of_where_the_open_loop_saturated(planar, panda):
+    """Planar arm: the sphere's 90 % (the paper's rule, unchanged); elsewhere 90 % of the way
+    the manoeuvre went along d before it saturated, which the sphere's ramp overran."""
+    from overact_pin.maneuvers import ManeuverSuite
+    from overact_pin.open_loop import evaluate_open_loop
+    from overact_pin.pipeline.stages import ramp_duration, ramp_duration_of
+
+    suite = ManeuverSuite(n_directions=6)
+    res = evaluate_open_loop(planar, "pinv", suite)
+    for k in range(6):
+        assert ramp_duration_of(planar, suite, res, k, slope=1.0) == ramp_duration(
+            planar, suite, res.directions[k], slope=1.0, radius=res.saturation_radius)
+    res = evaluate_open_loop(panda, "pinv", suite)
+    assert res.saturation_rule == "envelope"
+    overran = 0
+    for k in range(6):
+        went = float((res.y[k, res.n_steps[k]] - res.y[k, 0]) @ res.directions[k])
+        t = ramp_duration_of(panda, suite, res, k, slope=1.0)
+        assert t == round(0.9 * min(went, float(res.saturation_distance[k])), 2)
+        sphere = ramp_duration(panda, suite, res.directions[k], slope=1.0,
+                               radius=res.saturation_radius)
+        overran += sphere > went
+    assert overran >= 1

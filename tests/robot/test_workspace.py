@@ -80,3 +80,33 @@ def test_default_q0_keeps_room_from_the_limits(elbow, panda):
         bounded = np.isfinite(lim).all(axis=1)
         room = np.minimum(q0 - lim[:, 0], lim[:, 1] - q0)[bounded] / np.diff(lim[bounded]).ravel()
         assert room.min() >= Q0_LIMIT_MARGIN
+
+
+def test_polish_puts_a_point_a_few_micrometres_off_onto_the_target(planar):
+    """The Gauss–Newton polish of envelope_distances: on target to 1e-12 m, or refused."""
+    from overact_pin.robot.workspace import _polish
+
+    lim = planar.q_limits
+    q = np.array([0.3, 0.8, -0.5])
+    target = np.asarray(planar.output(q))
+    assert _polish(planar, q + 2e-6, target, lim, 1e-12)
+    assert not _polish(planar, q, np.array([2.0, 0.0]), lim, 1e-12)  # beyond the 1.2 m reach
+
+
+@pytest.mark.slow
+def test_envelope_is_positive_in_every_direction_from_a_regular_q0():
+    """Baxter's arm (σ_min(J(q0)) = 0.33 m/rad: every direction has room) along 12 directions.
+
+    Along direction 7 SLSQP stopped at its iteration limit 2e-6 m off the ray from every start,
+    so the estimate was 0 (the manoeuvre ended after one step and reproduce failed in the
+    identification); polished, 1.365 m.
+    """
+    from overact_pin.maneuvers import ManeuverSuite
+
+    baxter = Robot.from_example_robot_data("baxter")
+    suite = ManeuverSuite(n_directions=12)
+    q0 = suite.initial_configuration(baxter)
+    assert np.linalg.svd(baxter.jacobian(q0), compute_uv=False)[-1] > 0.3
+    s = envelope_distances(baxter, q0, suite.directions(baxter.m))
+    assert np.all(s > 0.3), s
+    assert s[7] == pytest.approx(1.365, abs=1e-3)
