@@ -368,17 +368,27 @@ def planar_maneuvers(robot: Robot, rows: Sequence[EKFParams], directions: FloatA
     """
     q0 = suite.check_robot(robot)
     geom = planar_geometry(robot) if geometry is None else np.ascontiguousarray(geometry)
-    resolved: dict[int, EKFParams] = {}  # rows repeat their individual's parameters
-    res = [resolved[id(p)] if id(p) in resolved else resolved.setdefault(id(p), p.resolve(robot))
-           for p in rows]
+    # rows repeat their individual's parameters: resolve and tabulate each object once
+    index: dict[int, int] = {}
+    unique: list[EKFParams] = []
+    take = np.empty(len(rows), dtype=np.int64)
+    for r, p in enumerate(rows):
+        if id(p) not in index:
+            index[id(p)] = len(unique)
+            unique.append(p.resolve(robot))
+        take[r] = index[id(p)]
     d_ref = robot.kappa_reference  # the scale-free κ (1 on the planar arm)
+
+    def table(values: list[Any]) -> FloatArray:
+        return np.ascontiguousarray(np.array(values, dtype=float)[take])
+
     return maneuver_kernel(
         q0, np.ascontiguousarray(directions, dtype=np.float64), float(suite.speed), geom,
-        np.array([p.qd for p in res], dtype=float), np.array([p.rd for p in res], dtype=float),
-        np.array([p.p0_diagonal for p in res], dtype=float),
-        np.array([[p.kappa_gain / d_ref, p.kappa_exponent, 1.0 if p.kappa else 0.0]
-                  for p in res]),
-        np.array([p.covariance_scale() for p in res], dtype=float),
+        table([p.qd for p in unique]), table([p.rd for p in unique]),
+        table([p.p0_diagonal for p in unique]),
+        table([[p.kappa_gain / d_ref, p.kappa_exponent, 1.0 if p.kappa else 0.0]
+               for p in unique]),
+        table([p.covariance_scale() for p in unique]),
         np.asarray(robot.base_output, dtype=np.float64), float(suite.ts),
         int(suite.n_steps_max),
         float(suite.saturation_radius(robot) if radius is None else radius),
