@@ -13,7 +13,10 @@ both, and the compile time measured inside the cold run: numba's public event AP
 thread's CPU clock (``time.thread_time``) gives its CPU-s whatever the machine's load. Numba
 compiles a kernel's callees first, inside the kernel's own compile event; each kernel is
 charged its exclusive time, numba's internal helpers (``np.empty``, ``eigvalsh``, error
-messages …) being charged to the package function that needed them.
+messages …) being charged to the package function that needed them. With two workers a cold
+run also compiles the design stage's kernels in a background process
+(:mod:`overact_pin.pipeline.warmup`): its CPU time is in the cold run's CPU time (the run
+waits for it), its compilation not in ``compile_cpu_s``, the run's own.
 
 Target: the cold run < 20 s wall on the 2-core machine (when it is quiet: a loaded machine
 gives upper bounds, hence the load average beside every figure).
@@ -180,12 +183,13 @@ def readme_sentence(record: dict[str, Any]) -> str:
     -------
     >>> readme_sentence({"workers": 2, "repeats": 3, "cpu_count": 2, "load_average": [1.5],
     ...                  "cold_wall_s": 15.2, "cold_cpu_s": 19.0, "compile_cpu_s": 7.4,
-    ...                  "warm_wall_s": 8.1, "warm_cpu_s": 11.2})[:78]
-    'The first run after an install compiles the numba kernels (7.4 CPU-s): it took'
+    ...                  "warm_wall_s": 8.1, "warm_cpu_s": 11.2})[:70]
+    'The first run after an install compiles the numba kernels: it took 15 s'
     """
-    return (f"The first run after an install compiles the numba kernels "
-            f"({record['compile_cpu_s']:.1f} CPU-s): it took {record['cold_wall_s']:.0f} s "
-            f"({record['cold_cpu_s']:.0f} CPU-s), the next run, which loads them from numba's "
+    return (f"The first run after an install compiles the numba kernels: it took "
+            f"{record['cold_wall_s']:.0f} s ({record['cold_cpu_s']:.0f} CPU-s, of which "
+            f"{record['compile_cpu_s']:.1f} compiling the tuning's kernels while a background "
+            f"process compiles the design's), the next run, which loads them from numba's "
             f"cache, {record['warm_wall_s']:.0f} s ({record['warm_cpu_s']:.0f} CPU-s) "
             f"(`--workers {record['workers']}`, medians of {record['repeats']} cold and warm "
             f"runs on a {record['cpu_count']}-core machine, 1-minute load average "

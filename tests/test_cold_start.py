@@ -7,11 +7,15 @@
   kernel and its callees only and fills the cache; a second process compiles nothing (slow,
   through ``benchmarks/bench_cold_start.py``'s own measurement, so that the benchmark's figures
   are those of this behaviour).
+- With two workers, a cold run compiles the design stage's kernels in a background process
+  (:mod:`overact_pin.pipeline.warmup`) that never outlives the run, and gets the same design.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -20,9 +24,10 @@ import pytest
 from overact_pin import Ramp, Robot, make_allocator, simulate_closed_loop
 from overact_pin.allocators import EKFParams
 from overact_pin.closed_loop import simulate
+from overact_pin.exceptions import UnknownName
 from overact_pin.maneuvers import ManeuverSuite
 from overact_pin.open_loop import evaluate_open_loop
-from overact_pin.pipeline import stages
+from overact_pin.pipeline import stages, warmup
 from overact_pin.pipeline.schema import ClosedLoopConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -115,3 +120,71 @@ def test_a_cold_reproduce_compiles_the_manoeuvre_kernel_only_and_the_next_loads_
     assert list(cache.rglob("*maneuver_rows*.nbi"))  # numba's index of the cached kernel
     warm = bench.run_once(cache, tmp_path / "warm", workers=1, fast=True)
     assert warm["kernels"] == {} and warm["compile_cpu_s"] == 0.0
+
+
+def test_no_warmup_with_one_worker_the_numpy_backend_or_a_warm_cache(monkeypatch, tmp_path):
+    monkeypatch.setenv("OVERACT_PIN_BACKEND", "numba")
+    with warmup.background_warmup(("design",), workers=1) as warm:
+        assert warm.started == () and not warm.wait("design")
+    done = tmp_path / "marker"
+    done.write_text("compiled\n")
+    monkeypatch.setattr(warmup, "marker", lambda task: done)
+    with warmup.background_warmup(("design",), workers=2) as warm:
+        assert warm.started == ()
+    monkeypatch.setenv("OVERACT_PIN_BACKEND", "numpy")
+    monkeypatch.setattr(warmup, "marker", lambda task: tmp_path / "missing")
+    with warmup.background_warmup(("design",), workers=2) as warm:
+        assert warm.started == ()
+
+
+def test_warmup_marker_names_the_task_and_refuses_unknown_ones():
+    path = warmup.marker("design")
+    assert path.name.startswith("overact_pin_warmup_design_") and path == warmup.marker("design")
+    with pytest.raises(UnknownName, match="'tune'"):
+        warmup.marker("tune")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_an_interrupted_run_leaves_no_warmup_process(monkeypatch, tmp_path):
+    monkeypatch.setenv("OVERACT_PIN_BACKEND", "numba")
+    monkeypatch.setattr(warmup, "marker", lambda task: tmp_path / "marker")  # a cold cache
+    pids = {}
+    with pytest.raises(KeyboardInterrupt):
+        with warmup.background_warmup(("design",), workers=2) as warm:
+            pids = warm.pids
+            assert set(pids) == {"design"} and _alive(pids["design"])
+            raise KeyboardInterrupt
+    assert not _alive(pids["design"])  # ended and reaped
+    assert not (tmp_path / "marker").exists()
+
+
+def test_a_late_warmup_is_ended_and_the_stage_compiles_itself(monkeypatch, tmp_path):
+    monkeypatch.setenv("OVERACT_PIN_BACKEND", "numba")
+    monkeypatch.setattr(warmup, "marker", lambda task: tmp_path / "marker")
+    with warmup.background_warmup(("design",), workers=2) as warm:
+        assert warm.wait("design", timeout=0.01) is False
+        assert not _alive(warm.pids["design"])
+
+
+@pytest.mark.slow
+def test_a_cold_run_with_two_workers_compiles_the_design_kernels_in_the_background(tmp_path):
+    bench = _bench()
+    cache = tmp_path / "numba_cache"
+    cold = bench.run_once(cache, tmp_path / "cold", workers=2, fast=True)
+    assert "overact_pin.kernels.maneuver.maneuver_rows" in cold["kernels"]
+    assert not [k for k in cold["kernels"] if k.startswith("overact_pin.structured.")]
+    assert list(cache.rglob("overact_pin_warmup_design_*"))  # the background process's marker
+    assert list(cache.rglob("*siso.candidates*.nbi"))
+    warm = bench.run_once(cache, tmp_path / "warm", workers=2, fast=True)
+    assert warm["kernels"] == {}
+    # the same design whichever process compiled its kernels
+    cold_json = json.loads((tmp_path / "cold" / "results.json").read_text(encoding="utf-8"))
+    warm_json = json.loads((tmp_path / "warm" / "results.json").read_text(encoding="utf-8"))
+    assert cold_json["design"] == warm_json["design"]
