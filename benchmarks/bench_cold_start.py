@@ -183,7 +183,7 @@ def readme_sentence(record: dict[str, Any]) -> str:
     -------
     >>> readme_sentence({"workers": 2, "repeats": 3, "cpu_count": 2, "load_average": [1.5],
     ...                  "cold_wall_s": 15.2, "cold_cpu_s": 19.0, "compile_cpu_s": 7.4,
-    ...                  "warm_wall_s": 8.1, "warm_cpu_s": 11.2})[:70]
+    ...                  "warm_wall_s": 8.1, "warm_cpu_s": 11.2})[:71]
     'The first run after an install compiles the numba kernels: it took 15 s'
     """
     return (f"The first run after an install compiles the numba kernels: it took "
