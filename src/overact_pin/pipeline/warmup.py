@@ -154,7 +154,8 @@ def _design_task() -> None:
     """Compile the design stage's kernels: a small PI synthesis with the numba backend."""
     from ..hinf import synthesize_pi
 
-    synthesize_pi((100.0, 115.0), (105.0, 120.0), 0.05, grid=(2, 2), n_starts=2)
+    synthesize_pi((100.0, 115.0), (105.0, 120.0), 0.05, grid=(2, 2), n_starts=1, n_freq=200,
+                  validation_grid=(2, 2))
 
 
 def _exit_with_parent(parent: int) -> None:
