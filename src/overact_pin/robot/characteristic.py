@@ -40,8 +40,8 @@ the system the numbers were calibrated on, computed from the same sample as d_re
   these numbers (``reproduce --robot cmg_pyramid``): 1 exactly on it, h0 on a cluster of
   rotor momentum h0. A metre and a N·m·s cannot be compared: a momentum is not scaled by the
   planar arm's length (that would make the pyramid's output covariances 4.1 times larger and
-  its untuned EKF worse: 35 instead of 36 saturated directions, largest deviation 85° instead
-  of 58°, measured);
+  its untuned EKF worse: measured with 4 times, 35 instead of 36 saturated directions of the
+  default suite, largest deviation 85° instead of 58°);
 - any other row (an orientation [rad], whose Jacobian rows are unit rotation axes whatever the
   robot's size, or an output object of unknown units): s = 1, the numbers in its own unit.
 
