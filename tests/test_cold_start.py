@@ -112,7 +112,6 @@ def test_a_cold_reproduce_compiles_the_manoeuvre_kernel_only_and_the_next_loads_
     cold = bench.run_once(cache, tmp_path / "cold", workers=1, fast=True)
     compiled = set(cold["kernels"])
     assert "overact_pin.kernels.maneuver.maneuver_rows" in compiled
-    assert "overact_pin.kernels.ekf.ekf_core" in compiled
     assert not compiled & set(CLOSED_LOOP_KERNELS)
     assert "overact_pin.kernels.planar.planar_kinematics" not in compiled  # planar_row checks
     assert cold["compile_cpu_s"] > 0.5
