@@ -58,7 +58,10 @@ def readme_sentence(record: dict[str, Any]) -> str:
     return (f"The whole run took {record['total_wall_s'][w]:.0f} s with `--workers {w}` "
             f"(median of {record['repeats']} runs on a {record['cpu_count']}-core machine, "
             f"1-minute load average {record['load_average'][0]:.1f} when they ended; "
-            "`python benchmarks/bench_reproduce.py --record` measures it again).")
+            "`python benchmarks/bench_reproduce.py --record` measures it again)"
+            + (f"; the command itself, `overact-pin reproduce --workers {w}` in a fresh process "
+               f"(its imports and numba's cache load included), took {record['cli_wall_s']:.0f} s."
+               if "cli_wall_s" in record else "."))
 
 
 def _write_record(record: dict[str, Any]) -> None:
