@@ -1,6 +1,6 @@
 """Cold start of ``overact-pin reproduce``: the first run after an install compiles (script).
 
-Run: ``python benchmarks/bench_cold_start.py [--repeat 3] [--workers 2] [--fast] [--record]``
+Run: ``python benchmarks/bench_cold_start.py [--repeat 3] [--workers 1] [--fast] [--record]``
 
 Issue 16 item 4: the numba kernels are compiled with ``cache=True``, so the first
 ``reproduce`` after an install compiles them and later runs load them from numba's cache.
@@ -13,10 +13,9 @@ both, and the compile time measured inside the cold run: numba's public event AP
 thread's CPU clock (``time.thread_time``) gives its CPU-s whatever the machine's load. Numba
 compiles a kernel's callees first, inside the kernel's own compile event; each kernel is
 charged its exclusive time, numba's internal helpers (``np.empty``, ``eigvalsh``, error
-messages …) being charged to the package function that needed them. With two workers a cold
-run also compiles the design stage's kernels in a background process
-(:mod:`overact_pin.pipeline.warmup`): its CPU time is in the cold run's CPU time (the run
-waits for it), its compilation not in ``compile_cpu_s``, the run's own.
+messages …) being charged to the package function that needed them. The closed-loop and the
+design stages run on numpy (``pipeline.stages.CLOSED_LOOP_BACKEND``, ``DESIGN_BACKEND``), so a
+cold run compiles the tuning's kernels only.
 
 Target: the cold run < 20 s wall on the 2-core machine (when it is quiet: a loaded machine
 gives upper bounds, hence the load average beside every figure).
@@ -188,8 +187,8 @@ def readme_sentence(record: dict[str, Any]) -> str:
     """
     return (f"The first run after an install compiles the numba kernels: it took "
             f"{record['cold_wall_s']:.0f} s ({record['cold_cpu_s']:.0f} CPU-s, of which "
-            f"{record['compile_cpu_s']:.1f} compiling the tuning's kernels while a background "
-            f"process compiles the design's), the next run, which loads them from numba's "
+            f"{record['compile_cpu_s']:.1f} compiling the tuning's kernels, the only ones on its "
+            f"path), the next run, which loads them from numba's "
             f"cache, {record['warm_wall_s']:.0f} s ({record['warm_cpu_s']:.0f} CPU-s) "
             f"(`--workers {record['workers']}`, medians of {record['repeats']} cold and warm "
             f"runs on a {record['cpu_count']}-core machine, 1-minute load average "

@@ -7,28 +7,28 @@
   kernel and its callees only and fills the cache; a second process compiles nothing (slow,
   through ``benchmarks/bench_cold_start.py``'s own measurement, so that the benchmark's figures
   are those of this behaviour).
-- With two workers, a cold run compiles the design stage's kernels in a background process
-  (:mod:`overact_pin.pipeline.warmup`) that never outlives the run, and gets the same design.
+- The design stage runs on numpy too (:data:`overact_pin.pipeline.stages.DESIGN_BACKEND`):
+  none of the structured tuner's compiled kernels is compiled for its one ``synthesize_pi``,
+  which gives the numba engine's design bit for bit.
 """
 
 from __future__ import annotations
 
 import importlib.util
-import json
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from overact_pin import Ramp, Robot, make_allocator, simulate_closed_loop
+from overact_pin import Ramp, Robot, hinf, make_allocator, simulate_closed_loop
 from overact_pin.allocators import EKFParams
 from overact_pin.closed_loop import simulate
 from overact_pin.exceptions import UnknownName
+from overact_pin.kernels.backend import backend_scope, default_backend
 from overact_pin.maneuvers import ManeuverSuite
 from overact_pin.open_loop import evaluate_open_loop
-from overact_pin.pipeline import stages, warmup
-from overact_pin.pipeline.schema import ClosedLoopConfig
+from overact_pin.pipeline import stages
+from overact_pin.pipeline.schema import ClosedLoopConfig, DesignConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The compiled closed loop's kernels (and the compiled single EKF step): not on reproduce's path.
@@ -114,6 +114,7 @@ def test_a_cold_reproduce_compiles_the_manoeuvre_kernel_only_and_the_next_loads_
     assert "overact_pin.kernels.maneuver.maneuver_rows" in compiled
     assert not compiled & set(CLOSED_LOOP_KERNELS)
     assert "overact_pin.kernels.planar.planar_kinematics" not in compiled  # planar_row checks
+    assert not [k for k in compiled if k.startswith("overact_pin.structured.")]  # numpy design
     assert cold["compile_cpu_s"] > 0.5
     assert cold["budget"]["generations"] == 3  # --fast
     assert list(cache.rglob("*maneuver_rows*.nbi"))  # numba's index of the cached kernel
@@ -121,69 +122,49 @@ def test_a_cold_reproduce_compiles_the_manoeuvre_kernel_only_and_the_next_loads_
     assert warm["kernels"] == {} and warm["compile_cpu_s"] == 0.0
 
 
-def test_no_warmup_with_one_worker_the_numpy_backend_or_a_warm_cache(monkeypatch, tmp_path):
+def test_backend_scope_sets_the_default_inside_its_block_only(monkeypatch):
     monkeypatch.setenv("OVERACT_PIN_BACKEND", "numba")
-    with warmup.background_warmup(("design",), workers=1) as warm:
-        assert warm.started == () and not warm.wait("design")
-    done = tmp_path / "marker"
-    done.write_text("compiled\n")
-    monkeypatch.setattr(warmup, "marker", lambda task: done)
-    with warmup.background_warmup(("design",), workers=2) as warm:
-        assert warm.started == ()
-    monkeypatch.setenv("OVERACT_PIN_BACKEND", "numpy")
-    monkeypatch.setattr(warmup, "marker", lambda task: tmp_path / "missing")
-    with warmup.background_warmup(("design",), workers=2) as warm:
-        assert warm.started == ()
+    with backend_scope("numpy") as inside:
+        assert inside == "numpy" and default_backend() == "numpy"
+        with backend_scope("numba"):
+            assert default_backend() == "numba"
+        assert default_backend() == "numpy"
+    assert default_backend() == "numba"
+    with pytest.raises(UnknownName, match="'fortran'"), backend_scope("fortran"):
+        pass  # pragma: no cover
+    assert default_backend() == "numba"
 
 
-def test_warmup_marker_names_the_task_and_refuses_unknown_ones():
-    path = warmup.marker("design")
-    assert path.name.startswith("overact_pin_warmup_design_") and path == warmup.marker("design")
-    with pytest.raises(UnknownName, match="'tune'"):
-        warmup.marker("tune")
+class _Box:
+    """The attributes of an identification the design stage reads."""
+
+    t1_bounds = (8.0, 12.0)
+    t2_bounds = (8.0, 12.0)
+    c_max = 0.66
+    worst_cross_peak = 0.7
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    return True
-
-
-def test_an_interrupted_run_leaves_no_warmup_process(monkeypatch, tmp_path):
+def test_design_stage_runs_on_numpy_under_the_numba_backend(monkeypatch):
     monkeypatch.setenv("OVERACT_PIN_BACKEND", "numba")
-    monkeypatch.setattr(warmup, "marker", lambda task: tmp_path / "marker")  # a cold cache
-    pids = {}
-    with pytest.raises(KeyboardInterrupt):
-        with warmup.background_warmup(("design",), workers=2) as warm:
-            pids = warm.pids
-            assert set(pids) == {"design"} and _alive(pids["design"])
-            raise KeyboardInterrupt
-    assert not _alive(pids["design"])  # ended and reaped
-    assert not (tmp_path / "marker").exists()
+    seen = []
+
+    def record(*args, **kwargs):
+        seen.append(default_backend())
+        return "design"
+
+    monkeypatch.setattr(stages, "synthesize_pi", record)
+    assert stages.design(DesignConfig(), _Box()) == "design"
+    assert stages.DESIGN_BACKEND == "numpy" and seen == ["numpy"]
+    assert default_backend() == "numba"  # the scope ends with the stage
 
 
-def test_a_late_warmup_is_ended_and_the_stage_compiles_itself(monkeypatch, tmp_path):
-    monkeypatch.setenv("OVERACT_PIN_BACKEND", "numba")
-    monkeypatch.setattr(warmup, "marker", lambda task: tmp_path / "marker")
-    with warmup.background_warmup(("design",), workers=2) as warm:
-        assert warm.wait("design", timeout=0.01) is False
-        assert not _alive(warm.pids["design"])
-
-
-@pytest.mark.slow
-def test_a_cold_run_with_two_workers_compiles_the_design_kernels_in_the_background(tmp_path):
-    bench = _bench()
-    cache = tmp_path / "numba_cache"
-    cold = bench.run_once(cache, tmp_path / "cold", workers=2, fast=True)
-    assert "overact_pin.kernels.maneuver.maneuver_rows" in cold["kernels"]
-    assert not [k for k in cold["kernels"] if k.startswith("overact_pin.structured.")]
-    assert list(cache.rglob("overact_pin_warmup_design_*"))  # the background process's marker
-    assert list(cache.rglob("*siso.candidates*.nbi"))
-    warm = bench.run_once(cache, tmp_path / "warm", workers=2, fast=True)
-    assert warm["kernels"] == {}
-    # the same design whichever process compiled its kernels
-    cold_json = json.loads((tmp_path / "cold" / "results.json").read_text(encoding="utf-8"))
-    warm_json = json.loads((tmp_path / "warm" / "results.json").read_text(encoding="utf-8"))
-    assert cold_json["design"] == warm_json["design"]
+def test_the_numpy_design_is_the_numba_engines_bit_for_bit():
+    designs = []
+    for backend in ("numba", "numpy"):
+        with backend_scope(backend):
+            designs.append(hinf.synthesize_pi((8.0, 12.0), (8.0, 12.0), 0.66, grid=(2, 2),
+                                              n_freq=400))
+    numba_design, numpy_design = designs
+    assert numba_design.kp == numpy_design.kp and numba_design.ki == numpy_design.ki
+    assert numba_design.gamma_perf == numpy_design.gamma_perf
+    assert numba_design.gamma_coupling == numpy_design.gamma_coupling

@@ -13,6 +13,7 @@ import json
 import statistics
 from pathlib import Path
 
+from overact_pin import ReproduceConfig
 from overact_pin.paper import GA_GENERATIONS, GA_POPULATION
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +37,8 @@ def test_cold_start_sentence_is_the_recorded_measurement():
     record = _record()
     assert record["budget"] == {"generations": GA_GENERATIONS, "population": GA_POPULATION,
                                 "directions": 36}  # the paper's budget, the README's table
-    assert record["workers"] == 2 and record["repeats"] >= 3
+    # the README's first command: reproduce with its default workers
+    assert record["workers"] == ReproduceConfig().ga.workers and record["repeats"] >= 3
     assert _bench().readme_sentence(record) in README
 
 

@@ -7,13 +7,15 @@ overact_pin`` stays free of numba (and of its ~0.5 s import). Kernels are compil
 ``cache=True``: the first use after an install compiles them (seconds), later processes load
 them from numba's cache (``__pycache__`` beside these modules, or ``$NUMBA_CACHE_DIR``).
 ``benchmarks/bench_cold_start.py`` measures the cold start of ``reproduce`` (the README states
-the figure): it compiles the manoeuvre kernel and its callees only (the closed-loop stage runs
-numpy's loop, :data:`overact_pin.pipeline.stages.CLOSED_LOOP_BACKEND`).
+the figure): it compiles the manoeuvre kernel and its callees only (the closed-loop and design
+stages run numpy, :data:`overact_pin.pipeline.stages.CLOSED_LOOP_BACKEND` and
+:data:`~overact_pin.pipeline.stages.DESIGN_BACKEND`).
 
 Modules
 -------
 backend
-    ``"numba" | "numpy"`` selection, decided once per process; thread bound ``workers``.
+    ``"numba" | "numpy"`` selection, decided once per process (``backend_scope`` for a block);
+    thread bound ``workers``.
 ekf
     The EKF allocator step (any n, m): one filter, a batch (rows on threads), and the planar
     arm's kinematics plus the step in one call.

@@ -5,7 +5,8 @@ variable ``OVERACT_PIN_BACKEND`` names one (e.g. ``OVERACT_PIN_BACKEND=numpy ove
 reproduce``, the reference numbers). The numba probe runs once per process (cached), so that
 every stage of a run uses the same backend and a result can report it. Importing this module
 does not import numba: the probe runs on the first call of :func:`default_backend` or
-:func:`resolve_backend`.
+:func:`resolve_backend`. :func:`backend_scope` sets the default for a block of code (the
+pipeline runs its short design stage on numpy, :data:`overact_pin.pipeline.stages.DESIGN_BACKEND`).
 
 Example
 -------
@@ -18,9 +19,12 @@ True
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import functools
 import importlib
 import os
+from collections.abc import Iterator
 from typing import Any, Literal
 
 from ..exceptions import InvalidInput, UnknownName
@@ -43,14 +47,47 @@ def numba_module() -> Any:
 ENVIRONMENT_VARIABLE = "OVERACT_PIN_BACKEND"
 
 
+#: The backend of the innermost :func:`backend_scope` (``None``: none is open).
+_SCOPE: contextvars.ContextVar[Backend | None] = contextvars.ContextVar("overact_pin_backend",
+                                                                        default=None)
+
+
+@contextlib.contextmanager
+def backend_scope(backend: str) -> Iterator[Backend]:
+    """Make ``backend`` the default backend inside a ``with`` block (of this thread or task).
+
+    Raises
+    ------
+    UnknownName, InvalidInput
+        As :func:`resolve_backend`.
+
+    Example
+    -------
+    >>> with backend_scope("numpy"):
+    ...     default_backend()
+    'numpy'
+    """
+    token = _SCOPE.set(resolve_backend(backend))
+    try:
+        yield _SCOPE.get() or "numpy"
+    finally:
+        _SCOPE.reset(token)
+
+
 def default_backend() -> Backend:
-    """Return ``$OVERACT_PIN_BACKEND`` if set, else ``"numba"`` if numba imports, else ``"numpy"``.
+    """Return the default backend: the scope's, the environment's, else numba if it imports.
+
+    That is the open :func:`backend_scope`'s backend if any, else ``$OVERACT_PIN_BACKEND`` if
+    set, else ``"numba"`` if numba imports, else ``"numpy"``.
 
     Raises
     ------
     UnknownName, InvalidInput
         As :func:`resolve_backend`, for an invalid ``OVERACT_PIN_BACKEND``.
     """
+    scoped = _SCOPE.get()
+    if scoped is not None:
+        return scoped
     asked = os.environ.get(ENVIRONMENT_VARIABLE)
     if asked:
         return resolve_backend(asked)

@@ -19,7 +19,6 @@ from .result import ReproduceResult
 from .schema import ReproduceConfig
 from .shared_stages import build_problem, open_loop_stage, tuning_stage, write_run_outputs
 from .stage_runner import StageRunner
-from .warmup import background_warmup
 
 if TYPE_CHECKING:
     from .cluster import ClusterReproduceResult
@@ -103,19 +102,13 @@ def reproduce(
     folder = prepare(out, cfg, resume=resume) if out is not None else None
     stage = StageRunner(folder, cfg, report)
     timings = stage.timings
-    # on a cold numba cache, the design's kernels compile in a background process meanwhile
-    with background_warmup(("design",), workers=cfg.ga.workers) as warm:
-        tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
-        open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
-        ident = stage("identification",
-                      lambda: identify(open_loop, window=cfg.identification.window),
-                      Identification.load, lambda v, p: v.save(p))
-
-        def run_design() -> PIDesign:
-            warm.wait("design")  # then loaded from the cache (else compiled here)
-            return stages.design(cfg.design, ident)
-
-        design = stage("design", run_design, PIDesign.load, lambda v, p: v.save(p))
+    tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
+    open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
+    ident = stage("identification",
+                  lambda: identify(open_loop, window=cfg.identification.window),
+                  Identification.load, lambda v, p: v.save(p))
+    design = stage("design", lambda: stages.design(cfg.design, ident), PIDesign.load,
+                   lambda v, p: v.save(p))
     method = cfg.design.method
     mimo = None if method == "small_gain" else stage(
         "design_mimo", lambda: design_mimo(design, xi=cfg.design.xi, wd=cfg.design.wd),

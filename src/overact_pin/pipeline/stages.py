@@ -14,6 +14,7 @@ from ..allocators import AllocatorParams, make_allocator
 from ..closed_loop import ClosedLoopResult, simulate_closed_loop
 from ..hinf import PIDesign, synthesize_pi
 from ..identification import Identification
+from ..kernels.backend import backend_scope
 from ..maneuvers import ManeuverSuite
 from ..open_loop import OpenLoopResult, evaluate_open_loop
 from ..references import Ramp
@@ -30,6 +31,14 @@ from .schema import ClosedLoopConfig, DesignConfig, SearchConfig
 #: later run (issue 16 item 4, ``benchmarks/bench_cold_start.py``). Long simulations keep
 #: :func:`~overact_pin.closed_loop.simulate_closed_loop`'s default backend.
 CLOSED_LOOP_BACKEND = "numpy"
+#: Backend of the design stage (:func:`design`), whatever the run's backend: numpy. The
+#: structured tuner's compiled scalar-loop kernels (:mod:`overact_pin.structured.siso`) give
+#: the numpy path's numbers bit for bit, but one ``synthesize_pi`` does not repay them: on the
+#: seed-0 box the first call costs ≈ 0.81 CPU-s with numba (the kernels loaded from numba's
+#: cache) against ≈ 0.75 with numpy, and ≈ 4.9 CPU-s of compilation in the first run after an
+#: install (issue 16 item 4, ``benchmarks/bench_cold_start.py``). Repeated designs (a script
+#: calling :func:`~overact_pin.hinf.synthesize_pi` in a loop) keep the default backend.
+DESIGN_BACKEND = "numpy"
 
 
 def search_space(search: SearchConfig, robot: Robot) -> SearchSpace:
@@ -68,10 +77,14 @@ def open_loop_warnings(chosen: OpenLoopResult) -> list[str]:
 
 
 def design(dc: DesignConfig, ident: Identification) -> PIDesign:
-    """Return the robust controller of the ``[design]`` table on the identified box (§5)."""
+    """Return the robust controller of the ``[design]`` table on the identified box (§5).
+
+    It runs on :data:`DESIGN_BACKEND`.
+    """
     c_max = ident.c_max if dc.c_max == "fit" else ident.worst_cross_peak
-    return synthesize_pi(ident.t1_bounds, ident.t2_bounds, c_max, xi=dc.xi, wd=dc.wd,
-                         structure=dc.structure, gamma_max=dc.gamma_max)
+    with backend_scope(DESIGN_BACKEND):
+        return synthesize_pi(ident.t1_bounds, ident.t2_bounds, c_max, xi=dc.xi, wd=dc.wd,
+                             structure=dc.structure, gamma_max=dc.gamma_max)
 
 
 def closed_loop(
@@ -144,5 +157,6 @@ def ramp_duration_of(robot: Robot, suite: ManeuverSuite, open_loop: OpenLoopResu
     return round(0.9 * way / slope, 2) if way > 0.0 else sphere
 
 
-__all__ = ["CLOSED_LOOP_BACKEND", "closed_loop", "design", "open_loop", "open_loop_warnings",
+__all__ = ["CLOSED_LOOP_BACKEND", "DESIGN_BACKEND", "closed_loop", "design", "open_loop",
+           "open_loop_warnings",
            "ramp_duration", "ramp_duration_of", "ramp_run", "search_space"]
