@@ -182,7 +182,7 @@ class EKFParams(AllocatorParams):
         """Return spec §2's untuned numbers as explicit diagonals (n joints, m outputs).
 
         Those of the planar arm (output scale 1): for a robot, :meth:`resolve` scales the
-        output blocks by its ``output_scale``².
+        output blocks by its ``output_scale`` squared.
         """
         return cls.tied(*DEFAULT_QD_BLOCKS, *DEFAULT_RD_BLOCKS, n=n, m=m, **others)
 
@@ -190,7 +190,7 @@ class EKFParams(AllocatorParams):
         """Return explicit ``qd`` and ``rd`` for ``robot`` (defaults filled in).
 
         A default diagonal is spec §2's numbers with its output block (Q's v3, R's m1) times
-        ``robot.output_scale``² row by row (see the module docstring); a given diagonal is kept
+        ``robot.output_scale`` squared row by row (see the module docstring); a given diagonal is kept
         as it is. Sizes are checked, also of ``p0``, which stays ``None`` ("P0 = Q") if it was.
 
         Raises
