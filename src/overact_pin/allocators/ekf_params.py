@@ -190,8 +190,9 @@ class EKFParams(AllocatorParams):
         """Return explicit ``qd`` and ``rd`` for ``robot`` (defaults filled in).
 
         A default diagonal is spec §2's numbers with its output block (Q's v3, R's m1) times
-        ``robot.output_scale`` squared row by row (see the module docstring); a given diagonal is kept
-        as it is. Sizes are checked, also of ``p0``, which stays ``None`` ("P0 = Q") if it was.
+        ``robot.output_scale`` squared row by row (see the module docstring); a given diagonal
+        is kept as it is. Sizes are checked, also of ``p0``, which stays ``None`` ("P0 = Q") if
+        it was.
 
         Raises
         ------

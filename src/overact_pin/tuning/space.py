@@ -138,7 +138,8 @@ class SearchSpace:
         """±``decades`` around the untuned default of spec §2, with optional explicit bounds.
 
         The centre is the robot's untuned diagonals (:meth:`EKFParams.resolve`: spec §2's
-        numbers, the output blocks times ``robot.output_scale`` squared, unchanged on the planar arm).
+        numbers, the output blocks times ``robot.output_scale`` squared, unchanged on the planar
+        arm).
 
         Parameters
         ----------
