@@ -14,7 +14,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +28,7 @@ from overact_pin.maneuvers import ManeuverSuite
 from overact_pin.open_loop import evaluate_open_loop
 from overact_pin.pipeline import stages
 from overact_pin.pipeline.schema import ClosedLoopConfig, DesignConfig
+from scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The compiled closed loop's kernels (and the compiled single EKF step): not on reproduce's path.
@@ -43,11 +43,7 @@ CLOSED_LOOP_KERNELS = (
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location("bench_cold_start",
-                                                  ROOT / "benchmarks" / "bench_cold_start.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/bench_cold_start.py")
 
 
 def test_closed_loop_stage_runs_the_numpy_loop_under_the_numba_backend(monkeypatch):

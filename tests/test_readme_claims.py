@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import re
 from pathlib import Path
@@ -22,6 +21,7 @@ import numpy as np
 from overact_pin import Ramp, Robot, make_allocator, simulate_closed_loop
 from overact_pin.allocators import EKFParams
 from overact_pin.paper import GA_GENERATIONS, GA_POPULATION
+from scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 README = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
@@ -30,11 +30,7 @@ PINNED = json.loads((ROOT / "tests" / "data" / "reproduce_seed0.json").read_text
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location("bench_reproduce",
-                                                  ROOT / "benchmarks" / "bench_reproduce.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/bench_reproduce.py")
 
 
 def test_run_time_sentence_is_the_recorded_measurement():

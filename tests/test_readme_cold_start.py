@@ -8,13 +8,13 @@ rendering (no figure typed by hand), and the record must be consistent in itself
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import statistics
 from pathlib import Path
 
 from overact_pin import ReproduceConfig
 from overact_pin.paper import GA_GENERATIONS, GA_POPULATION
+from scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 README = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
@@ -22,11 +22,7 @@ RECORD = ROOT / "benchmarks" / "records" / "bench_cold_start.json"
 
 
 def _bench():
-    spec = importlib.util.spec_from_file_location("bench_cold_start",
-                                                  ROOT / "benchmarks" / "bench_cold_start.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/bench_cold_start.py")
 
 
 def _record():

@@ -14,7 +14,6 @@ Routh–Hurwitz, worst at the smallest t2), the simulated closed loop stays fini
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -22,16 +21,13 @@ import numpy as np
 import pytest
 
 from overact_pin.cli import main
+from scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _zoo():
-    spec = importlib.util.spec_from_file_location("zoo_survey", ROOT / "benchmarks" / "zoo.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/zoo.py")
 
 
 zoo = _zoo()

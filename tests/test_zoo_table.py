@@ -8,23 +8,20 @@ slow tests re-run the survey and compare with the stored rows.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from scripts import load_script
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "zoo_table.json"
 
 
 def _zoo():
-    spec = importlib.util.spec_from_file_location("zoo_survey", ROOT / "benchmarks" / "zoo.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/zoo.py")
 
 
 zoo = _zoo()

@@ -67,9 +67,10 @@ def backend_scope(backend: str) -> Iterator[Backend]:
     ...     default_backend()
     'numpy'
     """
-    token = _SCOPE.set(resolve_backend(backend))
+    chosen = resolve_backend(backend)
+    token = _SCOPE.set(chosen)
     try:
-        yield _SCOPE.get() or "numpy"
+        yield chosen
     finally:
         _SCOPE.reset(token)
 
