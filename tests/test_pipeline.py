@@ -264,3 +264,28 @@ def test_the_ramp_stops_short_of_where_the_open_loop_saturated(planar, panda):
                                radius=res.saturation_radius)
         overran += sphere > went
     assert overran >= 1
+
+
+def test_figures_drawn_in_forked_processes_are_the_same_files(tmp_path, monkeypatch):
+    # workers >= 2: the first stages' figures are drawn while the controller is designed
+    import overact_pin.pipeline.run as run_module
+    from overact_pin.pipeline import figure_writer
+
+    started = []
+
+    def spy(*args, **kwargs):
+        pending = figure_writer.start_figures(*args, **kwargs)
+        started.append((kwargs.get("in_background", False), pending.forked))
+        return pending
+
+    monkeypatch.setattr(run_module, "start_figures", spy)
+    one = reproduce(TINY, tmp_path / "one", workers=1)
+    two = reproduce(TINY, tmp_path / "two", workers=2)
+    forks = figure_writer.can_fork()
+    assert started == [(True, 0), (True, 1 if forks else 0)]
+    def numbers(result):  # the config differs by its worker count only
+        return {k: v for k, v in _numbers(result.summary()).items() if k != "config"}
+
+    assert numbers(one) == numbers(two)
+    for name in FIGURES:
+        assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()

@@ -10,6 +10,9 @@ layout engine: a layout engine makes ``savefig`` draw the figure twice and measu
 label twice more, which was half the cost of writing the run's figures.
 ``tests/test_plots.py`` checks that every label, title and legend still fits in its figure and
 overlaps no other axes.
+
+Why over 500 lines: this is the package's one room for figures, one function per figure
+sharing the margins and styles above; split per stage, they would each import them back.
 """
 
 from __future__ import annotations
@@ -384,10 +387,16 @@ def plot_hinf_design(design: Any, fig: Figure | None = None, *, omega: Any = Non
         (perf, "|S/S_des| [-]", design.gamma_perf, f"achieved γ = {design.gamma_perf:.4g}"),
         (coupling, "|T_c| [-]", design.coupling_bound, f"1/c_max = {design.coupling_bound:.4g}"),
     )
+    from matplotlib.collections import LineCollection
+
     for ax, (mag, ylabel, level, level_label), wm in zip(axes, panels, worst, strict=True):
-        for row in mag:
-            ax.loglog(w, row, color="0.6", lw=0.7)
-        ax.lines[0].set_label(f"{len(mods)} realisations (t1, t2) in the box")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        # one artist for the realisations (a Line2D each drew the figure 2.5 times slower)
+        segments = list(np.stack([np.broadcast_to(w, mag.shape), mag], axis=-1))
+        ax.add_collection(LineCollection(segments, colors="0.6", linewidths=0.7,
+                                         label=f"{len(mods)} realisations (t1, t2) in the box"))
+        ax.autoscale_view()
         i = int(np.argmin(np.hypot(mods[:, 0] - wm[0], mods[:, 1] - wm[1])))
         ax.loglog(w, mag[i], color="C0", lw=1.8,
                   label=f"worst model t1 = {mods[i, 0]:.3g}, t2 = {mods[i, 1]:.3g}")

@@ -17,6 +17,7 @@ import sys
 from collections.abc import Sequence
 
 from ..exceptions import OveractError
+from . import collector
 
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMANDS = ("reproduce", "tune", "compare", "identify", "design", "view", "info")
@@ -81,6 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_ERROR
+    setattr(args, collector.AS_PROGRAM, argv is None)
     try:
         return int(args.func(args) or 0)
     except OveractError as e:
@@ -97,6 +99,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"overact-pin {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        if argv is None:  # the process ends next (see .collector)
+            collector.exiting()
 
 
 if __name__ == "__main__":  # pragma: no cover

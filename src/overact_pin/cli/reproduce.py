@@ -64,9 +64,17 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the pipeline and print the headline numbers."""
-    from ..exceptions import InvalidInput, RunWarning
-    from ..pipeline import ReproduceConfig, reproduce
-    from ..robot_spec import RobotSpec
+    from . import collector
+
+    with collector.imports(args):
+        import pymoo.algorithms.moo.nsga2  # noqa: F401 - the tuning's, imported here with the rest
+
+        from ..exceptions import InvalidInput, RunWarning
+        from ..kernels.backend import default_backend
+        from ..pipeline import ReproduceConfig, reproduce
+        from ..robot_spec import RobotSpec
+
+        default_backend()  # imports numba when it is installed
 
     if args.workers is not None and args.workers < 1:
         raise InvalidInput(f"--workers {args.workers}: expected an integer >= 1",

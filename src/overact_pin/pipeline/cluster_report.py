@@ -27,8 +27,12 @@ LAW_LABELS = {"ekf": "EKF (tuned)", "pinv": "pseudo-inverse", "sr_dither": "SR i
 
 
 def write_cluster_outputs(result: ClusterReproduceResult, folder: Path) -> None:
-    """Write the figures, ``results.json`` and ``report.md`` into ``folder`` (atomically)."""
-    from .. import plots
+    """Write the figures, ``results.json`` and ``report.md`` into ``folder`` (atomically).
+
+    The figures are drawn in up to the run's ``ga.workers`` processes
+    (:func:`.figure_writer.save_figures`).
+    """
+    from .figure_writer import save_figures
 
     figs = {
         "fig5_pareto.png": lambda: result.tuning.plot(),
@@ -39,8 +43,7 @@ def write_cluster_outputs(result: ClusterReproduceResult, folder: Path) -> None:
         "fig12_slew_30deg.png": lambda: result.slews["slew_30deg"].plot(),
         "fig12_singular_slew.png": lambda: result.slews["singular_slew"].plot(),
     }
-    for name, make in figs.items():
-        plots.save_figure(make(), folder / name)
+    save_figures(figs, folder, workers=result.config.ga.workers)
     summary = summarize_cluster(result)
     atomic_write_json(folder / "results.json", summary)
     atomic_write_text(folder / "report.md", render_cluster_report(summary))

@@ -7,8 +7,9 @@ beside ours and why they differ.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,6 +21,11 @@ from ..kernels.backend import default_backend
 from . import report_parts as parts
 from .design_mimo import MimoDesign, comparison_table, conservatism_sentence, mimo_summary
 from .result import ReproduceResult
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from .figure_writer import PendingFigures
 
 #: The paper's published values (Evain et al. 2017) written beside ours (see
 #: :mod:`overact_pin.paper` for the section of each).
@@ -43,23 +49,50 @@ FIGURES = {
 }
 
 
-def write_outputs(result: ReproduceResult, folder: Path) -> None:
-    """Write the figures, ``results.json`` and ``report.md`` into ``folder`` (atomically)."""
-    from .. import plots
+def write_outputs(result: ReproduceResult, folder: Path, *,
+                  early: PendingFigures | None = None) -> None:
+    """Write the figures, ``results.json`` and ``report.md`` into ``folder`` (atomically).
 
-    figs = {
-        "fig5_pareto.png": lambda: result.tuning.plot(),
-        "fig6_open_loop.png": lambda: result.open_loop.plot(),
-        "fig8_identification.png": lambda: result.identification.plot("params"),
-        "fig9_worst_manoeuvre.png": lambda: result.identification.plot("worst"),
+    The figures are drawn in up to the run's ``ga.workers`` processes
+    (:func:`.figure_writer.save_figures`). ``early``: the figures of :func:`early_figures`,
+    already started by the caller (:func:`.figure_writer.start_figures`); they are waited for
+    here instead of drawn again.
+    """
+    from .figure_writer import save_figures, start_figures
+
+    workers = result.config.ga.workers
+    late = {
         "fig11_hinf.png": lambda: result.design.plot(),
         "fig12_closed_loop.png": lambda: result.closed_loop.plot(open_loop=result.closed_loop_open),
     }
-    for name, make in figs.items():
-        plots.save_figure(make(), folder / name)
+    if early is None:
+        save_figures({**early_figures(result.tuning, result.open_loop, result.identification),
+                      **late}, folder, workers=workers)
+    else:
+        try:
+            start_figures(late, folder, workers=workers).finish()
+        except BaseException:
+            early.cancel()
+            raise
+        early.finish()
     summary = summarize(result)
     atomic_write_json(folder / "results.json", summary)
     atomic_write_text(folder / "report.md", render_report(result, summary))
+
+
+def early_figures(tuning: Any, open_loop: Any, ident: Any) -> dict[str, Callable[[], Figure]]:
+    """Return the figures of the first three stages (paper Fig 5, 6, 8, 9): name → drawer.
+
+    They need nothing of the design or the closed loop, so :func:`.run.reproduce` draws them
+    in a forked process while it designs (with ``workers`` ≥ 2; see
+    :mod:`.figure_writer`).
+    """
+    return {
+        "fig5_pareto.png": lambda: tuning.plot(),
+        "fig6_open_loop.png": lambda: open_loop.plot(),
+        "fig8_identification.png": lambda: ident.plot("params"),
+        "fig9_worst_manoeuvre.png": lambda: ident.plot("worst"),
+    }
 
 
 def summarize(result: ReproduceResult) -> dict[str, Any]:
@@ -321,5 +354,6 @@ def _paper_controller_norms(result: ReproduceResult) -> tuple[str, str, str]:
     )
 
 
-__all__ = ["FIGURES", "PAPER", "closed_loop_sentence", "identification_sentence", "render_report",
-           "robot_facts", "summarize", "synthesis_sentence", "tuning_sentence", "write_outputs"]
+__all__ = ["FIGURES", "PAPER", "closed_loop_sentence", "early_figures", "identification_sentence",
+           "render_report", "robot_facts", "summarize", "synthesis_sentence", "tuning_sentence",
+           "write_outputs"]

@@ -13,8 +13,9 @@ from ..hinf import PIDesign
 from ..identification import Identification, identify
 from . import stages
 from .design_mimo import MimoDesign, design_mimo
+from .figure_writer import start_figures
 from .folder import prepare
-from .report import write_outputs
+from .report import early_figures, write_outputs
 from .result import ReproduceResult
 from .schema import ReproduceConfig
 from .shared_stages import build_problem, open_loop_stage, tuning_stage, write_run_outputs
@@ -107,37 +108,46 @@ def reproduce(
     ident = stage("identification",
                   lambda: identify(open_loop, window=cfg.identification.window),
                   Identification.load, lambda v, p: v.save(p))
-    design = stage("design", lambda: stages.design(cfg.design, ident), PIDesign.load,
-                   lambda v, p: v.save(p))
-    method = cfg.design.method
-    mimo = None if method == "small_gain" else stage(
-        "design_mimo", lambda: design_mimo(design, xi=cfg.design.xi, wd=cfg.design.wd),
-        MimoDesign.load, lambda v, p: v.save(p))
-    drives = mimo if method == "mimo" and mimo is not None else design
+    # the first stages' figures are drawn in a forked process while the controller is designed
+    early = None if folder is None else start_figures(
+        early_figures(tuning, open_loop, ident), folder, workers=cfg.ga.workers,
+        in_background=True)
+    try:
+        design = stage("design", lambda: stages.design(cfg.design, ident), PIDesign.load,
+                       lambda v, p: v.save(p))
+        method = cfg.design.method
+        mimo = None if method == "small_gain" else stage(
+            "design_mimo", lambda: design_mimo(design, xi=cfg.design.xi, wd=cfg.design.wd),
+            MimoDesign.load, lambda v, p: v.save(p))
+        drives = mimo if method == "mimo" and mimo is not None else design
 
-    def run_closed_loop() -> tuple[ClosedLoopResult, ClosedLoopResult]:
-        return stages.closed_loop(robot, cfg.closed_loop, suite,
-                                  allocator=tuning.space.allocator, params=tuning.chosen,
-                                  open_loop=open_loop, design=drives)
+        def run_closed_loop() -> tuple[ClosedLoopResult, ClosedLoopResult]:
+            return stages.closed_loop(robot, cfg.closed_loop, suite,
+                                      allocator=tuning.space.allocator, params=tuning.chosen,
+                                      open_loop=open_loop, design=drives)
 
-    closed, closed_open = stage(
-        "closed_loop", run_closed_loop,
-        lambda p: (ClosedLoopResult.load(p.with_name("closed_loop")),
-                   ClosedLoopResult.load(p.with_name("closed_loop_open"))),
-        lambda v, p: (v[0].save(p.with_name("closed_loop")),
-                      v[1].save(p.with_name("closed_loop_open"))),
-    )
-    other = None
-    if mimo is not None:  # the controlled ramp of the design that does not drive closed_loop
-        controller = design.controller if drives is mimo else mimo.controller
-        other = stage("closed_loop_other", lambda: stages.ramp_run(
-            robot, cfg.closed_loop, suite, allocator=tuning.space.allocator,
-            params=tuning.chosen, open_loop=open_loop, controller=controller),
-            ClosedLoopResult.load, lambda v, p: v.save(p))
-    result = ReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design, closed,
-                             closed_open, timings, folder, warnings=tuple(notes),
-                             design_mimo=mimo, closed_loop_other=other, robot=robot)
-    write_run_outputs(stage, lambda f: write_outputs(result, f))
+        closed, closed_open = stage(
+            "closed_loop", run_closed_loop,
+            lambda p: (ClosedLoopResult.load(p.with_name("closed_loop")),
+                       ClosedLoopResult.load(p.with_name("closed_loop_open"))),
+            lambda v, p: (v[0].save(p.with_name("closed_loop")),
+                          v[1].save(p.with_name("closed_loop_open"))),
+        )
+        other = None
+        if mimo is not None:  # the controlled ramp of the design that does not drive closed_loop
+            controller = design.controller if drives is mimo else mimo.controller
+            other = stage("closed_loop_other", lambda: stages.ramp_run(
+                robot, cfg.closed_loop, suite, allocator=tuning.space.allocator,
+                params=tuning.chosen, open_loop=open_loop, controller=controller),
+                ClosedLoopResult.load, lambda v, p: v.save(p))
+        result = ReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design, closed,
+                                 closed_open, timings, folder, warnings=tuple(notes),
+                                 design_mimo=mimo, closed_loop_other=other, robot=robot)
+    except BaseException:
+        if early is not None:
+            early.cancel()
+        raise
+    write_run_outputs(stage, lambda f: write_outputs(result, f, early=early))
     return result
 
 
