@@ -13,7 +13,8 @@ is steadier than wall time), and the ratio of the two. Target (Stage 5 issue): t
 ``--cli`` also runs, in each repeat, the command a user types,
 ``overact-pin reproduce --out DIR --workers W`` (a fresh process: its imports and the load of
 the compiled kernels from numba's cache are timed too; issue 16's target is ≤ 5 s with 2
-workers and a warm cache), and prints its median wall and CPU time.
+workers and a warm cache), and prints its median wall and CPU time. It first compiles the
+package's modules to bytecode, as ``pip install`` does (:func:`compile_bytecode`).
 
 ``--record`` also writes the figures, the load average and the machine's core count to
 ``benchmarks/records/bench_reproduce.json`` (atomically); the README's sentence on how long
@@ -71,8 +72,25 @@ def _write_record(record: dict[str, Any]) -> None:
     os.replace(tmp, RECORD)
 
 
+def compile_bytecode() -> bool:
+    """Compile the package's modules to bytecode, as ``pip install`` does; return success.
+
+    An editable install run with ``PYTHONDONTWRITEBYTECODE`` (this machine's environment sets
+    it) would otherwise compile every module of the package from source in every fresh
+    process (about 0.2 s), which a user's installed copy does not.
+    """
+    import compileall
+
+    import overact_pin
+
+    return bool(compileall.compile_dir(Path(overact_pin.__file__).parent, quiet=2))
+
+
 def cli_run(out: str, workers: int) -> tuple[float, float]:
-    """Run ``overact-pin reproduce --out OUT --workers W`` in a fresh process: (wall, CPU) [s]."""
+    """Run ``overact-pin reproduce --out OUT --workers W`` in a fresh process: (wall, CPU) [s].
+
+    The CPU time is the command's and its children's (the processes that draw figures).
+    """
     cmd = [sys.executable, "-m", "overact_pin.cli", "reproduce", "--out", out,
            "--workers", str(workers), "--no-progress"]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -81,6 +99,12 @@ def cli_run(out: str, workers: int) -> tuple[float, float]:
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def _children_cpu() -> float:
+    """CPU time [s] of this process's ended children (user + system)."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def main() -> None:
@@ -99,14 +123,16 @@ def main() -> None:
     outputs: dict[int, list[float]] = {w: [] for w in counts}  # figures, results.json, report
     cli: dict[str, list[float]] = {"wall": [], "cpu": []}
     stages: dict[int, dict[str, list[float]]] = {w: {s: [] for s in STAGES} for w in counts}
+    compiled = compile_bytecode() if args.cli else None
     load_before = os.getloadavg()
     for _ in range(args.repeat):
         for w in counts:
             with tempfile.TemporaryDirectory() as tmp:
-                t0, c0 = time.perf_counter(), time.process_time()
+                t0, c0, k0 = time.perf_counter(), time.process_time(), _children_cpu()
                 result = reproduce(ReproduceConfig(), os.path.join(tmp, "out"), workers=w)
                 totals[w].append(time.perf_counter() - t0)
-                cpus[w].append(time.process_time() - c0)
+                # this process's threads and the children that drew figures
+                cpus[w].append(time.process_time() - c0 + _children_cpu() - k0)
             for s in STAGES:
                 stages[w][s].append(result.timings[s])
             outputs[w].append(totals[w][-1] - sum(result.timings[s] for s in STAGES))
@@ -150,7 +176,8 @@ def main() -> None:
             "total_wall_s": {str(w): statistics.median(totals[w]) for w in counts},
             "total_cpu_s": {str(w): statistics.median(cpus[w]) for w in counts},
             **({"cli_wall_s": statistics.median(cli["wall"]),
-                "cli_cpu_s": statistics.median(cli["cpu"])} if args.cli else {}),
+                "cli_cpu_s": statistics.median(cli["cpu"]),
+                "cli_bytecode_compiled": compiled} if args.cli else {}),
             "stage_wall_s": {str(w): {s: statistics.median(stages[w][s]) for s in STAGES}
                              for w in counts},
         }
