@@ -320,7 +320,9 @@ def test_save_load_to_dict_plot(design_a, tmp_path):
     assert isinstance(d.controller, control.TransferFunction)
     fig = d.plot()
     assert len(fig.axes) == 2
-    assert all(len(ax.lines) >= len(d.models) + 2 for ax in fig.axes)
+    for ax in fig.axes:  # the realisations one collection, the worst model and levels lines
+        (realisations,) = ax.collections
+        assert len(realisations.get_segments()) >= len(d.models) and len(ax.lines) >= 2
 
 
 def test_wide_box_and_tight_coupling_still_feasible_with_small_gains():
