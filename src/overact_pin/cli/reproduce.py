@@ -40,7 +40,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--out", default="overact_pin_out", metavar="DIR",
                    help="output folder (default: overact_pin_out)")
     p.add_argument("--workers", type=int, default=None,
-                   help="local processes for the genetic tuning (default: [ga] workers, 1)")
+                   help="workers of the genetic tuning and, on Linux, processes that draw the "
+                        "figures; the numbers do not depend on it (default: [ga] workers, 1)")
     p.add_argument("--fast", action="store_true",
                    help="reduced budget (3 generations x 12 individuals; 12 directions unless "
                         "the config sets them) for a quick look")

@@ -55,8 +55,10 @@ def reproduce(
     out
         Output folder (created); ``None`` keeps everything in memory.
     workers
-        Local processes for the genetic tuning (overrides ``config.ga.workers``; the result's
-        ``config`` records the number used).
+        Workers of the genetic tuning (threads over the compiled kernels, or processes) and,
+        on Linux, processes that draw the figures (:mod:`.figure_writer`); overrides
+        ``config.ga.workers``, the result's ``config`` records the number used. The numbers
+        do not depend on it.
     resume
         Continue from the stages already saved in ``out`` by a run with the same settings.
         A folder holding a run with other settings is refused (:class:`CheckpointError`).
