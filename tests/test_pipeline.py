@@ -289,3 +289,22 @@ def test_figures_drawn_in_forked_processes_are_the_same_files(tmp_path, monkeypa
     assert numbers(one) == numbers(two)
     for name in FIGURES:
         assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()
+
+
+def test_a_stage_failing_while_figures_are_drawn_leaves_no_child(tmp_path, monkeypatch):
+    import os
+
+    from overact_pin.pipeline import figure_writer, stages
+
+    if not figure_writer.can_fork():
+        pytest.skip("figures fork on Linux only")
+
+    def broken_design(*args, **kwargs):
+        raise RuntimeError("design failed")
+
+    monkeypatch.setattr(stages, "design", broken_design)
+    with pytest.raises(RuntimeError, match="design failed"):
+        reproduce(TINY, tmp_path / "run", workers=2)
+    with pytest.raises(ChildProcessError):  # the figures' child was killed and reaped
+        os.waitpid(-1, os.WNOHANG)
+    assert not (tmp_path / "run" / "results.json").exists()
