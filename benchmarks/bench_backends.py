@@ -188,7 +188,10 @@ def _reproduce(env: dict[str, str], out: Path) -> tuple[float, float, dict[str, 
     code = ("import resource, sys, time\n"
             "from overact_pin.cli import main\n"
             "t = time.perf_counter()\n"
-            f"main(['reproduce', '--out', {str(out)!r}, '--workers', '2', '--no-progress'])\n"
+            # as the console script: main() reads sys.argv (the program's collector handling)
+            f"sys.argv = ['overact-pin', 'reproduce', '--out', {str(out)!r}, '--workers', '2', "
+            "'--no-progress']\n"
+            "main()\n"
             "r = resource.getrusage(resource.RUSAGE_SELF)\n"
             "c = resource.getrusage(resource.RUSAGE_CHILDREN)\n"
             "print(time.perf_counter() - t, r.ru_utime + r.ru_stime + c.ru_utime + c.ru_stime)\n")

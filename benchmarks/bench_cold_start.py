@@ -105,8 +105,10 @@ def _child(out: str, workers: int, fast: bool, events_path: str) -> int:
     from overact_pin.cli import main
 
     args = ["reproduce", "--out", out, "--workers", str(workers), "--no-progress"]
+    # as the console script does: main() reads sys.argv (the program's collector handling)
+    sys.argv = ["overact-pin", *args, *(["--fast"] if fast else [])]
     with event.install_listener("numba:compile", Recorder()):
-        code = main(args + (["--fast"] if fast else []))
+        code = main()
     total, own = compile_times(rows)
     Path(events_path).write_text(json.dumps({"compile_cpu_s": total, "kernels": own}),
                                  encoding="utf-8")
