@@ -302,9 +302,20 @@ def test_a_stage_failing_while_figures_are_drawn_leaves_no_child(tmp_path, monke
     def broken_design(*args, **kwargs):
         raise RuntimeError("design failed")
 
+    forked = []
+    fork = os.fork
+
+    def recording_fork():
+        pid = fork()
+        if pid:
+            forked.append(pid)
+        return pid
+
     monkeypatch.setattr(stages, "design", broken_design)
+    monkeypatch.setattr(os, "fork", recording_fork)
     with pytest.raises(RuntimeError, match="design failed"):
         reproduce(TINY, tmp_path / "run", workers=2)
+    assert len(forked) == 1
     with pytest.raises(ChildProcessError):  # the figures' child was killed and reaped
-        os.waitpid(-1, os.WNOHANG)
+        os.waitpid(forked[0], os.WNOHANG)
     assert not (tmp_path / "run" / "results.json").exists()
