@@ -8,8 +8,6 @@ hand-written pages. The full build, with warnings as errors and the doctest buil
 from __future__ import annotations
 
 import doctest
-import importlib
-import importlib.util
 import re
 import runpy
 import shutil
@@ -21,6 +19,7 @@ from pathlib import Path
 import pytest
 
 import overact_pin
+from scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -29,10 +28,7 @@ README = ROOT / "README.md"
 
 
 def _generator():
-    spec = importlib.util.spec_from_file_location("overact_docs", DOCS / "_ext" / "overact_docs.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("docs/_ext/overact_docs.py")
 
 
 gen = _generator()

@@ -9,7 +9,6 @@ notebook's own cells, which test_notebooks.py executes.
 
 from __future__ import annotations
 
-import importlib.util
 import inspect
 import re
 from fractions import Fraction
@@ -21,15 +20,13 @@ import pytest
 from overact_pin import ReproduceConfig, Robot, available_allocators, paper, simulate_closed_loop
 from overact_pin.allocators.ekf_filter import SINGLE, Structure, ekf_update
 from overact_pin.maneuvers import ManeuverSuite
+from scripts import load_script
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 
 
 def _cells(name: str):
-    spec = importlib.util.spec_from_file_location("notebooks_build", NOTEBOOKS / "_build.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.NOTEBOOKS[name]
+    return load_script("notebooks/_build.py").NOTEBOOKS[name]
 
 
 def _prose(name: str) -> str:

@@ -9,7 +9,6 @@ no image, or anything written to stderr (warnings included).
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
 import sys
@@ -25,6 +24,8 @@ pytest.importorskip("ipykernel")
 
 from jupyter_client import KernelManager  # noqa: E402
 from jupyter_client.kernelspec import KernelSpecManager  # noqa: E402
+
+from scripts import load_script  # noqa: E402
 
 NOTEBOOKS_DIR = Path(__file__).resolve().parents[1] / "notebooks"
 EXPECTED = (
@@ -46,10 +47,7 @@ def _notebook_paths() -> list[Path]:
 
 
 def _build_module():
-    spec = importlib.util.spec_from_file_location("notebooks_build", NOTEBOOKS_DIR / "_build.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("notebooks/_build.py")
 
 
 @pytest.fixture(scope="module")

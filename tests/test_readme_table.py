@@ -7,22 +7,19 @@ test_reproduce_reference), and, in a slow test, of a fresh full-budget run.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+
+from scripts import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "tests" / "data" / "reproduce_seed0.json"
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location("readme_table", ROOT / "tools" /
-                                                  "readme_table.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("tools/readme_table.py")
 
 
 tool = _tool()
