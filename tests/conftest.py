@@ -83,3 +83,21 @@ def four_joint_urdf(tmp_path_factory: pytest.TempPathFactory):
     path = tmp_path_factory.mktemp("urdf") / "planar_4r.urdf"
     path.write_text(FOUR_JOINT_URDF)
     return path
+
+
+@pytest.fixture
+def forked_pids(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The pids of the children this process forks during the test (``os.fork`` recorded)."""
+    import os
+
+    pids: list[int] = []
+    fork = os.fork
+
+    def recording_fork() -> int:
+        pid = fork()
+        if pid:
+            pids.append(pid)
+        return pid
+
+    monkeypatch.setattr(os, "fork", recording_fork)
+    return pids

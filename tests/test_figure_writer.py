@@ -134,27 +134,17 @@ def test_a_hung_child_is_killed_and_its_share_drawn_here(tmp_path, monkeypatch):
 
 
 @needs_fork
-def test_cancel_kills_the_children_and_reaps_them(tmp_path, monkeypatch):
+def test_cancel_kills_the_children_and_reaps_them(tmp_path, forked_pids):
     def sleeps():
         time.sleep(3600)
         return _drawer(0)()
 
-    forked = []
-    fork = os.fork
-
-    def recording_fork():
-        pid = fork()
-        if pid:
-            forked.append(pid)
-        return pid
-
-    monkeypatch.setattr(os, "fork", recording_fork)
     pending = start_figures({"a.png": sleeps}, tmp_path, workers=2, in_background=True)
-    assert pending.forked == 1 and len(forked) == 1
+    assert pending.forked == 1 and len(forked_pids) == 1
     pending.cancel()
     assert pending.forked == 0 and not (tmp_path / "a.png").exists()
     with pytest.raises(ChildProcessError):  # killed and reaped: no zombie is left
-        os.waitpid(forked[0], os.WNOHANG)
+        os.waitpid(forked_pids[0], os.WNOHANG)
 
 
 def test_bad_worker_count_is_refused(tmp_path):

@@ -291,7 +291,8 @@ def test_figures_drawn_in_forked_processes_are_the_same_files(tmp_path, monkeypa
         assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()
 
 
-def test_a_stage_failing_while_figures_are_drawn_leaves_no_child(tmp_path, monkeypatch):
+def test_a_stage_failing_while_figures_are_drawn_leaves_no_child(tmp_path, monkeypatch,
+                                                               forked_pids):
     import os
 
     from overact_pin.pipeline import figure_writer, stages
@@ -302,20 +303,10 @@ def test_a_stage_failing_while_figures_are_drawn_leaves_no_child(tmp_path, monke
     def broken_design(*args, **kwargs):
         raise RuntimeError("design failed")
 
-    forked = []
-    fork = os.fork
-
-    def recording_fork():
-        pid = fork()
-        if pid:
-            forked.append(pid)
-        return pid
-
     monkeypatch.setattr(stages, "design", broken_design)
-    monkeypatch.setattr(os, "fork", recording_fork)
     with pytest.raises(RuntimeError, match="design failed"):
         reproduce(TINY, tmp_path / "run", workers=2)
-    assert len(forked) == 1
+    assert len(forked_pids) == 1
     with pytest.raises(ChildProcessError):  # the figures' child was killed and reaped
-        os.waitpid(forked[0], os.WNOHANG)
+        os.waitpid(forked_pids[0], os.WNOHANG)
     assert not (tmp_path / "run" / "results.json").exists()
