@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import matplotlib
@@ -86,9 +87,14 @@ def four_joint_urdf(tmp_path_factory: pytest.TempPathFactory):
 
 
 @pytest.fixture
-def forked_pids(monkeypatch: pytest.MonkeyPatch) -> list[int]:
-    """The pids of the children this process forks during the test (``os.fork`` recorded)."""
+def forked_pids(monkeypatch: pytest.MonkeyPatch) -> Iterator[list[int]]:
+    """The pids of the children this process forks during the test (``os.fork`` recorded).
+
+    A child still running when the test ends (a failed test's) is killed and reaped, so that
+    it cannot hold the test run's output open.
+    """
     import os
+    import signal
 
     pids: list[int] = []
     fork = os.fork
@@ -100,4 +106,11 @@ def forked_pids(monkeypatch: pytest.MonkeyPatch) -> list[int]:
         return pid
 
     monkeypatch.setattr(os, "fork", recording_fork)
-    return pids
+    yield pids
+    for pid in pids:
+        try:
+            if os.waitpid(pid, os.WNOHANG) == (0, 0):  # still running: only then kill it
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+        except ChildProcessError:  # reaped already (by the code under test)
+            pass

@@ -150,3 +150,25 @@ def test_cancel_kills_the_children_and_reaps_them(tmp_path, forked_pids):
 def test_bad_worker_count_is_refused(tmp_path):
     with pytest.raises(InvalidInput, match=r"workers = 0, expected an integer >= 1"):
         save_figures(FIGS, tmp_path, workers=0)
+
+
+@needs_fork
+def test_an_error_redrawing_a_share_leaves_no_child_running(tmp_path, forked_pids):
+    parent = os.getpid()
+
+    def broken():
+        raise ValueError("bad data for the figure")
+
+    def sleeps_in_child():
+        if os.getpid() != parent:
+            time.sleep(3600)
+        return _drawer(2)()
+
+    # three shares: this process draws a.png, child 1 fails on b.png, child 2 sleeps on c.png
+    figs = {"a.png": _drawer(0), "b.png": broken, "c.png": sleeps_in_child}
+    with pytest.raises(ValueError, match="bad data for the figure"):
+        save_figures(figs, tmp_path, workers=3)
+    assert len(forked_pids) == 2
+    for pid in forked_pids:
+        with pytest.raises(ChildProcessError):  # both killed or ended, and reaped
+            os.waitpid(pid, os.WNOHANG)

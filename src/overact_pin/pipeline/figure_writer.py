@@ -101,7 +101,7 @@ def start_figures(figures: Mapping[str, Callable[[], Any]], folder: str | os.Pat
     items = list(figures.items())
     processes = min(workers, len(items) + (1 if in_background else 0)) if can_fork() else 1
     shares = processes - 1 if in_background else processes
-    if processes <= 1 or shares < 1:
+    if processes <= 1:
         return PendingFigures(Path(folder), items, {})
     # Importing in the child would take the import lock, which a thread of the parent may
     # hold at the fork: everything a figure needs is imported before it.
@@ -147,20 +147,20 @@ class PendingFigures:
         """
         from ..plots import save_figure
 
-        try:
+        try:  # an error here (or in a redrawn share) leaves no child running
             for name, make in self._own:
                 save_figure(make(), self.folder / name)
+            self._own = []
+            while self._children:
+                pid, share = next(iter(self._children.items()))
+                ok = _wait(pid, CHILD_TIMEOUT_S)
+                del self._children[pid]
+                if not ok:
+                    for name, make in share:
+                        save_figure(make(), self.folder / name)
         except BaseException:
             self.cancel()
             raise
-        self._own = []
-        while self._children:
-            pid, share = next(iter(self._children.items()))
-            ok = _wait(pid, CHILD_TIMEOUT_S)
-            del self._children[pid]
-            if not ok:
-                for name, make in share:
-                    save_figure(make(), self.folder / name)
         return [self.folder / name for name in self._order]
 
     def cancel(self) -> None:

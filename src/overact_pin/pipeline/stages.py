@@ -158,5 +158,4 @@ def ramp_duration_of(robot: Robot, suite: ManeuverSuite, open_loop: OpenLoopResu
 
 
 __all__ = ["CLOSED_LOOP_BACKEND", "DESIGN_BACKEND", "closed_loop", "design", "open_loop",
-           "open_loop_warnings",
-           "ramp_duration", "ramp_duration_of", "ramp_run", "search_space"]
+           "open_loop_warnings", "ramp_duration", "ramp_duration_of", "ramp_run", "search_space"]
