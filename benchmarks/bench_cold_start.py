@@ -184,14 +184,14 @@ def readme_sentence(record: dict[str, Any]) -> str:
     -------
     >>> readme_sentence({"workers": 2, "repeats": 3, "cpu_count": 2, "load_average": [1.5],
     ...                  "cold_wall_s": 15.2, "cold_cpu_s": 19.0, "compile_cpu_s": 7.4,
-    ...                  "warm_wall_s": 8.1, "warm_cpu_s": 11.2})[:71]
-    'The first run after an install compiles the numba kernels: it took 15 s'
+    ...                  "warm_wall_s": 8.1, "warm_cpu_s": 11.2})[:73]
+    'The first run after an install compiles the numba kernels: it took 15.2 s'
     """
     return (f"The first run after an install compiles the numba kernels: it took "
-            f"{record['cold_wall_s']:.0f} s ({record['cold_cpu_s']:.0f} CPU-s, of which "
+            f"{record['cold_wall_s']:.1f} s ({record['cold_cpu_s']:.0f} CPU-s, of which "
             f"{record['compile_cpu_s']:.1f} compiling the tuning's kernels, the only ones on its "
             f"path), the next run, which loads them from numba's "
-            f"cache, {record['warm_wall_s']:.0f} s ({record['warm_cpu_s']:.0f} CPU-s) "
+            f"cache, {record['warm_wall_s']:.1f} s ({record['warm_cpu_s']:.0f} CPU-s) "
             f"(`--workers {record['workers']}`, medians of {record['repeats']} cold and warm "
             f"runs on a {record['cpu_count']}-core machine, 1-minute load average "
             f"{record['load_average'][0]:.1f} when they ended; "

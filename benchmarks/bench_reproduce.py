@@ -52,16 +52,16 @@ def readme_sentence(record: dict[str, Any]) -> str:
     Example
     -------
     >>> readme_sentence({"workers": 2, "repeats": 3, "cpu_count": 2, "load_average": [1.5],
-    ...                  "total_wall_s": {"2": 21.4}})[:48]
-    'The whole run took 21 s with `--workers 2` (medi'
+    ...                  "total_wall_s": {"2": 21.43}})[:50]
+    'The whole run took 21.4 s with `--workers 2` (medi'
     """
     w = str(record["workers"])
-    return (f"The whole run took {record['total_wall_s'][w]:.0f} s with `--workers {w}` "
+    return (f"The whole run took {record['total_wall_s'][w]:.1f} s with `--workers {w}` "
             f"(median of {record['repeats']} runs on a {record['cpu_count']}-core machine, "
             f"1-minute load average {record['load_average'][0]:.1f} when they ended; "
             "`python benchmarks/bench_reproduce.py --record` measures it again)"
             + (f"; the command itself, `overact-pin reproduce --workers {w}` in a fresh process "
-               f"(its imports and numba's cache load included), took {record['cli_wall_s']:.0f} s."
+               f"(its imports and numba's cache load included), took {record['cli_wall_s']:.1f} s."
                if "cli_wall_s" in record else "."))
 
 
