@@ -195,8 +195,10 @@ class _Progress:
             if self.bar is None:
                 from tqdm import tqdm
 
+                # opened once a generation is done: that one (or a resumed run's) is the
+                # bar's start, not one generation done in no time
                 self.bar = tqdm(total=info["generations"], desc=label, unit="gen",
-                                file=sys.stderr, leave=False)
+                                initial=info["generation"], file=sys.stderr, leave=False)
             self.bar.n = info["generation"]
             self.bar.refresh()
             return

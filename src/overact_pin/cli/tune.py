@@ -177,7 +177,9 @@ class _ProgressBar:
         if self._bar is None:  # opened at the first generation: a refused run draws no bar
             from tqdm import tqdm
 
-            self._bar = tqdm(total=self._total, unit="gen", desc="NSGA-II", dynamic_ncols=True)
+            # that generation (or a resumed run's) is the bar's start: its rate counts the rest
+            self._bar = tqdm(total=self._total, unit="gen", desc="NSGA-II", dynamic_ncols=True,
+                             initial=generation)
         self._bar.n = generation
         self._bar.set_postfix(best_dev=f"{info['best_deviation_deg']:.3g}°",
                               feasible=f"{info['feasible']}/{info['evaluated']}",
