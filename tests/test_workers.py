@@ -17,7 +17,8 @@ from overact_pin.exceptions import InvalidInput, OveractError
 
 GUARD = 'if __name__ == "__main__":'
 
-#: A user's script; backend="numpy" evaluates on worker processes (numba uses threads).
+#: A user's script; backend="numpy" evaluates on worker processes (with numba the planar
+#: arm's EKF would run as the one compiled kernel on threads instead).
 TUNE = """\
 import sys
 from overact_pin import Robot

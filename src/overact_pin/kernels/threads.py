@@ -10,6 +10,11 @@ numbers do not depend on the split, bit for bit.
 Rows of a manoeuvre batch end at very different steps (saturation, failure), so the rows are
 cut into :data:`CHUNKS_PER_WORKER` chunks per thread and handed out as threads free up.
 
+A kernel called without ``workers`` uses :func:`thread_count`'s default: the innermost
+:func:`threads_scope` of the calling thread (the tuning and the pipeline open one with their
+``workers``, so a run asked for one worker never starts a second thread), else numba's thread
+count.
+
 Example
 -------
 >>> import numpy as np
@@ -24,8 +29,10 @@ Example
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+from contextvars import ContextVar
 
 from ..exceptions import InvalidInput
 
@@ -52,8 +59,22 @@ def chunk_bounds(rows: int, chunks: int) -> list[tuple[int, int]]:
     return [b for b in out if b[1] > b[0]]
 
 
+#: The thread bound of the innermost :func:`threads_scope` (``None``: none open).
+_SCOPE: ContextVar[int | None] = ContextVar("overact_pin_kernel_threads", default=None)
+
+
+def _checked(workers: int) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidInput(f"workers = {workers!r}, expected an integer >= 1",
+                           name="workers", value=workers)
+    return workers
+
+
 def thread_count(workers: int | None) -> int:
-    """Return ``workers``, or numba's thread count (``numba.get_num_threads()``) for ``None``.
+    """Return ``workers``, or for ``None`` the default thread bound of the calling thread.
+
+    The default is the innermost :func:`threads_scope`'s bound, else numba's thread count
+    (``numba.get_num_threads()``).
 
     :func:`overact_pin.kernels.backend.set_workers` sets the latter for the calling thread.
 
@@ -62,14 +83,44 @@ def thread_count(workers: int | None) -> int:
     InvalidInput
         ``workers`` is not ``None`` or an integer ≥ 1.
     """
-    if workers is None:
-        import numba
+    if workers is not None:
+        return _checked(workers)
+    scoped = _SCOPE.get()
+    if scoped is not None:
+        return scoped
+    import numba
 
-        return int(numba.get_num_threads())
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InvalidInput(f"workers = {workers!r}, expected an integer >= 1",
-                           name="workers", value=workers)
-    return workers
+    return int(numba.get_num_threads())
+
+
+@contextmanager
+def threads_scope(workers: int | None) -> Iterator[int | None]:
+    """Bound the threads of the kernels called in the block without ``workers`` (this thread).
+
+    ``None`` leaves the current bound as it is. Nested scopes restore the outer bound.
+
+    Example
+    -------
+    >>> with threads_scope(1):
+    ...     thread_count(None)
+    1
+    >>> with threads_scope(3), threads_scope(None):
+    ...     thread_count(None)
+    3
+
+    Raises
+    ------
+    InvalidInput
+        ``workers`` is not ``None`` or an integer ≥ 1.
+    """
+    if workers is None:
+        yield _SCOPE.get()
+        return
+    token = _SCOPE.set(_checked(workers))
+    try:
+        yield workers
+    finally:
+        _SCOPE.reset(token)
 
 
 def run_in_threads(fn: Callable[[tuple[int, int]], None], rows: int, workers: int) -> None:
@@ -82,9 +133,7 @@ def run_in_threads(fn: Callable[[tuple[int, int]], None], rows: int, workers: in
     InvalidInput
         ``workers`` is not an integer ≥ 1.
     """
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InvalidInput(f"workers = {workers!r}, expected an integer >= 1",
-                           name="workers", value=workers)
+    _checked(workers)
     if rows <= 0:
         return
     if workers == 1:
@@ -96,4 +145,5 @@ def run_in_threads(fn: Callable[[tuple[int, int]], None], rows: int, workers: in
             future.result()
 
 
-__all__ = ["CHUNKS_PER_WORKER", "chunk_bounds", "run_in_threads", "thread_count"]
+__all__ = ["CHUNKS_PER_WORKER", "chunk_bounds", "run_in_threads", "thread_count",
+           "threads_scope"]

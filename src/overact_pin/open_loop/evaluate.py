@@ -16,10 +16,12 @@ from typing import Literal
 
 import numpy as np
 
+from .._validation import FloatArray
 from ..allocators.base import Allocator, AllocatorParams
 from ..allocators.resolve import resolve_allocator as resolve
 from ..exceptions import InvalidInput, UnknownName
 from ..kernels.backend import resolve_backend
+from ..kernels.threads import threads_scope
 from ..maneuvers import ManeuverSuite
 from ..robot import Robot
 from .batched import simulate_batch
@@ -151,8 +153,9 @@ def evaluate_batch(
         (:func:`overact_pin.kernels.maneuver.evaluate_planar_batch`, rows in parallel);
         otherwise this driver runs with the allocator's compiled batch step.
     workers
-        Threads of the compiled manoeuvre kernel (default: numba's current setting); ignored
-        by the numpy backend.
+        Threads of the compiled kernels (the manoeuvre kernel, the allocator's batch step);
+        default: the enclosing :func:`overact_pin.kernels.threads.threads_scope`, else numba's
+        thread count. Ignored by the numpy backend.
 
     Returns
     -------
@@ -184,29 +187,60 @@ def evaluate_batch(
             )
     dirs = suite.directions(robot.m)
     rule = SaturationRule.build(robot, suite, q0, dirs)
-    if backend == "numba" and proto.name == "ekf" and rule.kind == "radius":
-        from ..kernels.planar import planar_geometry_or_none
+    geom = _kernel_geometry(robot, proto.name, rule, backend)
+    if geom is not None:
+        from ..kernels.maneuver import evaluate_planar_batch
 
-        geom = planar_geometry_or_none(robot)
-        if geom is not None:
-            from ..kernels.maneuver import evaluate_planar_batch
-
-            return evaluate_planar_batch(robot, params_list, suite,  # type: ignore[arg-type]
-                                         geometry=geom, radius=rule.radius, workers=workers)
+        return evaluate_planar_batch(robot, params_list, suite,  # type: ignore[arg-type]
+                                     geometry=geom, radius=rule.radius, workers=workers)
     N, P = len(dirs), len(params_list)
     rows = [p for p in params_list for _ in range(N)]
     # only the verdict of the monitor is needed: no eigenvalues at every step (EKF)
     options = ({"eigenvalues_every_step": False}
                if "eigenvalues_every_step" in proto.batch_options else {})
     batch = proto.batched(P * N, params=rows, **options)
-    runs = simulate_batch(robot, batch, q0, np.tile(dirs, (P, 1)), suite, rule.tiled(P),
-                          record=False)
+    with threads_scope(workers):  # the allocator's compiled batch step: ≤ workers threads
+        runs = simulate_batch(robot, batch, q0, np.tile(dirs, (P, 1)), suite, rule.tiled(P),
+                              record=False)
     dev = runs.deviation_deg.reshape(P, N)
     time = runs.time.reshape(P, N)
     ok = (runs.finite & runs.stable).reshape(P, N).all(axis=1)
     criteria = np.stack([dev.max(axis=1), time.mean(axis=1)], axis=1)
     return BatchEvaluation(criteria=criteria, feasible=ok, deviation_deg=dev,
                            time_to_saturation=time, reached=runs.reached.reshape(P, N))
+
+
+def _kernel_geometry(robot: Robot, allocator: str, rule: SaturationRule,
+                     backend: str) -> FloatArray | None:
+    """Return the planar geometry if the compiled manoeuvre kernel runs the batch, else None."""
+    if backend != "numba" or allocator != "ekf" or rule.kind != "radius":
+        return None
+    from ..kernels.planar import planar_geometry_or_none
+
+    return planar_geometry_or_none(robot)
+
+
+def uses_maneuver_kernel(robot: Robot, suite: ManeuverSuite, *, allocator: str = "ekf",
+                         backend: str | None = None) -> bool:
+    """Whether :func:`evaluate_batch` runs these manoeuvres as the one compiled kernel.
+
+    True for the EKF on a planar arm under the radius rule with the numba backend: the kernel
+    then runs the rows on threads. Otherwise the batch runs in a Python driver over the
+    allocator's batch step, which the genetic tuner spreads over worker processes instead.
+
+    Example
+    -------
+    >>> from overact_pin import Robot
+    >>> suite = ManeuverSuite(n_directions=4)
+    >>> uses_maneuver_kernel(Robot.planar_3r(), suite, backend="numpy")
+    False
+    """
+    backend = resolve_backend(backend)
+    if backend != "numba" or allocator != "ekf":  # decided without building the rule
+        return False
+    q0 = suite.check_robot(robot)
+    rule = SaturationRule.build(robot, suite, q0, suite.directions(robot.m))
+    return _kernel_geometry(robot, allocator, rule, backend) is not None
 
 
 def resolve_allocator(
@@ -228,4 +262,5 @@ def resolve_allocator(
     return resolve(robot, allocator_or_params, ts=ts, name="allocator_or_params")
 
 
-__all__ = ["Method", "evaluate_batch", "evaluate_open_loop", "resolve_allocator"]
+__all__ = ["Method", "evaluate_batch", "evaluate_open_loop", "resolve_allocator",
+           "uses_maneuver_kernel"]

@@ -39,6 +39,7 @@ from .._workers import check_main_guard, pool_context
 from ..exceptions import CheckpointError, InvalidInput
 from ..kernels.backend import resolve_backend
 from ..maneuvers import ManeuverSuite
+from ..open_loop.evaluate import uses_maneuver_kernel
 from ..paper import GA_GENERATIONS, GA_POPULATION
 from ..robot import Robot
 from .checkpoint import TuningState, read_checkpoint, settings_hash, write_checkpoint
@@ -183,8 +184,11 @@ def tune_allocator(
         ``elapsed_s``. An exception it raises stops the run (the checkpoint stays).
     backend
         ``"numba"``, ``"numpy"`` or ``None`` (numba where it imports,
-        :func:`overact_pin.kernels.backend.resolve_backend`). With numba (and no dask) each
-        generation runs in this process, the compiled kernels on ``workers`` threads.
+        :func:`overact_pin.kernels.backend.resolve_backend`), in this process and in the
+        workers. ``workers > 1`` starts worker processes, except where a generation runs as
+        the one compiled manoeuvre kernel (the EKF on a planar arm with numba): then it runs in
+        this process on ``workers`` threads
+        (:func:`overact_pin.tuning.evaluators.make_evaluator`).
 
     Returns
     -------
@@ -236,7 +240,8 @@ def tune_allocator(
     if dask is not None and workers > 1:
         raise InvalidInput(f"give either workers = {workers} (local processes) or dask (a "
                            "cluster), not both", name="workers", value=workers)
-    if dask is None and backend == "numpy":  # numba: threads in this process
+    if dask is None and workers > 1 and not uses_maneuver_kernel(
+            robot, suite, allocator=space.allocator, backend=backend):  # worker processes
         check_main_guard("tune_allocator", workers, pool_context().get_start_method())
     if resume and checkpoint is None:
         raise InvalidInput("resume=True needs the checkpoint file to resume from",

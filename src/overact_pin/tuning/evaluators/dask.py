@@ -8,22 +8,29 @@ import numpy as np
 
 from ..._validation import FloatArray
 from ...exceptions import InvalidInput, SolverError
+from ...kernels.backend import resolve_backend
 from ...maneuvers import ManeuverSuite
 from ...robot import Robot
 from ..parameters import TuningSpace
 from .base import chunks, evaluate_genes
 
 
-def _dask_eval(args: tuple[Robot, ManeuverSuite, TuningSpace],
-               genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
-    return evaluate_genes(*args, genes=genes)
+def _dask_eval(args: tuple[Robot, ManeuverSuite, TuningSpace], genes: FloatArray,
+               backend: str) -> tuple[FloatArray, np.ndarray]:
+    # one chunk per worker thread: each on one kernel thread
+    return evaluate_genes(*args, genes=genes, backend=backend, workers=1)
 
 
 class DaskEvaluator:
-    """Evaluates a generation on a dask.distributed cluster (one chunk per worker thread)."""
+    """Evaluates a generation on a dask.distributed cluster (one chunk per worker thread).
+
+    Every chunk is evaluated with ``backend``; with ``"numba"`` the cluster's workers need
+    numba installed (each compiles or loads the kernels once).
+    """
 
     def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
-                 dask: Any) -> None:
+                 dask: Any, backend: str = "numpy") -> None:
+        self.backend = resolve_backend(backend)
         try:
             from distributed import Client
         except ImportError as e:
@@ -47,7 +54,8 @@ class DaskEvaluator:
 
     def __call__(self, genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
         """Criteria (P, 2) and feasibility (P,) of the gene vectors (P, G)."""
-        futures = [self._client.submit(_dask_eval, self._args, genes[c], pure=False)
+        futures = [self._client.submit(_dask_eval, self._args, genes[c], self.backend,
+                                       pure=False)
                    for c in chunks(len(genes), self._slots)]
         parts = self._client.gather(futures)
         return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))

@@ -17,6 +17,7 @@ import numpy as np
 from ..._validation import FloatArray
 from ..._workers import check_main_guard, pool_context, watch_parent
 from ...exceptions import SolverError
+from ...kernels.backend import resolve_backend
 from ...maneuvers import ManeuverSuite
 from ...robot import Robot
 from ..parameters import TuningSpace
@@ -25,19 +26,25 @@ from .base import chunks, evaluate_genes
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(robot: Robot, suite: ManeuverSuite, space: TuningSpace) -> None:
+def _worker_init(robot: Robot, suite: ManeuverSuite, space: TuningSpace, backend: str) -> None:
     """Process-pool initializer: keep the problem in the worker (sent once per worker)."""
     watch_parent()
     _WORKER["args"] = (robot, suite, space)
+    _WORKER["backend"] = backend
 
 
 def _worker_eval(genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
     robot, suite, space = _WORKER["args"]
-    return evaluate_genes(robot, suite, space, genes=genes)
+    # one thread per worker process: the processes are the run's ``workers``
+    return evaluate_genes(robot, suite, space, genes=genes, backend=_WORKER["backend"],
+                          workers=1)
 
 
 class PoolEvaluator:
     """Evaluates a generation on ``workers`` local processes (forkserver, else spawn).
+
+    Each process evaluates its chunk with ``backend`` (``"numpy"`` or ``"numba"``) on one
+    thread.
 
     Raises
     ------
@@ -47,13 +54,14 @@ class PoolEvaluator:
     """
 
     def __init__(self, robot: Robot, suite: ManeuverSuite, space: TuningSpace, *,
-                 workers: int) -> None:
+                 workers: int, backend: str = "numpy") -> None:
+        backend = resolve_backend(backend)
         ctx = pool_context()
         check_main_guard("tune_allocator", workers, ctx.get_start_method())
-        self.workers = workers
+        self.workers, self.backend = workers, backend
         self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                          initializer=_worker_init,
-                                         initargs=(robot, suite, space))
+                                         initargs=(robot, suite, space, backend))
 
     def __call__(self, genes: FloatArray) -> tuple[FloatArray, np.ndarray]:
         """Criteria (P, 2) and feasibility (P,) of the gene vectors (P, G)."""
