@@ -1,9 +1,16 @@
 """Compiled classical allocators against numpy (single and batch), 200 steps, through singularities.
 
-Each step both implementations get the same configuration (the numpy allocator's trajectory).
-Bound: 1e-12 relative to max(1, |q̇|∞). Near a singularity q̇ = J⁺ẏ amplifies the round-off
-of the SVD by cond(J); where the two numpy forms (single step and batch) themselves differ by
-more, the bound is 4 × their spread, measured in the same test.
+The references are the numpy backend's allocators (``backend="numpy"``; the default backend is
+numba, which would compare the kernels with themselves): the kernels' single step against the
+numpy single step, the kernels' batch against the numpy allocator's ``batched()``, like with
+like. Each step every form gets the same configuration (the numpy single allocator's
+trajectory), through the planar arm's exactly singular stretched start (σ_min(J) = 0) and the
+Panda's near-singular zero start (σ_min(J) down to 1e-3). Bound: 1e-12 relative to
+max(1, |q̇|∞); measured at most 1.3e-13 (Panda, DLS batch), 5e-15 on the planar arm.
+
+Single against batch is not compared: at an exact rank deficiency gradient projection's
+manipulability gradient is not unique (the SVD's null vector is arbitrary), and the numpy
+single and batch forms themselves differ by 0.43 there.
 """
 
 from __future__ import annotations
@@ -54,19 +61,20 @@ STARTS = {
 }
 
 
-@pytest.mark.parametrize("rname", ["planar", pytest.param("panda", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("rname", ["planar", "panda"])
 @pytest.mark.parametrize(("name", "kw"), ALLOCATORS, ids=["pinv", "dls", "dls-nakamura", "gp"])
 def test_single_and_batch_200_steps(name: str, kw: dict[str, Any], rname: str,
                                     request: pytest.FixtureRequest) -> None:
     robot: Robot = request.getfixturevalue(rname)
     for q, u in STARTS[rname]:
-        alloc = make_allocator(name, robot, ts=TS, **kw)
+        alloc = make_allocator(name, robot, ts=TS, backend="numpy", **kw)
+        assert alloc.backend == "numpy"
         alloc.reset(q)
         ref_batch = alloc.batched(1)
+        assert ref_batch.backend == "numpy"
         ref_batch.reset(q[None])
         single, batch = _single(name, alloc.params), _batch(name, alloc.params, 1)
-        worst = np.zeros(2)
-        spread = 0.0
+        worst = np.zeros(2)  # kernel vs numpy: single step, batch
         for _ in range(STEPS):
             _, J, H = robot.kinematics(q)
             kin = robot.kinematics_batch(q[None])
@@ -74,9 +82,8 @@ def test_single_and_batch_200_steps(name: str, kw: dict[str, Any], rname: str,
             qdot_b = ref_batch.step(q[None], u[None], kin)[0]
             worst = np.maximum(worst, [_rel(single(J, H, u), qdot),
                                        _rel(batch(kin[1], kin[2], u[None])[0], qdot_b)])
-            spread = max(spread, _rel(qdot_b, qdot))
             q = q + TS * qdot
-        assert (worst <= max(1e-12, 4.0 * spread)).all(), (worst, spread)
+        assert (worst <= 1e-12).all(), worst
 
 
 @pytest.mark.parametrize(("name", "kw"), ALLOCATORS, ids=["pinv", "dls", "dls-nakamura", "gp"])
@@ -84,7 +91,7 @@ def test_batch_rows_are_independent(name: str, kw: dict[str, Any], planar: Robot
     rng = np.random.default_rng(2)
     Q = np.vstack([np.zeros(3), rng.uniform(-3, 3, (30, 3))])
     U = rng.normal(size=(31, 2))
-    alloc = make_allocator(name, planar, ts=TS, **kw)
+    alloc = make_allocator(name, planar, ts=TS, backend="numpy", **kw)  # the numpy reference
     kin = planar.kinematics_batch(Q)
     out = _batch(name, alloc.params, 31)(kin[1], kin[2], U)
     ref = alloc.batched(31)
