@@ -8,7 +8,13 @@ every step. Bounds: state and rates to 1e-12 relative to max(1, |value|∞); the
 Where S = C P⁻ Cᵀ + R is ill-conditioned (the "planar-tuned" case: R spans 5e-8 … 1e-2) the
 two numpy implementations themselves (Cholesky in the single filter, LU in the batch) differ
 by more than 1e-12 (2.5e-11 on the rates): the round-off of the gain solve, amplified by
-cond(S). There the bound is 4 × that spread of the numpy implementations, measured in the test.
+cond(S). There the bound is 4 × that spread of the numpy implementations, measured in the test
+(the spread itself must stay ≤ 1e-10).
+
+The reference single filter is the numpy backend's (``backend="numpy"``: the default, numba,
+would compare the kernel with itself). Measured, kernel against numpy: ≤ 6.2e-15 on the rates
+and ≤ 1.3e-15 on the covariance in every case but "planar-tuned", where it is 3.8e-11 (rates)
+and 1.7e-11 (covariance) against a numpy spread of 2.5e-11 and 1.1e-11.
 """
 
 from __future__ import annotations
@@ -64,10 +70,12 @@ CASES = {
 def test_single_filter_200_steps(case: str, request: pytest.FixtureRequest) -> None:
     rname, q, u, kw = CASES[case]
     robot: Robot = request.getfixturevalue(rname)
-    ekf = make_allocator("ekf", robot, ts=TS, **kw)
+    ekf = make_allocator("ekf", robot, ts=TS, backend="numpy", **kw)  # not the default numba
+    assert ekf.backend == "numpy"
     ekf.reset(q)
     p = ekf.params
     numpy_batch = BatchEKF(robot, TS, [p])
+    assert numpy_batch.backend == "numpy"
     numpy_batch.reset(q[None])
     qd, rd, kap = np.array(p.qd), np.array(p.rd), _kappa(p, robot)
     v, P = np.zeros(len(qd)), np.diag(np.array(p.p0_diagonal))
@@ -89,6 +97,7 @@ def test_single_filter_200_steps(case: str, request: pytest.FixtureRequest) -> N
                                            / scale)])
         np.testing.assert_array_equal(P, P.T)  # exactly symmetric
         q = q + TS * qdot
+    assert (spread <= 1e-10).all(), spread  # numpy's own two forms: 2.5e-11 at most (tuned)
     bound = np.maximum(1e-12, 4.0 * spread)
     assert (worst <= bound).all(), (worst, spread)
     if case != "planar-tuned":
