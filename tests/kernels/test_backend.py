@@ -51,7 +51,9 @@ def test_numpy_backend_when_import_is_monkeypatched(monkeypatch: pytest.MonkeyPa
         backend.numba_module.cache_clear()
 
 
-def test_default_is_numba_here_and_chosen_once() -> None:
+def test_default_is_numba_here_and_chosen_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    # a caller's OVERACT_PIN_BACKEND=numpy would otherwise make the default numpy
+    monkeypatch.delenv(backend.ENVIRONMENT_VARIABLE, raising=False)
     backend.numba_module.cache_clear()
     assert backend.default_backend() == "numba"  # numba is a dependency, installed
     first = backend.numba_module()
