@@ -65,6 +65,11 @@ def test_random_population_against_the_numpy_spread(planar: Robot) -> None:
     d_numpy = np.abs(ref - ev.deviation_deg)
     bad_kernel, bad_numpy = int((d_kernel > 1e-10).sum()), int((d_numpy > 1e-10).sum())
     assert bad_kernel <= 1.5 * bad_numpy + 2, (bad_kernel, bad_numpy)
+    # and by how much: within 10 × numpy's own spread, plus 1e-9 deg for round-off on entries
+    # where numpy agrees with itself (measured: at most 1.07e-10 where the spread is 1.3e-12;
+    # up to 0.436 deg where the spread is 0.436 deg)
+    excess = d_kernel - (10.0 * d_numpy + 1e-9)
+    assert excess.max() <= 0.0, (np.unravel_index(excess.argmax(), excess.shape), excess.max())
     # the chosen individual (feasible, minimum deviation) is the same
     dev_n = np.where(ev.feasible, ev.criteria[:, 0], np.inf)
     dev_k = np.where(kv.feasible, kv.criteria[:, 0], np.inf)
