@@ -94,6 +94,30 @@ def test_environment_variable_sets_the_default(monkeypatch: pytest.MonkeyPatch) 
         backend.default_backend()
 
 
+def test_a_bad_environment_value_is_named_with_the_variable(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # the value came from the environment, not from an argument: the message says where to fix it
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "Numba")
+    with pytest.raises(UnknownName) as err:
+        backend.default_backend()
+    assert str(err.value) == ("OVERACT_PIN_BACKEND='Numba' is unknown; valid backends: "
+                              "numba, numpy")
+    assert err.value.data == {"name": "Numba", "valid": ["numba", "numpy"],
+                              "variable": "OVERACT_PIN_BACKEND"}
+    with pytest.raises(UnknownName, match="^OVERACT_PIN_BACKEND="):
+        backend.resolve_backend(None)  # the default, read from the environment
+    with pytest.raises(UnknownName, match="^backend 'Numba' is unknown"):
+        backend.resolve_backend("Numba")  # an argument keeps its own message
+
+
+def test_numba_asked_in_the_environment_without_numba_names_the_variable(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "numba")
+    monkeypatch.setattr(backend, "numba_module", lambda: None)
+    with pytest.raises(InvalidInput, match="^OVERACT_PIN_BACKEND=numba asks for numba"):
+        backend.default_backend()
+
+
 def test_allocators_and_evaluation_run_without_numba() -> None:
     code = ("import sys; sys.modules['numba'] = None\n"
             "import numpy as np\n"

@@ -91,8 +91,27 @@ def default_backend() -> Backend:
         return scoped
     asked = os.environ.get(ENVIRONMENT_VARIABLE)
     if asked:
-        return resolve_backend(asked)
+        return _environment_backend(asked)
     return "numba" if numba_module() is not None else "numpy"
+
+
+def _environment_backend(asked: str) -> Backend:
+    """Check the value of ``$OVERACT_PIN_BACKEND``; the errors name the variable.
+
+    Raises
+    ------
+    UnknownName, InvalidInput
+        As :func:`resolve_backend`, the message saying the value came from the environment.
+    """
+    if asked not in BACKENDS:
+        raise UnknownName(f"{ENVIRONMENT_VARIABLE}={asked!r} is unknown; valid backends: "
+                          f"{', '.join(BACKENDS)}", name=asked, valid=list(BACKENDS),
+                          variable=ENVIRONMENT_VARIABLE)
+    if asked == "numba" and numba_module() is None:
+        raise InvalidInput(f"{ENVIRONMENT_VARIABLE}=numba asks for numba but numba cannot be "
+                           f"imported (pip install numba), or set {ENVIRONMENT_VARIABLE}=numpy",
+                           name=ENVIRONMENT_VARIABLE, value=asked)
+    return resolve_backend(asked)
 
 
 def resolve_backend(backend: str | None) -> Backend:
