@@ -2,8 +2,10 @@
 
 The folder is claimed through its run marker (:mod:`~overact_pin.pipeline.marker`): empty, or
 a ``reproduce`` run of the same settings. ``stages/state.json`` holds the settings hash, the
-finished stages and the SHA-256 of each stage's files; a stage whose files changed since it was
-saved is refused rather than loaded, so a run never combines stages of different settings. The
+finished stages, the SHA-256 of each stage's files and the compute backend each stage ran with
+(``"backends"``, :func:`stage_backend`); a stage whose files changed since it was saved is
+refused rather than loaded, so a run never combines stages of different settings (a resumed run
+may combine backends, whose numbers agree to ~1e-12: its ``results.json`` says which). The
 tuning's own checkpoint is ``stages/tuning_checkpoint.ckpt``.
 """
 
@@ -25,6 +27,9 @@ from .schema import ReproduceConfig, TuningConfig
 
 #: The genetic tuning's checkpoint inside a run folder.
 TUNING_CHECKPOINT = Path("stages") / "tuning_checkpoint.ckpt"
+#: The backend reported for a loaded stage whose run state recorded none (a folder written by
+#: a version that did not record backends).
+UNKNOWN_BACKEND = "unknown (loaded)"
 
 
 def _state_path(folder: Path) -> Path:
@@ -37,7 +42,8 @@ def _read_state(folder: Path) -> dict[str, Any]:
         return {}
     state = read_json(path, what="run state")
     if ("settings" not in state or not isinstance(state.get("done"), list)
-            or not isinstance(state.get("files", {}), dict)):
+            or not isinstance(state.get("files", {}), dict)
+            or not isinstance(state.get("backends", {}), dict)):
         raise CheckpointError(f"run state {str(path)!r} is corrupted; remove the folder or "
                               "use --restart", path=path)
     return state
@@ -111,7 +117,8 @@ def prepare(out: str | os.PathLike[str], cfg: ReproduceConfig, *, resume: bool) 
             ckpt.unlink()
     atomic_write_json(_state_path(folder), {"settings": settings,
                                             "done": state.get("done", []),
-                                            "files": state.get("files", {})})
+                                            "files": state.get("files", {}),
+                                            "backends": state.get("backends", {})})
     _write_configs(folder, cfg)
     return folder
 
@@ -155,15 +162,33 @@ def is_done(folder: Path | None, name: str) -> bool:
     return True
 
 
-def mark_done(folder: Path, name: str, cfg: ReproduceConfig) -> None:
-    """Record that the stage ``name`` of the run in ``folder`` is finished (with checksums)."""
+def mark_done(folder: Path, name: str, cfg: ReproduceConfig, *,
+              backend: str | None = None) -> None:
+    """Record that the stage ``name`` of the run in ``folder`` is finished (with checksums).
+
+    ``backend``: the compute backend the stage ran with, read back by :func:`stage_backend`
+    when a later run loads the stage (``None``: none recorded).
+    """
     state = _read_state(folder)
     done = [s for s in state.get("done", []) if s != name] + [name]
     files = dict(state.get("files", {}))
     files[name] = {f: _digest(folder / f)
                    for f in stage_files(name, cluster=cfg.robot.is_cluster)}
+    backends = {s: b for s, b in state.get("backends", {}).items() if s != name}
+    if backend is not None:
+        backends[name] = backend
     atomic_write_json(_state_path(folder), {"settings": cfg.settings_hash(), "done": done,
-                                            "files": files})
+                                            "files": files, "backends": backends})
 
 
-__all__ = ["RUN_FILES", "TUNING_CHECKPOINT", "is_done", "mark_done", "prepare", "stage_files"]
+def stage_backend(folder: Path, name: str) -> str:
+    """Return the backend the finished stage ``name`` of ``folder`` was computed with.
+
+    :data:`UNKNOWN_BACKEND` when the run state recorded none (a folder of an older version).
+    """
+    backend = _read_state(folder).get("backends", {}).get(name)
+    return backend if isinstance(backend, str) else UNKNOWN_BACKEND
+
+
+__all__ = ["RUN_FILES", "TUNING_CHECKPOINT", "UNKNOWN_BACKEND", "is_done", "mark_done", "prepare",
+           "stage_backend", "stage_files"]
