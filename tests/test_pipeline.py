@@ -13,8 +13,9 @@ import pytest
 from overact_pin import ReproduceConfig, RobotSpec, reproduce
 from overact_pin.cli import main
 from overact_pin.exceptions import CheckpointError, ConfigError, OutputError, UnknownName
+from overact_pin.kernels import backend
 from overact_pin.pipeline import FIGURES, STAGES, GAConfig, SuiteConfig
-from overact_pin.pipeline.folder import RUN_FILES
+from overact_pin.pipeline.folder import RUN_FILES, UNKNOWN_BACKEND
 from overact_pin.pipeline.marker import claim
 
 EXPECTED_FILES = [
@@ -152,6 +153,71 @@ def test_workers_do_not_change_the_numbers(tmp_path):
     assert s1 == s2
     assert TINY.settings_hash() == dataclasses.replace(
         TINY, ga=dataclasses.replace(TINY.ga, workers=2)).settings_hash()
+
+
+NUMPY_STAGES = {"tuning": "numpy", "open_loop": "numpy", "identification": "numpy",
+                "design": "numpy", "closed_loop": "numpy"}
+
+
+def test_results_report_the_backend_each_stage_ran_with(tmp_path, monkeypatch):
+    # the backend is the one the run resolved when it started, not the one in force when the
+    # summary is made (it said "numba" outside the numpy run's scope)
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "numpy")
+    out = tmp_path / "run"
+    result = reproduce(TINY, out)
+    assert json.loads((out / "results.json").read_text())["backend"] == NUMPY_STAGES
+    assert result.summary()["backend"] == NUMPY_STAGES
+    monkeypatch.delenv(backend.ENVIRONMENT_VARIABLE)
+    assert result.summary()["backend"] == NUMPY_STAGES
+    with backend.backend_scope("numpy"):
+        in_scope = reproduce(TINY, None)
+    assert in_scope.summary()["backend"] == NUMPY_STAGES  # outside the scope it ran in
+    if backend.numba_module() is not None:
+        with backend.backend_scope("numba"):
+            assert result.summary()["backend"] == NUMPY_STAGES
+
+
+@pytest.mark.skipif(backend.numba_module() is None, reason="needs numba")
+def test_the_design_and_the_ramps_run_numpy_under_numba(tmp_path):
+    with backend.backend_scope("numba"):
+        result = reproduce(TINY, None)
+    assert result.summary()["backend"] == {**NUMPY_STAGES, "tuning": "numba",
+                                           "open_loop": "numba"}
+
+
+@pytest.mark.skipif(backend.numba_module() is None, reason="needs numba")
+def test_a_resumed_run_reports_the_backend_of_its_loaded_stages(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_tuning(stage: str, info: dict) -> None:
+        if stage == "tuning" and info["event"] == "done":
+            raise Stop
+
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "numpy")
+    with pytest.raises(Stop):
+        reproduce(TINY, out, progress=stop_after_tuning)
+    monkeypatch.setenv(backend.ENVIRONMENT_VARIABLE, "numba")  # resumed without numpy
+    resumed = reproduce(TINY, out)
+    mixed = {**NUMPY_STAGES, "open_loop": "numba"}  # the tuning loaded, run with numpy
+    assert resumed.backends == mixed
+    assert json.loads((out / "results.json").read_text())["backend"] == mixed
+    assert reproduce(TINY, out).backends == mixed  # every stage loaded: the same
+
+
+def test_a_loaded_stage_of_a_state_without_backends_is_unknown(tmp_path):
+    # a folder written before the run state recorded backends
+    out = tmp_path / "run"
+    reproduce(TINY, out)
+    path = out / "stages" / "state.json"
+    state = json.loads(path.read_text())
+    del state["backends"]
+    path.write_text(json.dumps(state))
+    loaded = reproduce(TINY, out)
+    assert loaded.summary()["backend"] == dict.fromkeys(NUMPY_STAGES, UNKNOWN_BACKEND)
+    assert UNKNOWN_BACKEND == "unknown (loaded)"
 
 
 def test_corrupted_state_is_detected(tmp_path):

@@ -14,11 +14,13 @@ import pytest
 from overact_pin import ReproduceConfig, RobotSpec, reproduce
 from overact_pin.cli import main
 from overact_pin.exceptions import ConfigError, InvalidInput, OutputError
+from overact_pin.kernels.backend import default_backend
 from overact_pin.pipeline.cluster import (
     SLEWS,
     check_cluster_config,
     closed_loop_settings,
     reproduce_cluster,
+    stage_backends,
 )
 from overact_pin.pipeline.cluster_layout import CLUSTER_FIGURES, CLUSTER_STAGE_FILES, LAWS
 from overact_pin.pipeline.cluster_report import LAW_LABELS
@@ -158,6 +160,9 @@ def test_cluster_results_put_the_laws_side_by_side(cluster_run):
     assert sing["ekf"]["completed"] and sing["sr_dither"]["completed"]
     assert sing["pinv"]["min_det_aat_h0_6"] < 1e-12   # it starts on the singularity
     assert s["design"]["feasible"]
+    # the allocators of every stage but the design run on the run's backend
+    assert s["backend"] == stage_backends(default_backend())
+    assert s["backend"]["design"] == "numpy"
 
 
 @pytest.mark.slow

@@ -181,6 +181,11 @@ def test_both_resumes_from_the_saved_mimo_stages(both_run):
     assert ("closed_loop_other", {"event": "loaded"}) in events
     a, b = summarize(first), summarize(again)
     assert a["design_mimo"] == b["design_mimo"]
+    # the MIMO design and its ramp run numpy whatever the run's backend, as the small-gain ones
+    assert a["backend"]["design_mimo"] == a["backend"]["closed_loop_other"] == "numpy"
+    assert list(a["backend"]) == ["tuning", "open_loop", "identification", "design",
+                                  "design_mimo", "closed_loop", "closed_loop_other"]
+    assert b["backend"] == a["backend"]  # the loaded stages: the backends they were run with
 
 
 @pytest.mark.slow

@@ -72,7 +72,10 @@ def test_reproduce_numba_backend_near_reference(tmp_path, capsys, monkeypatch):
                  "--fast"]) == 0
     capsys.readouterr()
     got = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    assert got["backend"] == "numba"
+    # the stages with kernels ran on numba; the design and the ramps run numpy whatever it is
+    assert got["backend"] == {"tuning": "numba", "open_loop": "numba",
+                              "identification": "numpy", "design": "numpy",
+                              "closed_loop": "numpy"}
     got = {k: v for k, v in got.items() if k not in VOLATILE}
     problems: list[str] = []
     _diff(ref, got, "results", problems, rel=1e-10)

@@ -50,6 +50,7 @@ from typing import Any
 from ..allocators import make_allocator
 from ..exceptions import ConfigError, InvalidInput
 from ..identification import Identification
+from ..kernels.backend import backend_scope, default_backend
 from ..open_loop import OpenLoopResult
 from ..robot import Robot
 from ..spacecraft import INTEGRATORS, Slew, SlewResult, Spacecraft, build_spacecraft
@@ -64,6 +65,7 @@ from .folder import prepare
 from .schema import ClosedLoopConfig, DesignConfig, ReproduceConfig
 from .shared_stages import build_problem, open_loop_stage, tuning_stage, write_run_outputs
 from .stage_runner import StageRunner
+from .stages import DESIGN_BACKEND
 
 #: The slews of the closed-loop stage (issue 14 §3): a 30° rest-to-rest slew about the bus x
 #: axis from δ = 0, and the 30° slew about −x from the elliptic singularity δ = (−90°, 0, 90°, 0)
@@ -105,6 +107,9 @@ class ClusterReproduceResult:
         The allocation model (:meth:`Robot.cmg_pyramid`).
     spacecraft
         The free-flying model of the identification and the slews.
+    backends
+        The compute backend each stage ran with (:func:`stage_backends`; ``results.json``'s
+        ``"backend"``); a loaded stage has the backend of the run that computed it.
     """
 
     config: ReproduceConfig
@@ -119,12 +124,30 @@ class ClusterReproduceResult:
     warnings: tuple[str, ...] = ()
     robot: Robot | None = dataclasses.field(default=None, compare=False, repr=False)
     spacecraft: Spacecraft | None = dataclasses.field(default=None, compare=False, repr=False)
+    backends: dict[str, str] = dataclasses.field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """Every headline number, with units in the key names (``results.json``)."""
         from .cluster_report import summarize_cluster
 
         return summarize_cluster(self)
+
+
+def stage_backends(backend: str) -> dict[str, str]:
+    """Return the backend of each stage of a cluster run whose backend is ``backend``.
+
+    The tuning, the open loop, the identification and the slews run their allocators (the
+    tuned EKF, the pseudo-inverse) on ``backend``, the spacecraft's dynamics in numpy; the
+    attitude design on :data:`~overact_pin.pipeline.stages.DESIGN_BACKEND` (the structured
+    tuner's compiled kernels are for scalar loops, which its problem has not).
+
+    Example
+    -------
+    >>> stage_backends("numba")["closed_loop"], stage_backends("numba")["design"]
+    ('numba', 'numpy')
+    """
+    return {"tuning": backend, "open_loop": backend, "identification": backend,
+            "design": DESIGN_BACKEND, "closed_loop": backend}
 
 
 def closed_loop_settings(cc: ClosedLoopConfig) -> dict[str, Any]:
@@ -225,38 +248,43 @@ def reproduce_cluster(
         cfg = dataclasses.replace(cfg, ga=dataclasses.replace(cfg.ga, workers=workers))
     check_cluster_config(cfg)
     report = progress or (lambda stage, info: None)
+    backend = default_backend()  # once, as the arm's reproduce
     robot, suite, space = build_problem(cfg)
     spacecraft = build_spacecraft()
     folder = prepare(out, cfg, resume=resume) if out is not None else None
-    stage = StageRunner(folder, cfg, report)
-    timings = stage.timings
-    tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
-    open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
-    opts = closed_loop_settings(cfg.closed_loop)
-    ident = stage("identification",
-                  lambda: identify_steering(spacecraft, tuned_steering(robot, tuning),
-                                            kw=opts["kw"], integrator=opts["integrator"]),
-                  Identification.load, lambda v, p: v.save(p))
-    inertia = spacecraft.total_inertia(spacecraft.configuration())
-    design = stage("design", lambda: design_from_identification(ident, inertia),
-                   AttitudeDesign.load, lambda v, p: v.save(p))
+    stage = StageRunner(folder, cfg, report, backends=stage_backends(backend))
+    with backend_scope(backend):
+        tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
+        open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
+        opts = closed_loop_settings(cfg.closed_loop)
+        ident = stage("identification",
+                      lambda: identify_steering(spacecraft, tuned_steering(robot, tuning),
+                                                kw=opts["kw"], integrator=opts["integrator"]),
+                      Identification.load, lambda v, p: v.save(p))
+        inertia = spacecraft.total_inertia(spacecraft.configuration())
 
-    def load_slews(p: Path) -> dict[str, SlewComparison]:
-        return {s: SlewComparison(tuple(SlewResult.load(p.with_name(slew_stem(s, law)))
-                                        for law in LAWS)) for s in SLEWS}
+        def design_stage() -> AttitudeDesign:
+            with backend_scope(DESIGN_BACKEND):
+                return design_from_identification(ident, inertia)
 
-    def save_slews(v: dict[str, SlewComparison], p: Path) -> None:
-        for s, cmp in v.items():
-            for law, res in zip(LAWS, cmp.results, strict=True):
-                res.save(p.with_name(slew_stem(s, law)))
+        design = stage("design", design_stage, AttitudeDesign.load, lambda v, p: v.save(p))
 
-    slews = stage("closed_loop",
-                  lambda: run_slews(spacecraft, robot, tuning, design=design,
-                                    cc=cfg.closed_loop),
-                  load_slews, save_slews)
+        def load_slews(p: Path) -> dict[str, SlewComparison]:
+            return {s: SlewComparison(tuple(SlewResult.load(p.with_name(slew_stem(s, law)))
+                                            for law in LAWS)) for s in SLEWS}
+
+        def save_slews(v: dict[str, SlewComparison], p: Path) -> None:
+            for s, cmp in v.items():
+                for law, res in zip(LAWS, cmp.results, strict=True):
+                    res.save(p.with_name(slew_stem(s, law)))
+
+        slews = stage("closed_loop",
+                      lambda: run_slews(spacecraft, robot, tuning, design=design,
+                                        cc=cfg.closed_loop),
+                      load_slews, save_slews)
     result = ClusterReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design,
-                                    slews, timings, folder, warnings=tuple(notes), robot=robot,
-                                    spacecraft=spacecraft)
+                                    slews, stage.timings, folder, warnings=tuple(notes),
+                                    robot=robot, spacecraft=spacecraft, backends=stage.backends)
     from .cluster_report import write_cluster_outputs
 
     write_run_outputs(stage, lambda f: write_cluster_outputs(result, f))
@@ -264,4 +292,5 @@ def reproduce_cluster(
 
 
 __all__ = ["DEFAULT_SLEW_DURATION", "SLEWS", "ClusterReproduceResult", "check_cluster_config",
-           "closed_loop_settings", "reproduce_cluster", "run_slews", "tuned_steering"]
+           "closed_loop_settings", "reproduce_cluster", "run_slews", "stage_backends",
+           "tuned_steering"]

@@ -16,7 +16,6 @@ import numpy as np
 
 from .._io import atomic_write_json, atomic_write_text
 from .._version import __version__
-from ..kernels.backend import default_backend
 from ..spacecraft.compare import SlewComparison
 from . import report_parts as parts
 from .cluster import ClusterReproduceResult, closed_loop_settings
@@ -81,7 +80,7 @@ def summarize_cluster(result: ClusterReproduceResult) -> dict[str, Any]:
                        first.rate_limit, "laws": _slew_rows(cmp)}
     return {
         "overact_pin_version": __version__,
-        "backend": default_backend(),
+        "backend": dict(result.backends),
         "robot": result.config.robot.label,
         "robot_model": {"name": "cmg_pyramid", "joints": 4, "outputs": 3,
                         "output": "rotor momentum h(δ) [N m s], bus frame",

@@ -17,7 +17,6 @@ from .. import paper as _paper
 from .._io import atomic_write_json, atomic_write_text
 from .._version import __version__
 from ..closed_loop import ClosedLoopResult
-from ..kernels.backend import default_backend
 from . import report_parts as parts
 from .design_mimo import MimoDesign, comparison_table, conservatism_sentence, mimo_summary
 from .result import ReproduceResult
@@ -102,7 +101,7 @@ def summarize(result: ReproduceResult) -> dict[str, Any]:
     cl, clo = result.closed_loop, result.closed_loop_open
     return {
         "overact_pin_version": __version__,
-        "backend": default_backend(),
+        "backend": dict(result.backends),
         "robot": result.config.robot.label,
         "robot_model": robot_facts(result.robot if result.robot is not None
                                    else result.config.robot.build()),

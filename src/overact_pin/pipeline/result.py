@@ -50,6 +50,14 @@ class ReproduceResult:
     robot
         The robot the run was computed on (``None``: rebuilt from ``config.robot`` when
         needed).
+    backends
+        The compute backend (``"numba"`` | ``"numpy"``) each stage ran with, in the order the
+        stages ran (``results.json``'s ``"backend"``): the run's backend, resolved once when
+        it started, for the tuning and the open loop; numpy for the identification (no
+        compiled kernel), the designs and the ramps
+        (:func:`~overact_pin.pipeline.stages.stage_backends`). A stage loaded from the output
+        folder has the backend of the run that computed it
+        (:data:`~overact_pin.pipeline.folder.UNKNOWN_BACKEND` if that run recorded none).
     """
 
     config: ReproduceConfig
@@ -66,6 +74,7 @@ class ReproduceResult:
     design_mimo: MimoDesign | None = None
     closed_loop_other: ClosedLoopResult | None = None
     robot: Robot | None = dataclasses.field(default=None, compare=False, repr=False)
+    backends: dict[str, str] = dataclasses.field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """Every headline number, with units in the key names (``results.json``)."""

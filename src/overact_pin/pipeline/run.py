@@ -11,6 +11,7 @@ from ..closed_loop import ClosedLoopResult
 from ..exceptions import ConfigError, InvalidInput
 from ..hinf import PIDesign
 from ..identification import Identification, identify
+from ..kernels.backend import backend_scope, default_backend
 from . import stages
 from .design_mimo import MimoDesign, design_mimo
 from .figure_writer import start_figures
@@ -22,6 +23,10 @@ from .shared_stages import build_problem, open_loop_stage, tuning_stage, write_r
 from .stage_runner import StageRunner
 
 if TYPE_CHECKING:
+    from ..maneuvers import ManeuverSuite
+    from ..open_loop import OpenLoopResult
+    from ..robot import Robot
+    from ..tuning import TuningResult
     from .cluster import ClusterReproduceResult
 
 #: The stages, in order; each is saved in the output folder under its name.
@@ -101,56 +106,75 @@ def reproduce(
 
         return reproduce_cluster(cfg, out, workers=workers, resume=resume, progress=progress)
     report = progress or (lambda stage, info: None)
+    # the backend is resolved once, here: every stage computes with it or with its own
+    # (stages.stage_backends), and the result records which (results.json's "backend")
+    backend = default_backend()
     robot, suite, space = build_problem(cfg)  # checked before the folder is touched
     folder = prepare(out, cfg, resume=resume) if out is not None else None
-    stage = StageRunner(folder, cfg, report)
-    timings = stage.timings
-    tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
-    open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
-    ident = stage("identification",
-                  lambda: identify(open_loop, window=cfg.identification.window),
-                  Identification.load, lambda v, p: v.save(p))
-    # the first stages' figures are drawn in a forked process while the controller is designed
-    early = None if folder is None else start_figures(
-        early_figures(tuning, open_loop, ident), folder, workers=cfg.ga.workers,
-        in_background=True)
-    try:
-        design = stage("design", lambda: stages.design(cfg.design, ident), PIDesign.load,
-                       lambda v, p: v.save(p))
-        method = cfg.design.method
-        mimo = None if method == "small_gain" else stage(
-            "design_mimo", lambda: design_mimo(design, xi=cfg.design.xi, wd=cfg.design.wd),
-            MimoDesign.load, lambda v, p: v.save(p))
-        drives = mimo if method == "mimo" and mimo is not None else design
-
-        def run_closed_loop() -> tuple[ClosedLoopResult, ClosedLoopResult]:
-            return stages.closed_loop(robot, cfg.closed_loop, suite,
-                                      allocator=tuning.space.allocator, params=tuning.chosen,
-                                      open_loop=open_loop, design=drives)
-
-        closed, closed_open = stage(
-            "closed_loop", run_closed_loop,
-            lambda p: (ClosedLoopResult.load(p.with_name("closed_loop")),
-                       ClosedLoopResult.load(p.with_name("closed_loop_open"))),
-            lambda v, p: (v[0].save(p.with_name("closed_loop")),
-                          v[1].save(p.with_name("closed_loop_open"))),
-        )
-        other = None
-        if mimo is not None:  # the controlled ramp of the design that does not drive closed_loop
-            controller = design.controller if drives is mimo else mimo.controller
-            other = stage("closed_loop_other", lambda: stages.ramp_run(
-                robot, cfg.closed_loop, suite, allocator=tuning.space.allocator,
-                params=tuning.chosen, open_loop=open_loop, controller=controller),
-                ClosedLoopResult.load, lambda v, p: v.save(p))
-        result = ReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design, closed,
-                                 closed_open, timings, folder, warnings=tuple(notes),
-                                 design_mimo=mimo, closed_loop_other=other, robot=robot)
-    except BaseException:
-        if early is not None:
-            early.cancel()
-        raise
+    stage = StageRunner(folder, cfg, report, backends=stages.stage_backends(backend))
+    with backend_scope(backend):
+        tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
+        open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
+        ident = stage("identification",
+                      lambda: identify(open_loop, window=cfg.identification.window),
+                      Identification.load, lambda v, p: v.save(p))
+        # the first stages' figures are drawn in a forked process while the controller is
+        # designed
+        early = None if folder is None else start_figures(
+            early_figures(tuning, open_loop, ident), folder, workers=cfg.ga.workers,
+            in_background=True)
+        try:
+            result = _design_and_closed_loop(stage, cfg, robot, suite, tuning, open_loop,
+                                             open_loop_default, ident, notes)
+        except BaseException:
+            if early is not None:
+                early.cancel()
+            raise
     write_run_outputs(stage, lambda f: write_outputs(result, f, early=early))
     return result
+
+
+def _design_and_closed_loop(
+    stage: StageRunner, cfg: ReproduceConfig, robot: Robot, suite: ManeuverSuite,
+    tuning: TuningResult, open_loop: OpenLoopResult, open_loop_default: OpenLoopResult,
+    ident: Identification, notes: list[str],
+) -> ReproduceResult:
+    """Run (or load) the stages from the design on; return the run's result."""
+    design = stage("design", lambda: stages.design(cfg.design, ident), PIDesign.load,
+                   lambda v, p: v.save(p))
+    method = cfg.design.method
+
+    def run_design_mimo() -> MimoDesign:
+        with backend_scope(stages.DESIGN_BACKEND):
+            return design_mimo(design, xi=cfg.design.xi, wd=cfg.design.wd)
+
+    mimo = None if method == "small_gain" else stage(
+        "design_mimo", run_design_mimo, MimoDesign.load, lambda v, p: v.save(p))
+    drives = mimo if method == "mimo" and mimo is not None else design
+
+    def run_closed_loop() -> tuple[ClosedLoopResult, ClosedLoopResult]:
+        return stages.closed_loop(robot, cfg.closed_loop, suite,
+                                  allocator=tuning.space.allocator, params=tuning.chosen,
+                                  open_loop=open_loop, design=drives)
+
+    closed, closed_open = stage(
+        "closed_loop", run_closed_loop,
+        lambda p: (ClosedLoopResult.load(p.with_name("closed_loop")),
+                   ClosedLoopResult.load(p.with_name("closed_loop_open"))),
+        lambda v, p: (v[0].save(p.with_name("closed_loop")),
+                      v[1].save(p.with_name("closed_loop_open"))),
+    )
+    other = None
+    if mimo is not None:  # the controlled ramp of the design that does not drive closed_loop
+        controller = design.controller if drives is mimo else mimo.controller
+        other = stage("closed_loop_other", lambda: stages.ramp_run(
+            robot, cfg.closed_loop, suite, allocator=tuning.space.allocator,
+            params=tuning.chosen, open_loop=open_loop, controller=controller),
+            ClosedLoopResult.load, lambda v, p: v.save(p))
+    return ReproduceResult(cfg, tuning, open_loop, open_loop_default, ident, design, closed,
+                           closed_open, stage.timings, stage.folder, warnings=tuple(notes),
+                           design_mimo=mimo, closed_loop_other=other, robot=robot,
+                           backends=stage.backends)
 
 
 __all__ = ["STAGES", "ProgressCallback", "reproduce"]

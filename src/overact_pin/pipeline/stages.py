@@ -39,6 +39,27 @@ CLOSED_LOOP_BACKEND = "numpy"
 #: install (issue 16 item 4, ``benchmarks/bench_cold_start.py``). Repeated designs (a script
 #: calling :func:`~overact_pin.hinf.synthesize_pi` in a loop) keep the default backend.
 DESIGN_BACKEND = "numpy"
+#: Backend of the arm's identification stage: numpy, whatever the run's backend. It is a
+#: least-squares fit (scipy) of the saved open-loop runs; no compiled kernel exists for it.
+IDENTIFICATION_BACKEND = "numpy"
+
+
+def stage_backends(backend: str) -> dict[str, str]:
+    """Return the backend of each stage of an arm's run whose backend is ``backend``.
+
+    The tuning and the open loop run on ``backend`` (their manoeuvre kernels and allocators);
+    the identification on :data:`IDENTIFICATION_BACKEND`, the designs (``design``,
+    ``design_mimo``) on :data:`DESIGN_BACKEND`, the ramps (``closed_loop``,
+    ``closed_loop_other``) on :data:`CLOSED_LOOP_BACKEND`.
+
+    Example
+    -------
+    >>> stage_backends("numba")["tuning"], stage_backends("numba")["design"]
+    ('numba', 'numpy')
+    """
+    return {"tuning": backend, "open_loop": backend, "identification": IDENTIFICATION_BACKEND,
+            "design": DESIGN_BACKEND, "design_mimo": DESIGN_BACKEND,
+            "closed_loop": CLOSED_LOOP_BACKEND, "closed_loop_other": CLOSED_LOOP_BACKEND}
 
 
 def search_space(search: SearchConfig, robot: Robot) -> SearchSpace:
@@ -157,5 +178,6 @@ def ramp_duration_of(robot: Robot, suite: ManeuverSuite, open_loop: OpenLoopResu
     return round(0.9 * way / slope, 2) if way > 0.0 else sphere
 
 
-__all__ = ["CLOSED_LOOP_BACKEND", "DESIGN_BACKEND", "closed_loop", "design", "open_loop",
-           "open_loop_warnings", "ramp_duration", "ramp_duration_of", "ramp_run", "search_space"]
+__all__ = ["CLOSED_LOOP_BACKEND", "DESIGN_BACKEND", "IDENTIFICATION_BACKEND", "closed_loop",
+           "design", "open_loop", "open_loop_warnings", "ramp_duration", "ramp_duration_of",
+           "ramp_run", "search_space", "stage_backends"]
