@@ -63,6 +63,16 @@ def test_bad_input_is_one_line_exit_2_no_traceback(argv, match, tmp_path, capsys
     assert "Traceback" not in captured.err + captured.out
 
 
+def test_a_bad_backend_in_the_environment_is_one_line_naming_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("OVERACT_PIN_BACKEND", "Numba")
+    out = tmp_path / "out"
+    assert main(["reproduce", "--fast", "--out", str(out), "--no-progress"]) == EXIT_ERROR
+    captured = capsys.readouterr()
+    assert captured.err.strip() == ("overact-pin reproduce: error: OVERACT_PIN_BACKEND='Numba' "
+                                    "is unknown; valid backends: numba, numpy")
+    assert not out.exists()  # refused before the folder is touched
+
+
 def test_an_interrupt_inside_a_compiled_kernel_is_one_line(monkeypatch, capsys):
     """SIGINT while a numba kernel runs reaches Python as a SystemError caused by the
     KeyboardInterrupt (seen in test_bad_inputs' SIGINT test): exit 130 and one line."""
