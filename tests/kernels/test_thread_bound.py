@@ -126,3 +126,24 @@ def test_worker_processes_run_the_compiled_backend_and_change_no_number(cmg: Rob
     pooled = tune_allocator(cmg, SUITE, workers=2, **kw)
     np.testing.assert_array_equal(pooled.individuals.criteria, serial.individuals.criteria)
     np.testing.assert_array_equal(pooled.individuals.genes, serial.individuals.genes)
+
+
+
+@pytest.mark.skipif(thread_count(None) < 2, reason="numba has a single thread on this machine")
+@pytest.mark.parametrize("robot", ["planar_3r", "cmg_pyramid"])
+@pytest.mark.filterwarnings("ignore::overact_pin.exceptions.RunWarning")  # a tiny budget
+def test_reproduce_bounds_the_threads_of_every_stage(robot: str) -> None:
+    """A kernel called anywhere in the run without ``workers`` gets the run's bound."""
+    from overact_pin.pipeline import GAConfig, ReproduceConfig, SuiteConfig, reproduce
+    from overact_pin.robot_spec import RobotSpec
+
+    bounds: dict[str, set[int]] = {}
+
+    def progress(stage: str, info: dict) -> None:  # type: ignore[type-arg]
+        bounds.setdefault(stage, set()).add(thread_count(None))
+
+    cfg = ReproduceConfig(robot=RobotSpec(builtin=robot), suite=SuiteConfig(n_directions=8),
+                          ga=GAConfig(generations=1, population=4))
+    reproduce(cfg, None, workers=1, progress=progress)
+    assert {"tuning", "open_loop", "design"} <= set(bounds)
+    assert set().union(*bounds.values()) == {1}, bounds

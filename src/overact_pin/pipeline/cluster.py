@@ -51,6 +51,7 @@ from ..allocators import make_allocator
 from ..exceptions import ConfigError, InvalidInput
 from ..identification import Identification
 from ..kernels.backend import backend_scope, default_backend
+from ..kernels.threads import threads_scope
 from ..open_loop import OpenLoopResult
 from ..robot import Robot
 from ..spacecraft import INTEGRATORS, Slew, SlewResult, Spacecraft, build_spacecraft
@@ -253,7 +254,8 @@ def reproduce_cluster(
     spacecraft = build_spacecraft()
     folder = prepare(out, cfg, resume=resume) if out is not None else None
     stage = StageRunner(folder, cfg, report, backends=stage_backends(backend))
-    with backend_scope(backend):
+    # every compiled kernel of the run on at most its workers threads (the open loop's too)
+    with backend_scope(backend), threads_scope(cfg.ga.workers):
         tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
         open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
         opts = closed_loop_settings(cfg.closed_loop)

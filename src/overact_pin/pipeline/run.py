@@ -12,6 +12,7 @@ from ..exceptions import ConfigError, InvalidInput
 from ..hinf import PIDesign
 from ..identification import Identification, identify
 from ..kernels.backend import backend_scope, default_backend
+from ..kernels.threads import threads_scope
 from . import stages
 from .design_mimo import MimoDesign, design_mimo
 from .figure_writer import start_figures
@@ -112,7 +113,8 @@ def reproduce(
     robot, suite, space = build_problem(cfg)  # checked before the folder is touched
     folder = prepare(out, cfg, resume=resume) if out is not None else None
     stage = StageRunner(folder, cfg, report, backends=stages.stage_backends(backend))
-    with backend_scope(backend):
+    # every compiled kernel of the run on at most its workers threads (the open loop's too)
+    with backend_scope(backend), threads_scope(cfg.ga.workers):
         tuning = tuning_stage(stage, robot, suite, space, cfg=cfg)
         open_loop, open_loop_default, notes = open_loop_stage(stage, robot, tuning, suite)
         ident = stage("identification",
