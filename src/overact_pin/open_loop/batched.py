@@ -2,10 +2,10 @@
 
 Every direction (and in :func:`~overact_pin.open_loop.evaluate_batch`, every individual of a
 genetic-algorithm generation: P·N rows) advances as stacked numpy arrays through
-:meth:`Robot.kinematics_batch` and a :class:`~overact_pin.allocators.base.BatchAllocator`;
-finished rows are dropped with ``keep``. A row's numbers depend on that row only, so they do not
-change with the batch composition. The end of each row is the
-:class:`~overact_pin.open_loop.saturation.SaturationRule`'s.
+:meth:`Robot.kinematics_batch` (compiled for a numba batch, :func:`batch_kinematics`) and a
+:class:`~overact_pin.allocators.base.BatchAllocator`; finished rows are dropped with ``keep``. A
+row's numbers depend on that row only, so they do not change with the batch composition. The
+end of each row is the :class:`~overact_pin.open_loop.saturation.SaturationRule`'s.
 
 Example
 -------
@@ -23,6 +23,8 @@ Example
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .._validation import FloatArray
@@ -32,6 +34,30 @@ from ..robot import Robot
 from .monitor import P_COND_LIMIT, P_GROWTH_LIMIT, covariance_scale, verdict
 from .runs import MOTION_THRESHOLD, Runs
 from .saturation import SaturationRule
+
+_Kinematics = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
+
+
+def batch_kinematics(robot: Robot, batch: BatchAllocator) -> _Kinematics:
+    """Return the ``Q ↦ (Y, J, H)`` of :func:`simulate_batch` (compiled for a numba batch).
+
+    For an allocator batch of the numba backend and a robot whose batched kinematics is the
+    serial-chain pass (every robot but a general output's, e.g. the CMG cluster's momentum),
+    :func:`overact_pin.kernels.chain.chain_kinematics` (the same arithmetic compiled, equal to
+    :meth:`Robot.kinematics_batch` to an ulp of ``tan``); otherwise
+    :meth:`Robot.kinematics_batch`. The kernel module (and numba) is imported only here.
+    """
+    plan = robot._batch_plan
+    if batch.backend != "numba" or plan is None:
+        return robot.kinematics_batch
+    from ..kernels.chain import chain_kinematics
+
+    rows = robot.rows
+
+    def kinematics(Q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return chain_kinematics(plan, rows, Q)
+
+    return kinematics
 
 
 def simulate_batch(
@@ -59,7 +85,8 @@ def simulate_batch(
     Q = np.repeat(q0[None, :], R, axis=0)
     batch.reset(Q)
     scale = covariance_scale(batch.params)
-    kin = robot.kinematics_batch(Q)
+    kinematics = batch_kinematics(robot, batch)
+    kin = kinematics(Q)
     Y = kin[0]
     if record:
         out.q[:, 0] = Q
@@ -112,7 +139,7 @@ def simulate_batch(
                 break
         if general:
             Qn, cut = rule.within_limits(Qn)
-        kin = robot.kinematics_batch(Qn)
+        kin = kinematics(Qn)
         Yn = kin[0]
         dY = Yn - Y
         sat = rule.saturated(Yn, idx)
@@ -175,4 +202,4 @@ def simulate_batch(
     return out
 
 
-__all__ = ["simulate_batch"]
+__all__ = ["batch_kinematics", "simulate_batch"]
