@@ -24,6 +24,9 @@ classical
     and batch forms.
 planar
     Closed-form y, J, H of planar arms (revolute z joints, output ``"xy"``) over a batch.
+chain
+    The batched y, J, H of any serial chain (``Robot.kinematics_batch``'s pass, compiled): the
+    numba batches of the open-loop driver use it.
 maneuver
     The open-loop manoeuvre batch of one tuning generation (EKF, planar arm) as one kernel.
 planar_dynamics
@@ -44,14 +47,23 @@ against Pinocchio to round-off when the tables are built, :func:`.planar.planar_
 
 - **planar arms**: y, J, H (``planar``) and M, C, g (``planar_dynamics``) are closed forms of
   the serial chain in the plane; they are computed in the kernels.
-- **every other robot** (the Panda, URDF chains in 3-D, prismatic or continuous joints, the
-  CMG cluster): y, J, H, M(q), C(q, v), g(q) stay with Pinocchio (``Robot.kinematics``,
-  ``Robot.kinematics_batch``, RNEA/ABA). Re-deriving 3-D spatial algebra, joint models and
-  frame conventions would duplicate Pinocchio's model handling (a second source of truth that
-  must be kept in step with every URDF feature), for a gain limited to the Python call
-  overhead of one Pinocchio call per step (≈ 2–5 µs), not its arithmetic. For them the kernels
-  take J and H as inputs (``ekf.ekf_step``/``ekf_batch``, ``classical.*``) and the manoeuvre
-  batch keeps the numpy driver with the compiled allocator step.
+- **other serial chains** (the Panda, URDF chains in 3-D, prismatic or continuous joints):
+  single-configuration y, J, H (``Robot.kinematics``) are Pinocchio calls; the batches
+  (``Robot.kinematics_batch``) are closed forms of the serial chain built from Pinocchio's model
+  (joint placements and axes, read once per robot, :mod:`overact_pin.robot.batch`), in numpy,
+  compiled in ``chain`` for the numba batches of the open-loop driver
+  (:func:`overact_pin.open_loop.batched.batch_kinematics`).
+- **general outputs** (the CMG cluster's momentum output,
+  :mod:`overact_pin.outputs.weighted_axes`): the batch stays in numpy (out of the ``chain``
+  change), the single configuration with Pinocchio.
+- **dynamics of every robot but the planar arms**: M(q), C(q, v), g(q) stay with Pinocchio
+  (RNEA/ABA). Re-deriving 3-D spatial algebra, joint models and frame conventions would
+  duplicate Pinocchio's model handling (a second source of truth that must be kept in step with
+  every URDF feature), for a gain limited to the Python call overhead of one Pinocchio call per
+  step (≈ 2–5 µs), not its arithmetic. The kernels take J and H as inputs
+  (``ekf.ekf_step``/``ekf_batch``, ``classical.*``) and the manoeuvre batch of these robots
+  keeps the numpy driver with the compiled allocator step and, for serial chains, the compiled
+  kinematics.
 
 The allocators' own arithmetic (the EKF, SVD-based pseudo-inverse and gradient projection,
 damped least squares) is robot-independent and compiled for every robot.
