@@ -1,14 +1,16 @@
-"""Compiled classical allocators: pseudo-inverse, damped least squares, gradient projection.
+"""Compiled classical allocators: pseudo-inverse, DLS, SR inverse with dither, gradient projection.
 
-Row functions of the formulas of :mod:`overact_pin.allocators.pinv`, :mod:`~.dls` and
-:mod:`~.gradient_projection` (same operations; the thin SVD is ``numpy.linalg.svd`` inside the
-kernel, i.e. LAPACK ``gesdd`` as in numpy), each with a single form (one ``J``) and a batch
-form (a leading row axis B; a serial loop: a row costs a few µs, and numba's ``parallel=True``
-lowering would multiply the compile time).
+Row functions of the formulas of :mod:`overact_pin.allocators.pinv`, :mod:`~.dls`,
+:mod:`~.sr_dither` and :mod:`~.gradient_projection` (same operations; the thin SVD is
+``numpy.linalg.svd`` inside the kernel, i.e. LAPACK ``gesdd`` as in numpy; the SPD solves are
+Cholesky with an LU fallback, as the numpy single steps' ``lapack.dposv``), each with a single
+form (one ``J``) and a batch form (a leading row axis B; a serial loop: a row costs a few µs,
+and numba's ``parallel=True`` lowering would multiply the compile time).
 
 Layouts (float64, C-contiguous): ``J`` (m, n), ``H`` (m, n, n), ``ydot`` (m,) [m/s]; the
-parameters are floats (single) or (B,) arrays (batch); the result is q̇ (n,) or (B, n)
-[rad/s].
+parameters are floats (single) or (B,) arrays (batch), the SR inverse's ``phases`` (p,) or
+(B, p) and its clock ``t`` [s] a float (one clock for the batch); the result is q̇ (n,) or
+(B, n) [rad/s].
 
 Example
 -------
@@ -68,9 +70,8 @@ def pinv_row(J: Any, ydot: Any, rcond: float, out: Any) -> None:  # pragma: no c
 
 
 @nb.njit(cache=True, error_model="numpy")
-def dls_row(J: Any, ydot: Any, damping: float, nakamura: bool, w0: float,
-            out: Any) -> None:  # pragma: no cover - jit
-    """q̇ = Jᵀ (J Jᵀ + λ² I)⁻¹ ẏ into ``out`` (n,), constant or Nakamura–Hanafusa λ²."""
+def _gram(J: Any) -> Any:  # pragma: no cover - jit
+    """J Jᵀ (m, m) of J (m, n)."""
     m, n = J.shape
     M = np.empty((m, m))
     for a in range(m):
@@ -79,16 +80,20 @@ def dls_row(J: Any, ydot: Any, damping: float, nakamura: bool, w0: float,
             for k in range(n):
                 s += J[a, k] * J[b, k]
             M[a, b] = s
-    lam2 = damping ** 2
-    if nakamura:
-        work = np.empty((m, m))
-        w = math.sqrt(max(det_small(M, work), 0.0))
-        lam2 = lam2 * (1.0 - w / w0) ** 2 if w < w0 else 0.0
-    for a in range(m):
-        M[a, a] += lam2
+    return M
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _normal_solve_apply(J: Any, A: Any, ydot: Any, out: Any) -> None:  # pragma: no cover - jit
+    """``out`` (n,) = Jᵀ A⁻¹ ẏ for symmetric A (m, m): Cholesky, LU if A is not PD to round-off.
+
+    The numpy single steps' ``lapack.dposv`` with its ``numpy.linalg.solve`` fallback. A is
+    overwritten when the LU fallback runs.
+    """
+    m, n = J.shape
     F = np.empty((m, m))
     x = np.empty(m)
-    if cholesky_lower(M, F):
+    if cholesky_lower(A, F):
         for i in range(m):
             s = ydot[i]
             for p in range(i):
@@ -101,13 +106,54 @@ def dls_row(J: Any, ydot: Any, damping: float, nakamura: bool, w0: float,
             x[i] = s / F[i, i]
     else:  # not positive definite to round-off (undamped, singular): LU
         x[:] = ydot
-        if not lu_solve_inplace(M, x):
+        if not lu_solve_inplace(A, x):
             x[:] = math.nan
     for k in range(n):
         s = 0.0
         for a in range(m):
             s += J[a, k] * x[a]
         out[k] = s
+
+
+@nb.njit(cache=True, error_model="numpy")
+def dls_row(J: Any, ydot: Any, damping: float, nakamura: bool, w0: float,
+            out: Any) -> None:  # pragma: no cover - jit
+    """q̇ = Jᵀ (J Jᵀ + λ² I)⁻¹ ẏ into ``out`` (n,), constant or Nakamura–Hanafusa λ²."""
+    m = J.shape[0]
+    M = _gram(J)
+    lam2 = damping ** 2
+    if nakamura:
+        work = np.empty((m, m))
+        w = math.sqrt(max(det_small(M, work), 0.0))
+        lam2 = lam2 * (1.0 - w / w0) ** 2 if w < w0 else 0.0
+    for a in range(m):
+        M[a, a] += lam2
+    _normal_solve_apply(J, M, ydot, out)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sr_dither_row(J: Any, ydot: Any, t: float, lambda0: float, mu: float, eps0: float,
+                  omega: float, phases: Any, out: Any) -> None:  # pragma: no cover - jit
+    """q̇ = Jᵀ (J Jᵀ + λ E(t))⁻¹ ẏ into ``out`` (n,), λ = λ0 exp(−μ det J Jᵀ).
+
+    E(t): ones on the diagonal, ε_i = ε0 sin(ω t + φ_i) at ``offdiagonal_pairs(m)`` (ε_1 at
+    (m−2, m−1), …, ε_p at (0, 1): the row-major upper triangle, numbered from its end);
+    ``phases`` (p,), p = m(m − 1)/2.
+    """
+    m = J.shape[0]
+    M = _gram(J)
+    work = np.empty((m, m))
+    lam = lambda0 * math.exp(-mu * det_small(M, work))
+    for a in range(m):
+        M[a, a] += lam  # λ · 1
+    i = m * (m - 1) // 2 - 1
+    for r in range(m):
+        for c in range(r + 1, m):
+            e = lam * (eps0 * math.sin(omega * t + phases[i]))
+            M[r, c] += e
+            M[c, r] += e
+            i -= 1
+    _normal_solve_apply(J, M, ydot, out)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -168,6 +214,15 @@ def dls_step(J: Any, ydot: Any, damping: float, nakamura: bool,
 
 
 @nb.njit(cache=True, error_model="numpy")
+def sr_dither_step(J: Any, ydot: Any, t: float, lambda0: float, mu: float, eps0: float,
+                   omega: float, phases: Any) -> Any:  # pragma: no cover - jit
+    """Singularity-robust inverse with dither, rates (n,) for one ``J`` (m, n) at time t [s]."""
+    out = np.empty(J.shape[1])
+    sr_dither_row(J, ydot, t, lambda0, mu, eps0, omega, phases, out)
+    return out
+
+
+@nb.njit(cache=True, error_model="numpy")
 def gp_step(J: Any, H: Any, ydot: Any, gain: float, rcond: float) -> Any:  # pragma: no cover
     """Gradient-projection rates (n,) for one ``J`` (m, n), ``H`` (m, n, n), ``ydot`` (m,)."""
     out = np.empty(J.shape[1])
@@ -203,4 +258,18 @@ def gp_batch(J: Any, H: Any, Ydot: Any, gain: Any, rcond: Any) -> Any:  # pragma
     out = np.empty((B, n))
     for b in range(B):
         gp_row(J[b], H[b], Ydot[b], gain[b], rcond[b], out[b])
+    return out
+
+
+@nb.njit(cache=True, error_model="numpy", nogil=True)
+def sr_dither_batch(J: Any, Ydot: Any, t: float, lambda0: Any, mu: Any, eps0: Any, omega: Any,
+                    phases: Any) -> Any:  # pragma: no cover - jit
+    """SR-dither rates (B, n) at one clock t [s]; ``lambda0``, ``mu``, ``eps0``, ``omega`` (B,).
+
+    ``phases`` (B, p): row b's φ_i.
+    """
+    B, _, n = J.shape
+    out = np.empty((B, n))
+    for b in range(B):
+        sr_dither_row(J[b], Ydot[b], t, lambda0[b], mu[b], eps0[b], omega[b], phases[b], out[b])
     return out
