@@ -9,10 +9,11 @@ saturation singularities): 200 single steps on the numpy backend's trajectory, e
 with its own internal state. Bounds, per step: the EKF 1e-12; the classical allocators
 1e-13 × the conditioning that amplifies their round-off (:func:`_amplifier`: for pinv and
 gradient projection s_max over the smallest kept singular value, for DLS cond(J Jᵀ + λ² I),
-the system it solves). Measured maxima of error / amplifier: pinv 1.8e-16, gradient
-projection 1.1e-16, DLS 1.7e-16; the EKF's error 2.2e-13. Their fed-back trajectories through
-the singular boundary are not a meaningful 1e-12 test. qp and sr_dither have no kernel: the
-numba backend runs their numpy code, checked as such, not as a numeric comparison. On the
+for sr_dither cond(J Jᵀ + λ E(t)), the systems they solve). Measured maxima of error /
+amplifier: pinv 1.8e-16, gradient projection 1.1e-16, DLS 1.7e-16, sr_dither 1.1e-16; the
+EKF's error 2.2e-13. Their fed-back trajectories through the singular boundary are not a
+meaningful 1e-12 test. qp has no kernel: the numba backend runs its numpy code, checked as
+such, not as a numeric comparison. On the
 planar arm the compiled single step and the compiled manoeuvre kernel are one step function:
 replay and batch agree bit for bit.
 """
@@ -31,7 +32,9 @@ from overact_pin.allocators import (
     make_allocator,
     qp_available,
 )
+from overact_pin.allocators.base import det_small
 from overact_pin.allocators.dls import damping_squared
+from overact_pin.allocators.sr_dither import dither_matrix
 from overact_pin.exceptions import UnknownName
 from overact_pin.maneuvers import ManeuverSuite
 from overact_pin.open_loop import evaluate_batch, evaluate_open_loop
@@ -81,17 +84,17 @@ def test_ekf_trajectories_agree(rname: str, start: str, request: pytest.FixtureR
                                atol=1e-12 * np.abs(a.covariance).max())
 
 
-@pytest.mark.parametrize("name", ["pinv", "dls", "gradient_projection"])
+@pytest.mark.parametrize("name", ["pinv", "dls", "gradient_projection", "sr_dither"])
 def test_classical_same_configurations(name: str, planar: Robot) -> None:
     a = make_allocator(name, planar, backend="numpy")
     b = make_allocator(name, planar, backend="numba")
     ba, bb = a.batched(2), b.batched(2)
     q = np.full(3, 0.3)
     u = np.full(2, 0.2)
-    for _ in range(200):
+    for k in range(200):
         da = a.step(q, u)
         Q = np.stack([q, q + 0.01])
-        amp = max(1.0, *(_amplifier(a, planar.jacobian(x)) for x in Q))
+        amp = max(1.0, *(_amplifier(a, planar.jacobian(x), k * a.ts) for x in Q))
         assert _rel(b.step(q, u), da) <= 1e-13 * amp
         kin = planar.kinematics_batch(Q)
         Y = np.stack([u, -u])
@@ -167,17 +170,19 @@ SINGLE_STEP_STARTS = {
 }
 #: Allocators with compiled kernels on the numba backend, and those without (numpy code on both
 #: backends: a numeric comparison of the two would compare one function with itself).
-KERNEL_ALLOCATORS = ("dls", "ekf", "gradient_projection", "pinv")
-NUMPY_ONLY_ALLOCATORS = ("qp", "sr_dither")
+KERNEL_ALLOCATORS = ("dls", "ekf", "gradient_projection", "pinv", "sr_dither")
+NUMPY_ONLY_ALLOCATORS = ("qp",)
 
 
-def _amplifier(alloc: Allocator, J: np.ndarray) -> float:
+def _amplifier(alloc: Allocator, J: np.ndarray, t: float = 0.0) -> float:
     """The conditioning that amplifies the round-off of one classical step (1 for the EKF).
 
     Pseudo-inverse and gradient projection: s_max over the smallest singular value they keep
     (> rcond · s_max); cond(J) itself is infinite at an exact singularity and would void the
     bound there. DLS solves J Jᵀ + λ² I: its condition number (≈ cond(J)² away from
     singularities, where the normal equations square it; measured errors reach 0.5 ε of it).
+    sr_dither solves J Jᵀ + λ E(t) (λ = λ0 exp(−μ det J Jᵀ), E(t) at the step's time ``t``):
+    its condition number, in the same way.
     """
     s = np.linalg.svd(J, compute_uv=False)
     if alloc.name in ("pinv", "gradient_projection"):
@@ -188,6 +193,13 @@ def _amplifier(alloc: Allocator, J: np.ndarray) -> float:
         M = J @ J.T
         lam2 = damping_squared(M, p.damping, p.variant == "nakamura", p.w0)  # type: ignore[attr-defined]
         return float(np.linalg.cond(M + lam2 * np.eye(len(M))))
+    if alloc.name == "sr_dither":
+        p = alloc.params
+        M = J @ J.T
+        lam = p.lambda0 * np.exp(-p.mu * det_small(M))  # type: ignore[attr-defined]
+        E = dither_matrix(t, len(M), eps0=p.eps0, omega=p.omega,  # type: ignore[attr-defined]
+                          phases=p.phases)  # type: ignore[attr-defined]
+        return float(np.linalg.cond(M + lam * E))
     return 1.0
 
 
@@ -204,8 +216,10 @@ def test_every_allocator_200_single_steps(name: str, start: str,
 
     Bound per step: 1e-13 × max(1, :func:`_amplifier`) relative to max(1, |q̇|∞) (the EKF:
     1e-12). Measured maxima of error / amplifier: pinv 1.8e-16, gradient projection 1.1e-16,
-    DLS 1.7e-16 (its largest raw error 1.7e-12, planar generic, cond(J Jᵀ + λ² I) = 1.7e4);
-    the EKF 2.2e-13 (planar generic; 2.1e-13 Panda stretched, 2.5e-14 CMG internal).
+    DLS 1.7e-16 (its largest raw error 1.7e-12, planar generic, cond(J Jᵀ + λ² I) = 1.7e4),
+    sr_dither 1.1e-16 (Panda generic; its largest raw error 6.2e-15, CMG internal, where
+    cond(J Jᵀ + λ E) reaches 2.7e2; 7.8e-16 CMG saturation, 8.3e-17 CMG generic); the EKF
+    2.2e-13 (planar generic; 2.1e-13 Panda stretched, 2.5e-14 CMG internal).
     """
     rname, make_q0 = SINGLE_STEP_STARTS[start]
     robot: Robot = request.getfixturevalue(rname)
@@ -218,9 +232,10 @@ def test_every_allocator_200_single_steps(name: str, start: str,
     a.reset(q)
     b.reset(q)
     worst = 0.0
-    for _ in range(200):
+    for k in range(200):
         da, db = a.step(q, u), b.step(q, u)
-        bound = 1e-12 if name == "ekf" else 1e-13 * max(1.0, _amplifier(a, robot.jacobian(q)))
+        amp = _amplifier(a, robot.jacobian(q), k * a.ts)
+        bound = 1e-12 if name == "ekf" else 1e-13 * max(1.0, amp)
         worst = max(worst, _rel(db, da) / bound)
         q = q + 0.01 * da
     assert worst <= 1.0, worst
@@ -242,7 +257,7 @@ def _block_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_allocators_without_a_kernel_take_the_numpy_path(name: str, start: str,
                                                          request: pytest.FixtureRequest,
                                                          monkeypatch: pytest.MonkeyPatch) -> None:
-    """qp and sr_dither have no compiled kernel: on the numba backend they run the numpy code.
+    """qp has no compiled kernel: on the numba backend it runs the numpy code.
 
     Not a numba-vs-numpy comparison (there is nothing compiled to compare): the numba-backend
     allocator builds, steps and batches with every kernel module unimportable (a kernel
@@ -274,6 +289,40 @@ def test_allocators_without_a_kernel_take_the_numpy_path(name: str, start: str,
         Da = ba.step(Q, np.stack([u, -u]), kin)
         np.testing.assert_array_equal(bb.step(Q, np.stack([u, -u]), kin), Da)
         q, Q = q + 0.01 * da, Q + 0.01 * Da
+
+
+@pytest.mark.parametrize("rname", ["planar", "cmg"])
+def test_sr_dither_numba_backend_runs_the_kernels(rname: str, request: pytest.FixtureRequest,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """The numba backend's sr_dither calls sr_dither_step / sr_dither_batch (so the 200-step
+    comparisons compare the kernels with numpy), with the clock t = k·ts; numpy calls neither."""
+    from overact_pin.kernels import classical
+
+    robot: Robot = request.getfixturevalue(rname)
+    calls: list[tuple[str, float]] = []
+
+    def spy(kernel_name: str) -> object:
+        kernel = getattr(classical, kernel_name)
+
+        def wrapped(J: np.ndarray, ydot: np.ndarray, t: float, *args: object) -> np.ndarray:
+            calls.append((kernel_name, t))
+            return kernel(J, ydot, t, *args)  # type: ignore[no-any-return]
+        return wrapped
+
+    for kernel_name in ("sr_dither_step", "sr_dither_batch"):
+        monkeypatch.setattr(classical, kernel_name, spy(kernel_name))
+    q = np.full(robot.n, 0.3)
+    u = np.r_[0.2, -0.1, 0.05][:robot.m]
+    Q = np.stack([q, q + 0.01])
+    kin = robot.kinematics_batch(Q)
+    for backend in ("numpy", "numba"):
+        alloc = make_allocator("sr_dither", robot, ts=0.02, backend=backend)
+        batch = alloc.batched(2)
+        for _ in range(3):
+            alloc.step(q, u)
+            batch.step(Q, np.stack([u, -u]), kin)
+    assert calls == [(f"sr_dither_{form}", k * 0.02) for k in range(3)
+                     for form in ("step", "batch")]
 
 
 def test_replay_equals_the_manoeuvre_kernel_bit_for_bit(planar: Robot) -> None:

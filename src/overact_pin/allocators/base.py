@@ -100,8 +100,8 @@ class Allocator(DerivedState):
         A parameter dataclass of the allocator's own type; ``None`` = defaults.
     backend
         ``"numba"`` (compiled kernels where this allocator has them: EKF, pseudo-inverse, DLS,
-        gradient projection), ``"numpy"``, or ``None``: numba where it imports
-        (:func:`overact_pin.kernels.backend.resolve_backend`).
+        gradient projection, SR inverse with dither), ``"numpy"``, or ``None``: numba where it
+        imports (:func:`overact_pin.kernels.backend.resolve_backend`).
     **overrides
         Parameter fields to override (``make_allocator("dls", robot, damping=0.05)``); an
         unknown name raises :class:`~overact_pin.exceptions.UnknownName`.

@@ -15,6 +15,11 @@ the pseudo-inverse). The off-diagonal terms rotate the solution out of u: a smal
 in the other directions moves the joints and the singularity is left (passed through) even
 when it is elliptic (no null motion escapes).
 
+On the ``"numba"`` backend :class:`SRDither` and :class:`BatchSRDither` run the compiled
+:func:`overact_pin.kernels.classical.sr_dither_step` / ``sr_dither_batch`` (the same
+operations; tested against :func:`sr_dither_rates` to round-off); :func:`sr_dither_rates` is the
+numpy reference.
+
 Units: det J Jᵀ has the output's units to the power 2m (times rad⁻²ᵐ), e.g. h0⁶ = (N·m·s)⁶ for
 the CMG momentum, m⁴ for the planar arm's position; μ has the inverse units and λ the output's
 units squared. The defaults are the paper's, tuned for momentum normalised by h0 = 1 N·m·s.
@@ -231,11 +236,18 @@ class SRDither(Allocator):
     Params: ClassVar[type[AllocatorParams]] = SRDitherParams
     params: SRDitherParams
 
+    _derived: ClassVar[tuple[str, ...]] = ("_jac", "_args", "_kernel")
+
     def _setup(self) -> None:
         p = self.params
         self._jac = self.robot.jacobian
         self._args = {"lambda0": p.lambda0, "mu": p.mu, "eps0": p.eps0, "omega": p.omega,
                       "phases": np.array(p.phases, dtype=float)}
+        self._kernel: Any = None
+        if self.backend == "numba":
+            from ..kernels.classical import sr_dither_step
+
+            self._kernel = sr_dither_step
 
     def _reset(self, q0: FloatArray) -> None:
         self._k = 0
@@ -243,6 +255,10 @@ class SRDither(Allocator):
     def _step(self, q: FloatArray, ydot_d: FloatArray) -> FloatArray:
         t = self._k * self.ts
         self._k += 1
+        if self._kernel is not None:
+            a = self._args
+            return self._kernel(self._jac(q), ydot_d, t, a["lambda0"], a["mu"], a["eps0"],
+                                a["omega"], a["phases"])
         return sr_dither_rates(self._jac(q), ydot_d, t, **self._args)
 
     def _make_batch(self, params: list[AllocatorParams], **options: Any) -> BatchAllocator:
@@ -272,6 +288,11 @@ class BatchSRDither(BatchAllocator):
         """Compute one sample for every row (see :meth:`BatchAllocator.step`)."""
         t = self._k * self.ts
         self._k += 1
+        if self.backend == "numba":
+            from ..kernels.classical import sr_dither_batch
+
+            return sr_dither_batch(np.ascontiguousarray(kin[1]), Ydot_d, t, self._lambda0,
+                                   self._mu, self._eps0, self._omega, self._phases)
         return sr_dither_rates(kin[1], Ydot_d, t, lambda0=self._lambda0, mu=self._mu,
                                eps0=self._eps0, omega=self._omega, phases=self._phases)
 
