@@ -93,7 +93,8 @@ def test_cmg_reference_matches_a_fresh_full_budget_run(tmp_path):
               workers=2)
     fresh = json.loads((tmp_path / "cmg" / "results.json").read_text(encoding="utf-8"))
     pinned = json.loads(CMG_REFERENCE.read_text(encoding="utf-8"))["results"]
-    drop = ("timings_s", "config")  # config records the workers count
+    # config records the workers count; backend (per stage) says how, not what, was computed
+    drop = ("timings_s", "config", "backend")
 
     def numbers(node, path=""):
         if isinstance(node, dict):

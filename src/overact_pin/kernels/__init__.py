@@ -20,8 +20,9 @@ ekf
     The EKF allocator step (any n, m): one filter, a batch (rows on threads), and the planar
     arm's kinematics plus the step in one call.
 classical
-    Pseudo-inverse, damped least squares (constant / Nakamura), gradient projection: single
-    and batch forms.
+    Pseudo-inverse, damped least squares (constant / Nakamura), the singularity-robust inverse
+    with dither (Wie, Bailey & Heiberg 2001; the CMG cluster's classical law), gradient
+    projection: single and batch forms.
 planar
     Closed-form y, J, H of planar arms (revolute z joints, output ``"xy"``) over a batch.
 chain
@@ -54,8 +55,10 @@ against Pinocchio to round-off when the tables are built, :func:`.planar.planar_
   compiled in ``chain`` for the numba batches of the open-loop driver
   (:func:`overact_pin.open_loop.batched.batch_kinematics`).
 - **general outputs** (the CMG cluster's momentum output,
-  :mod:`overact_pin.outputs.weighted_axes`): the batch stays in numpy (out of the ``chain``
-  change), the single configuration with Pinocchio.
+  :mod:`overact_pin.outputs.weighted_axes`): the single configuration is a Pinocchio call; the
+  batch, a vectorised closed form (one rotation per gimbal axis), stays in numpy: 0.14 ms for
+  1440 configurations against 9.7 ms for the compiled EKF batch step of the same rows (1.4 %),
+  so a kernel would not show in a generation.
 - **dynamics of every robot but the planar arms**: M(q), C(q, v), g(q) stay with Pinocchio
   (RNEA/ABA). Re-deriving 3-D spatial algebra, joint models and frame conventions would
   duplicate Pinocchio's model handling (a second source of truth that must be kept in step with
@@ -66,5 +69,8 @@ against Pinocchio to round-off when the tables are built, :func:`.planar.planar_
   kinematics.
 
 The allocators' own arithmetic (the EKF, SVD-based pseudo-inverse and gradient projection,
-damped least squares) is robot-independent and compiled for every robot.
+damped least squares, the SR inverse with dither) is robot-independent and compiled for every
+robot. The QP allocator is not: its single step is one DAQP call (compiled code already),
+its batch is the package's active-set box-QP solver (:mod:`overact_pin.allocators.box_qp`),
+which stays in numpy.
 """
