@@ -78,3 +78,15 @@ def test_velocity_limit_sentence_is_what_the_pinned_closed_loop_does():
     assert before in README.split("<!-- results-table -->")[1]  # the table's number
     limited = _pinned_closed_loop(rate_limits=True)
     assert f"{limited.max_path_deviation * 1e3:.1f}" == after != before
+
+
+def test_the_recorded_warm_command_meets_its_bound():
+    """Issue 16: ``reproduce`` at the full budget, warm cache, 2 workers, within 5 s (2 cores).
+
+    The record holds both readings: the run inside one process and the command in a fresh
+    process (its imports and numba's cache load included); the bound holds for the command.
+    """
+    record = json.loads(RECORD.read_text(encoding="utf-8"))
+    assert record["workers"] == 2 and record["cpu_count"] == 2
+    assert record["cli_bytecode_compiled"]  # as after pip install, not an uncompiled checkout
+    assert record["total_wall_s"]["2"] < record["cli_wall_s"] <= 5.0, record["cli_wall_s"]

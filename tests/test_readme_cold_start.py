@@ -59,3 +59,11 @@ def test_cold_start_sentence_changes_with_the_record():
     slower = {**record, "cold_wall_s": record["cold_wall_s"] + 10.0}
     assert bench.readme_sentence(slower) != bench.readme_sentence(record)
     assert bench.readme_sentence(slower) not in README
+
+
+def test_the_recorded_cold_start_meets_its_bound():
+    """Issue 16 item 4: the first ``reproduce`` after an install stays under 20 s (2 cores)."""
+    record = _record()
+    assert record["cpu_count"] == 2  # the machine class the bound is stated for
+    assert record["cold_wall_s"] < 20.0, record["cold_wall_s"]
+    assert record["warm_wall_s"] < record["cold_wall_s"]  # later runs load the cache

@@ -134,3 +134,28 @@ def test_allocators_and_evaluation_run_without_numba() -> None:
             "ev = evaluate_batch(robot, [EKFParams()], ManeuverSuite(n_directions=2))\n"
             "print(ev.feasible.tolist())\n")
     assert _run(code) == "[True]"
+
+
+def test_the_whole_procedure_runs_without_numba() -> None:
+    """Every stage of both pipelines and every allocator on the CMG cluster, numba hidden."""
+    code = ("import sys, json, warnings; sys.modules['numba'] = None\n"
+            "warnings.simplefilter('ignore')\n"
+            "import numpy as np\n"
+            "from overact_pin import Robot\n"
+            "from overact_pin.allocators import available_allocators, make_allocator\n"
+            "from overact_pin.pipeline import GAConfig, ReproduceConfig, SuiteConfig, reproduce\n"
+            "from overact_pin.robot_spec import RobotSpec\n"
+            "cmg = Robot.cmg_pyramid()\n"
+            "q = np.array([0.3, -0.2, 0.1, 0.4])\n"
+            "for name in available_allocators():\n"
+            "    a = make_allocator(name, cmg)\n"
+            "    assert a.backend == 'numpy', (name, a.backend)\n"
+            "    a.reset(q); assert np.isfinite(a.step(q, np.array([0.1, 0.0, 0.05]))).all()\n"
+            "seen = set()\n"
+            "for builtin in ('planar_3r', 'cmg_pyramid'):\n"
+            "    cfg = ReproduceConfig(robot=RobotSpec(builtin=builtin),\n"
+            "                          suite=SuiteConfig(n_directions=8),\n"
+            "                          ga=GAConfig(generations=1, population=4))\n"
+            "    seen |= set(reproduce(cfg, None).summary()['backend'].values())\n"
+            "print(json.dumps(sorted(seen)))\n")
+    assert _run(code) == '["numpy"]'
