@@ -161,7 +161,10 @@ def test_cluster_results_put_the_laws_side_by_side(cluster_run):
     assert sing["pinv"]["min_det_aat_h0_6"] < 1e-12   # it starts on the singularity
     assert s["design"]["feasible"]
     # the allocators of every stage but the design run on the run's backend
-    assert s["backend"] == stage_backends(default_backend())
+    b = default_backend()  # written out, not recomputed by the function under test
+    assert s["backend"] == {"tuning": b, "open_loop": b, "identification": b, "design": "numpy",
+                            "closed_loop": b}
+    assert stage_backends(b) == s["backend"]
     assert s["backend"]["design"] == "numpy"
 
 

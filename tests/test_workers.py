@@ -172,3 +172,22 @@ def test_examples_in_the_docstrings_run():
 
     result = doctest.testmod(_workers)
     assert result.attempted >= 5 and result.failed == 0
+
+
+def test_unguarded_reproduce_on_worker_processes_is_refused_before_its_folder(tmp_path):
+    """With numba the CMG cluster's tuning runs on worker processes (no one-kernel path)."""
+    script = tmp_path / "user_reproduce.py"
+    script.write_text(
+        "from overact_pin.pipeline import GAConfig, ReproduceConfig, SuiteConfig, reproduce\n"
+        "from overact_pin.robot_spec import RobotSpec\n"
+        "cfg = ReproduceConfig(robot=RobotSpec(builtin='cmg_pyramid'),\n"
+        "                      suite=SuiteConfig(n_directions=4), ga=GAConfig(generations=1,\n"
+        "                                                                     population=4))\n"
+        "reproduce(cfg, 'run_out', workers=2)\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=300, env=_env(), cwd=tmp_path, check=False)
+    assert out.returncode != 0
+    last = out.stderr.strip().splitlines()[-1]
+    assert last.startswith("overact_pin.exceptions.InvalidInput: reproduce(workers=2)"), last
+    assert GUARD in last and "(line 6)" in last
+    assert not (tmp_path / "run_out").exists()  # refused before the folder was made

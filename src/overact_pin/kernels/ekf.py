@@ -370,7 +370,8 @@ def ekf_batch(V: Any, P: Any, J: Any, H: Any, W: Any, QD: Any, RD: Any, KAPPA: A
               workers: int | None = None) -> Any:
     """B EKF steps: ``(V (B, N), P (B, N, N), κ (B,), ok (B,))`` (layouts in the module).
 
-    Rows are split over ``workers`` threads (default: numba's thread count) when there are at
+    Rows are split over ``workers`` threads (default :func:`.threads.thread_count`: the
+    enclosing :func:`.threads.threads_scope`, else numba's thread count) when there are at
     least :data:`THREAD_MIN_ROWS` per thread; the numbers do not depend on the split.
     """
     B, N = V.shape

@@ -419,7 +419,8 @@ def evaluate_planar_batch(robot: Robot, params_list: Sequence[EKFParams], suite:
         ``suite.saturation_radius(robot)`` [m] if already computed (it costs ≈ 0.2–0.5 s per
         call for the default ``reach=None``: worth computing once per tuning run).
     workers
-        Threads of the kernel (default :func:`.threads.thread_count`: numba's thread count).
+        Threads of the kernel (default :func:`.threads.thread_count`: the enclosing
+        :func:`.threads.threads_scope`, else numba's thread count).
 
     Returns
     -------

@@ -155,7 +155,8 @@ def evaluate_batch(
     workers
         Threads of the compiled kernels (the manoeuvre kernel, the allocator's batch step);
         default: the enclosing :func:`overact_pin.kernels.threads.threads_scope`, else numba's
-        thread count. Ignored by the numpy backend.
+        thread count. Checked on both backends (an integer ≥ 1 or ``None``); the numpy
+        backend runs on the calling thread whatever it says.
 
     Returns
     -------
@@ -236,11 +237,12 @@ def uses_maneuver_kernel(robot: Robot, suite: ManeuverSuite, *, allocator: str =
     False
     """
     backend = resolve_backend(backend)
-    if backend != "numba" or allocator != "ekf":  # decided without building the rule
+    # decided without building the rule (its envelope estimate can take seconds)
+    if backend != "numba" or allocator != "ekf" or suite.rule_for(robot) != "radius":
         return False
-    q0 = suite.check_robot(robot)
-    rule = SaturationRule.build(robot, suite, q0, suite.directions(robot.m))
-    return _kernel_geometry(robot, allocator, rule, backend) is not None
+    from ..kernels.planar import planar_geometry_or_none
+
+    return planar_geometry_or_none(robot) is not None
 
 
 def resolve_allocator(

@@ -64,7 +64,13 @@ from ..tuning import TuningResult
 from .cluster_layout import LAWS, SLEW_NAMES, slew_stem
 from .folder import prepare
 from .schema import ClosedLoopConfig, DesignConfig, ReproduceConfig
-from .shared_stages import build_problem, open_loop_stage, tuning_stage, write_run_outputs
+from .shared_stages import (
+    build_problem,
+    check_tuning_workers,
+    open_loop_stage,
+    tuning_stage,
+    write_run_outputs,
+)
 from .stage_runner import StageRunner
 from .stages import DESIGN_BACKEND
 
@@ -137,10 +143,12 @@ class ClusterReproduceResult:
 def stage_backends(backend: str) -> dict[str, str]:
     """Return the backend of each stage of a cluster run whose backend is ``backend``.
 
-    The tuning, the open loop, the identification and the slews run their allocators (the
-    tuned EKF, the pseudo-inverse) on ``backend``, the spacecraft's dynamics in numpy; the
-    attitude design on :data:`~overact_pin.pipeline.stages.DESIGN_BACKEND` (the structured
-    tuner's compiled kernels are for scalar loops, which its problem has not).
+    The tuning, the open loop, the identification and the tuned allocator's slews run their
+    allocator (the tuned EKF) on ``backend``; the spacecraft's dynamics run in numpy, and so do
+    the slews' reference laws (the pseudo-inverse and the SR inverse with dither of
+    :mod:`overact_pin.spacecraft.steering`, closed forms that ``closed_loop``'s entry does not
+    cover); the attitude design runs on :data:`~overact_pin.pipeline.stages.DESIGN_BACKEND`
+    (the structured tuner's compiled kernels are for scalar loops, which its problem has not).
 
     Example
     -------
@@ -251,6 +259,7 @@ def reproduce_cluster(
     report = progress or (lambda stage, info: None)
     backend = default_backend()  # once, as the arm's reproduce
     robot, suite, space = build_problem(cfg)
+    check_tuning_workers(robot, suite, space, cfg)  # before the folder, too
     spacecraft = build_spacecraft()
     folder = prepare(out, cfg, resume=resume) if out is not None else None
     stage = StageRunner(folder, cfg, report, backends=stage_backends(backend))

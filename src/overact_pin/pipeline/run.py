@@ -20,7 +20,13 @@ from .folder import prepare
 from .report import early_figures, write_outputs
 from .result import ReproduceResult
 from .schema import ReproduceConfig
-from .shared_stages import build_problem, open_loop_stage, tuning_stage, write_run_outputs
+from .shared_stages import (
+    build_problem,
+    check_tuning_workers,
+    open_loop_stage,
+    tuning_stage,
+    write_run_outputs,
+)
 from .stage_runner import StageRunner
 
 if TYPE_CHECKING:
@@ -64,7 +70,10 @@ def reproduce(
         Workers of the genetic tuning (threads over the compiled kernels, or processes) and,
         on Linux, processes that draw the figures (:mod:`.figure_writer`); overrides
         ``config.ga.workers``, the result's ``config`` records the number used. The numbers
-        do not depend on it.
+        do not depend on it. Where the tuning starts worker processes (every robot but the
+        planar arm's EKF on numba, :func:`overact_pin.tuning.tune_allocator`), a script must
+        call ``reproduce`` under ``if __name__ == "__main__":``; without the guard the call is
+        refused before the output folder is made.
     resume
         Continue from the stages already saved in ``out`` by a run with the same settings.
         A folder holding a run with other settings is refused (:class:`CheckpointError`).
@@ -111,6 +120,7 @@ def reproduce(
     # (stages.stage_backends), and the result records which (results.json's "backend")
     backend = default_backend()
     robot, suite, space = build_problem(cfg)  # checked before the folder is touched
+    check_tuning_workers(robot, suite, space, cfg)  # before the folder, too
     folder = prepare(out, cfg, resume=resume) if out is not None else None
     stage = StageRunner(folder, cfg, report, backends=stages.stage_backends(backend))
     # every compiled kernel of the run on at most its workers threads (the open loop's too)

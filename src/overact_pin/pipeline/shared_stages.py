@@ -14,9 +14,11 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
+from .._workers import check_main_guard, pool_context
 from ..exceptions import CheckpointError, RunWarning
 from ..maneuvers import ManeuverSuite
 from ..open_loop import OpenLoopResult
+from ..open_loop.evaluate import uses_maneuver_kernel
 from ..robot import Robot
 from ..tuning import SearchSpace, TuningResult, tune_allocator
 from . import stages
@@ -156,4 +158,25 @@ def write_run_outputs(stage: StageRunner, write: Callable[[Path], None]) -> None
     stage.progress("report", {"event": "done"})
 
 
-__all__ = ["build_problem", "open_loop_stage", "tuning_stage", "write_run_outputs"]
+def check_tuning_workers(robot: Robot, suite: ManeuverSuite, space: SearchSpace,
+                         cfg: ReproduceConfig) -> None:
+    """Refuse an unguarded script's tuning on worker processes, before the folder is touched.
+
+    A script that starts worker processes needs the ``__main__`` guard. The tuning starts
+    ``[ga] workers`` processes unless dask runs it or its generations run as the one compiled
+    manoeuvre kernel (the EKF on a planar arm with numba, on threads:
+    :func:`overact_pin.tuning.evaluators.make_evaluator`).
+
+    Raises
+    ------
+    InvalidInput
+        As :func:`overact_pin._workers.check_main_guard`, naming ``reproduce``.
+    """
+    ga = cfg.ga
+    if ga.dask is None and ga.workers > 1 and not uses_maneuver_kernel(
+            robot, suite, allocator=space.allocator):
+        check_main_guard("reproduce", ga.workers, pool_context().get_start_method())
+
+
+__all__ = ["build_problem", "check_tuning_workers", "open_loop_stage", "tuning_stage",
+           "write_run_outputs"]

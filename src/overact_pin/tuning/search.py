@@ -164,8 +164,10 @@ def tune_allocator(
     rng
         Seed of the genetic algorithm (an int gives a reproducible run; ``resume`` needs one).
     workers
-        Local worker processes evaluating each generation (1 = in this process). They start
-        with forkserver (else spawn) and import your script again, so a script must call
+        Local worker processes evaluating each generation (1 = in this process), except
+        where a generation runs as the one compiled manoeuvre kernel (the EKF on a planar arm
+        with numba: ``workers`` threads in this process). Worker processes start with
+        forkserver (else spawn) and import your script again, so a script must call
         ``tune_allocator(..., workers=2)`` under ``if __name__ == "__main__":``; a call from
         the top level of a script without that guard raises :class:`InvalidInput` before any
         process starts. Workers end when the calling process dies.
