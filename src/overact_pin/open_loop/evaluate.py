@@ -188,7 +188,7 @@ def evaluate_batch(
             )
     dirs = suite.directions(robot.m)
     rule = SaturationRule.build(robot, suite, q0, dirs)
-    geom = _kernel_geometry(robot, proto.name, rule, backend)
+    geom = _kernel_geometry(robot, proto.name, rule.kind, backend)
     if geom is not None:
         from ..kernels.maneuver import evaluate_planar_batch
 
@@ -211,10 +211,13 @@ def evaluate_batch(
                            time_to_saturation=time, reached=runs.reached.reshape(P, N))
 
 
-def _kernel_geometry(robot: Robot, allocator: str, rule: SaturationRule,
+def _kernel_geometry(robot: Robot, allocator: str, rule: str,
                      backend: str) -> FloatArray | None:
-    """Return the planar geometry if the compiled manoeuvre kernel runs the batch, else None."""
-    if backend != "numba" or allocator != "ekf" or rule.kind != "radius":
+    """Return the planar geometry if the compiled manoeuvre kernel runs the batch, else None.
+
+    ``rule``: the suite's saturation rule on ``robot`` (``"radius"`` or ``"envelope"``).
+    """
+    if backend != "numba" or allocator != "ekf" or rule != "radius":
         return None
     from ..kernels.planar import planar_geometry_or_none
 
@@ -236,13 +239,9 @@ def uses_maneuver_kernel(robot: Robot, suite: ManeuverSuite, *, allocator: str =
     >>> uses_maneuver_kernel(Robot.planar_3r(), suite, backend="numpy")
     False
     """
-    backend = resolve_backend(backend)
-    # decided without building the rule (its envelope estimate can take seconds)
-    if backend != "numba" or allocator != "ekf" or suite.rule_for(robot) != "radius":
-        return False
-    from ..kernels.planar import planar_geometry_or_none
-
-    return planar_geometry_or_none(robot) is not None
+    # decided from the rule's kind, without building it (its envelope estimate can take seconds)
+    return _kernel_geometry(robot, allocator, suite.rule_for(robot),
+                            resolve_backend(backend)) is not None
 
 
 def resolve_allocator(
